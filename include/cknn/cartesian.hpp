@@ -1,0 +1,201 @@
+#pragma once
+// cknn/cartesian.hpp -- weighted Cartesian products of spaces, and the se2 / se3 aliases.
+//
+// `cartesian<S...>` has key `std::tuple<S::key_type...>` and distance d = sum_i w_i d_i(a_i, b_i)
+// with positive, finite weights chosen at run time (default 1). Its region is the product of its
+// components' regions, bounded by the weighted sum of their bounds; the axes of all components
+// compete for splits by weighted extent. `se2<>` is R^2 x SO(2), `se3<>` is R^3 x SO(3); the
+// paper's SE(3) experiments use weights (1, 100). Components must share one Scalar.
+// Thread contract: every member is const after construction and safe from any thread.
+//
+//   cknn::se3<> s{1.0, 100.0};
+//   std::tuple<Eigen::Vector3d, Eigen::Quaterniond> a{{0, 0, 0}, Eigen::Quaterniond::Identity()};
+//   double d = s.distance(a, a);   // 0
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <utility>
+
+#include "lp.hpp"
+#include "so2.hpp"
+#include "so3.hpp"
+#include "space.hpp"
+
+namespace cknn {
+
+template <class... Spaces>
+struct cartesian {
+  static_assert(sizeof...(Spaces) >= 1, "cknn: cartesian needs at least one component space");
+  using first_space = std::tuple_element_t<0, std::tuple<Spaces...>>;
+  using scalar = typename first_space::scalar;
+  static_assert((std::is_same_v<typename Spaces::scalar, scalar> && ...),
+                "cknn: all components of a cartesian space must use the same Scalar");
+  using distance_type = scalar;
+  using key_type = std::tuple<typename Spaces::key_type...>;
+  static constexpr std::size_t components = sizeof...(Spaces);
+  static constexpr std::size_t context_size = (Spaces::context_size + ...);
+
+  /// Default components, all weights 1.
+  cartesian() requires(std::is_default_constructible_v<Spaces> && ...) : cartesian(std::tuple<Spaces...>{}) {}
+
+  /// Default components with the given weights, e.g. `se3<> s{1.0, 100.0}`.
+  /// Throws: std::invalid_argument if a weight is not positive and finite.
+  template <class... W>
+    requires(sizeof...(W) == components && (std::is_arithmetic_v<W> && ...) &&
+             (std::is_default_constructible_v<Spaces> && ...))
+  cartesian(W... weights)  // NOLINT: implicit on purpose, so that `se3<> s{1.0, 100.0}` reads well
+      : cartesian(std::tuple<Spaces...>{}, std::array<scalar, components>{static_cast<scalar>(weights)...}) {}
+
+  /// Given components (e.g. `l2<Eigen::Dynamic>{7}`) and weights.
+  /// Throws: std::invalid_argument if a weight is not positive and finite.
+  explicit cartesian(std::tuple<Spaces...> spaces, std::array<scalar, components> weights = ones())
+      : spaces_(std::move(spaces)), weights_(weights) {
+    for (std::size_t i = 0; i < components; ++i)
+      if (!(std::isfinite(weights_[i]) && weights_[i] > 0))
+        throw std::invalid_argument("cknn::cartesian: weight " + std::to_string(i) + " is " +
+                                    std::to_string(weights_[i]) + " (must be positive and finite)");
+    std::size_t f = 0, r = 0, g = 0, a = 0, c = 0;
+    for_each_component([&](auto i, const auto& s) {
+      flat_[i] = f, rp_[i] = r, region_[i] = g, axis_[i] = a, ctx_[i] = c;
+      f += s.dimension(), r += s.region_point_size(), g += s.region_size(), a += s.axis_count();
+      c += std::decay_t<decltype(s)>::context_size;
+    });
+    flat_[components] = f, rp_[components] = r, region_[components] = g, axis_[components] = a;
+  }
+
+  scalar weight(std::size_t i) const { return weights_.at(i); }
+  template <std::size_t I>
+  const auto& component() const noexcept { return std::get<I>(spaces_); }
+
+  distance_type distance(const key_type& a, const key_type& b) const {
+    scalar d = 0;
+    for_each_component([&](auto i, const auto& s) {
+      d += weights_[i] * s.distance(std::get<i>(a), std::get<i>(b));
+    });
+    return d;
+  }
+
+  std::size_t dimension() const noexcept { return flat_[components]; }
+  std::size_t region_point_size() const noexcept { return rp_[components]; }
+  std::size_t region_size() const noexcept { return region_[components]; }
+  std::size_t axis_count() const noexcept { return axis_[components]; }
+
+  /// Throws: std::invalid_argument naming the component whose key is invalid.
+  void encode(const key_type& k, scalar* out) const {
+    for_each_component([&](auto i, const auto& s) {
+      try {
+        s.encode(std::get<i>(k), out + flat_[i]);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument("cknn::cartesian component " + std::to_string(i) + ": " + e.what());
+      }
+    });
+  }
+  void to_region_point(const scalar* p, scalar* out) const noexcept {
+    for_each_component([&](auto i, const auto& s) { s.to_region_point(p + flat_[i], out + rp_[i]); });
+  }
+
+  scalar rdistance(const scalar* a, const scalar* b) const noexcept {
+    scalar d = 0;
+    for_each_component([&](auto i, const auto& s) {
+      d += weights_[i] * s.unreduce(s.rdistance(a + flat_[i], b + flat_[i]));
+    });
+    return d;
+  }
+  static scalar reduce(scalar d) noexcept { return d; }
+  static scalar unreduce(scalar r) noexcept { return r; }
+
+  template <class Cell>
+  void region_clear(Cell* c, std::int8_t* ctx) const noexcept {
+    for_each_component([&](auto i, const auto& s) { s.region_clear(c + region_[i], ctx + ctx_[i]); });
+  }
+  template <class Cell>
+  void region_grow(Cell* c, const std::int8_t* ctx, const scalar* rp) const noexcept {
+    for_each_component(
+        [&](auto i, const auto& s) { s.region_grow(c + region_[i], ctx + ctx_[i], rp + rp_[i]); });
+  }
+  template <class Cell>
+  scalar region_rbound(const Cell* c, const std::int8_t* ctx, const scalar* q) const noexcept {
+    scalar b = 0;
+    for_each_component([&](auto i, const auto& s) {
+      b += weights_[i] * s.unreduce(s.region_rbound(c + region_[i], ctx + ctx_[i], q + flat_[i]));
+    });
+    return b;
+  }
+  template <class Cell>
+  bool region_contains(const Cell* c, const std::int8_t* ctx, const scalar* rp) const noexcept {
+    bool all = true;
+    for_each_component([&](auto i, const auto& s) {
+      all = all && s.region_contains(c + region_[i], ctx + ctx_[i], rp + rp_[i]);
+    });
+    return all;
+  }
+  template <class Cell>
+  split_candidate<scalar> best_split(const Cell* c, const std::int8_t* ctx) const noexcept {
+    split_candidate<scalar> best{0, -std::numeric_limits<scalar>::infinity()};
+    for_each_component([&](auto i, const auto& s) {
+      const auto cand = s.best_split(c + region_[i], ctx + ctx_[i]);
+      const scalar extent = weights_[i] * cand.extent;
+      if (extent > best.extent) best = {axis_[i] + cand.axis, extent};
+    });
+    return best;
+  }
+  split_kind kind_of(std::size_t axis) const noexcept {
+    split_kind k = split_kind::binary;
+    with_axis(axis, [&](auto, const auto& s, std::size_t local) { k = s.kind_of(local); });
+    return k;
+  }
+  scalar coordinate(std::size_t axis, const scalar* rp) const noexcept {
+    scalar x = 0;
+    with_axis(axis, [&](auto i, const auto& s, std::size_t local) { x = s.coordinate(local, rp + rp_[i]); });
+    return x;
+  }
+  int volume(std::size_t axis, const scalar* rp) const noexcept {
+    int v = 0;
+    with_axis(axis, [&](auto i, const auto& s, std::size_t local) { v = s.volume(local, rp + rp_[i]); });
+    return v;
+  }
+  void enter_volume(std::int8_t* ctx, std::size_t axis, int v) const noexcept {
+    with_axis(axis, [&](auto i, const auto& s, std::size_t local) { s.enter_volume(ctx + ctx_[i], local, v); });
+  }
+
+ private:
+  static constexpr std::array<scalar, components> ones() noexcept {
+    std::array<scalar, components> w{};
+    w.fill(scalar(1));
+    return w;
+  }
+  template <class F>
+  void for_each_component(F&& f) const {
+    [&]<std::size_t... I>(std::index_sequence<I...>) {
+      (f(std::integral_constant<std::size_t, I>{}, std::get<I>(spaces_)), ...);
+    }(std::index_sequence_for<Spaces...>{});
+  }
+  /// Calls f(component index, component, local axis) for the component that owns `axis`.
+  template <class F>
+  void with_axis(std::size_t axis, F&& f) const {
+    for_each_component([&](auto i, const auto& s) {
+      if (axis >= axis_[i] && axis < axis_[i + 1]) f(i, s, axis - axis_[i]);
+    });
+  }
+
+  std::tuple<Spaces...> spaces_;
+  std::array<scalar, components> weights_;
+  // Offsets of each component in the stored form, region form, region cells, axes and context;
+  // the last entry of the first four is the total.
+  std::array<std::size_t, components + 1> flat_{}, rp_{}, region_{}, axis_{};
+  std::array<std::size_t, components> ctx_{};
+};
+
+/// SE(2) = R^2 x SO(2); key std::tuple<Eigen::Matrix<Scalar, 2, 1>, Scalar>.
+template <class Scalar = double>
+using se2 = cartesian<l2<2, Scalar>, so2<Scalar>>;
+/// SE(3) = R^3 x SO(3); key std::tuple<Eigen::Matrix<Scalar, 3, 1>, Eigen::Quaternion<Scalar>>.
+template <class Scalar = double>
+using se3 = cartesian<l2<3, Scalar>, so3<Scalar>>;
+
+}  // namespace cknn

@@ -1,0 +1,150 @@
+#pragma once
+// cknn/detail/results.hpp -- result sets shared by kd_tree and linear, and a small scratch buffer.
+//
+// A result set collects candidates by *reduced* distance (see space.hpp) and decides whether a
+// node whose reduced lower bound is b can still contribute (`admits(b)`). Ties at the cut-off are
+// not searched for: a k-nearest set that is full only takes strictly closer candidates, so that a
+// million identical keys cost no more than one. Radius limits are inclusive (d <= r) and checked on
+// the true distance, so the reduced comparison only filters.
+// Thread contract: a result set belongs to one query in one thread.
+//
+//   detail::k_nearest<Space, T> set{space, k, radius, out};
+//   set.offer(rd, value);   // for every candidate
+//   set.finish();           // out: sorted, true distances
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "../neighbor.hpp"
+
+namespace cknn::detail {
+
+/// Scratch of n scalars: on the stack up to Inline, on the heap beyond (large dynamic spaces).
+template <class Scalar, std::size_t Inline = 64>
+class scratch {
+ public:
+  explicit scratch(std::size_t n) : heap_(n > Inline ? std::make_unique<Scalar[]>(n) : nullptr) {}
+  Scalar* data() noexcept { return heap_ ? heap_.get() : local_; }
+
+ private:
+  Scalar local_[Inline];
+  std::unique_ptr<Scalar[]> heap_;
+};
+
+/// Throws: std::invalid_argument for a NaN or negative radius (+inf is allowed).
+template <class Scalar>
+void check_radius(Scalar radius) {
+  if (!(radius >= 0))
+    throw std::invalid_argument("cknn: radius " + std::to_string(radius) +
+                                " is invalid (must be >= 0 and not NaN)");
+}
+
+/// The reduced threshold for a true radius: large enough that no key within the radius is
+/// filtered out by rounding of `reduce`; candidates past the radius are dropped on the true
+/// distance afterwards.
+template <class Space>
+typename Space::scalar reduced_limit(const Space& s, typename Space::scalar radius) {
+  using scalar = typename Space::scalar;
+  if (std::isinf(radius)) return radius;
+  return s.reduce(radius) * (1 + 64 * std::numeric_limits<scalar>::epsilon()) +
+         std::numeric_limits<scalar>::denorm_min();
+}
+
+/// The single nearest value.
+template <class Space, class T>
+class nearest_one {
+  using scalar = typename Space::scalar;
+
+ public:
+  bool admits(scalar bound) const noexcept { return bound < best_; }
+  void offer(scalar rd, const T& value) {
+    if (rd < best_) best_ = rd, value_ = &value;
+  }
+  std::optional<neighbor<T, scalar>> finish(const Space& s) const {
+    if (!value_) return std::nullopt;
+    return neighbor<T, scalar>{*value_, s.unreduce(best_)};
+  }
+
+ private:
+  scalar best_ = std::numeric_limits<scalar>::infinity();
+  const T* value_ = nullptr;  // points into a node, which outlives the query
+};
+
+/// Up to k nearest values within a radius, gathered in `out` used as a max-heap on reduced
+/// distance (so that `out`'s capacity is reused).
+template <class Space, class T>
+class k_nearest {
+  using scalar = typename Space::scalar;
+  using entry = neighbor<T, scalar>;
+
+ public:
+  k_nearest(const Space& s, std::size_t k, scalar radius, std::vector<entry>& out)
+      : space_(s), k_(k), radius_(radius), limit_(reduced_limit(s, radius)), out_(out) {
+    out_.clear();
+  }
+  bool admits(scalar bound) const noexcept {
+    return bound <= limit_ && (out_.size() < k_ || bound < out_.front().distance);
+  }
+  void offer(scalar rd, const T& value) {
+    if (!(rd <= limit_)) return;
+    const bool full = out_.size() >= k_;
+    if (full && !(rd < out_.front().distance)) return;
+    if (radius_ < std::numeric_limits<scalar>::infinity() && space_.unreduce(rd) > radius_) return;
+    if (full) {
+      std::pop_heap(out_.begin(), out_.end(), by_distance);
+      out_.back() = entry{value, rd};
+    } else {
+      out_.push_back(entry{value, rd});
+    }
+    std::push_heap(out_.begin(), out_.end(), by_distance);
+  }
+  void finish() {
+    std::sort_heap(out_.begin(), out_.end(), by_distance);
+    for (auto& e : out_) e.distance = space_.unreduce(e.distance);
+  }
+
+ private:
+  static bool by_distance(const entry& a, const entry& b) noexcept { return a.distance < b.distance; }
+  const Space& space_;
+  std::size_t k_;
+  scalar radius_;
+  scalar limit_;
+  std::vector<entry>& out_;
+};
+
+/// Every value within a radius.
+template <class Space, class T>
+class within_radius {
+  using scalar = typename Space::scalar;
+  using entry = neighbor<T, scalar>;
+
+ public:
+  within_radius(const Space& s, scalar radius, std::vector<entry>& out)
+      : space_(s), radius_(radius), limit_(reduced_limit(s, radius)), out_(out) {
+    out_.clear();
+  }
+  bool admits(scalar bound) const noexcept { return bound <= limit_; }
+  void offer(scalar rd, const T& value) {
+    if (!(rd <= limit_)) return;
+    const scalar d = space_.unreduce(rd);
+    if (d <= radius_) out_.push_back(entry{value, d});
+  }
+  void finish() {
+    std::sort(out_.begin(), out_.end(),
+              [](const entry& a, const entry& b) { return a.distance < b.distance; });
+  }
+
+ private:
+  const Space& space_;
+  scalar radius_;
+  scalar limit_;
+  std::vector<entry>& out_;
+};
+
+}  // namespace cknn::detail

@@ -1,0 +1,605 @@
+#pragma once
+// cknn/kd_tree.hpp -- the concurrent batched kd-tree (the paper's Algorithms 1-4).
+//
+// A kd-tree whose leaves batch up to LeafSize values and split at the median of the axis of
+// largest weighted extent when full; SO(3) axes split first into four volumes, then by planes
+// through the origin. Every node keeps the tight region of the keys below it, grown by inserts, and
+// queries prune a node when the region's lower bound cannot beat the results so far.
+//
+// Thread contract (Policy = concurrent, the default):
+//   - insert, nearest, within, for_each, size and empty may all overlap, from any threads.
+//   - Queries are wait-free: no lock, no retry loop. An insert waits only while another insert
+//     holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4).
+//   - Visibility: once insert(v) has returned in thread A, every query that happens after that
+//     return (e.g. after A published it with a release store that B acquired) can find v; a value
+//     a query has found, every later query of the same thread finds (Lemma 3). A query never
+//     returns a value that was not inserted, and every distance it returns is exact.
+//   - size() counts completed inserts; during concurrent inserts it may briefly lag what queries
+//     can already see.
+//   - clear(), assignment and destruction are never thread-safe.
+//   - Memory: a leaf replaced by a split is retired, not freed, because readers may still be inside
+//     it; retired leaves are freed with the tree (clear or destruction).
+// Policy = locked takes a std::shared_mutex (exclusive for insert, shared for queries); Policy =
+// single_thread synchronises nothing. Both free replaced leaves at once.
+//
+//   cknn::kd_tree<std::tuple<Eigen::Vector3d, Eigen::Quaterniond>, cknn::se3<>> tree{{1.0, 100.0}};
+//   tree.insert({p, q});                 // from any thread
+//   auto best = tree.nearest({p2, q2});  // std::optional<neighbor<...>>
+#include <algorithm>
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <new>
+#include <optional>
+#include <shared_mutex>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "detail/results.hpp"
+#include "detail/sync.hpp"
+#include "neighbor.hpp"
+#include "policy.hpp"
+#include "space.hpp"
+
+namespace cknn {
+
+/// Shape of a tree, for tests and benchmarks (taken while no insert runs).
+struct tree_stats {
+  std::size_t values = 0;          ///< stored values
+  std::size_t leaves = 0;          ///< reachable leaves
+  std::size_t branches = 0;        ///< reachable binary and volume branches
+  std::size_t retired_leaves = 0;  ///< replaced leaves kept for concurrent readers
+  std::size_t depth = 0;           ///< longest root-to-leaf path, in nodes
+  std::size_t bytes = 0;           ///< node memory, retired leaves included
+  double mean_leaf_fill = 0;       ///< values per reachable leaf / LeafSize
+};
+
+template <class T, class Space, class KeyOf = std::identity, class Policy = concurrent,
+          std::size_t LeafSize = 8>
+class kd_tree {
+  static_assert(space<Space>, "cknn: Space does not satisfy cknn::space (see cknn/space.hpp)");
+  static_assert(std::is_copy_constructible_v<T>, "cknn: stored values must be copyable");
+  static_assert(LeafSize >= 2 && LeafSize <= (1u << 20), "cknn: LeafSize must be in [2, 2^20]");
+  static_assert(std::is_invocable_v<const KeyOf&, const T&>,
+                "cknn: KeyOf must be callable on a const T& and return the key");
+
+  using traits = detail::policy_traits<Policy>;
+  using scalar = typename Space::scalar;
+  template <class X>
+  using cell = typename traits::template cell_type<X>;
+
+ public:
+  using value_type = T;
+  using space_type = Space;
+  using key_type = typename Space::key_type;
+  using distance_type = typename Space::distance_type;
+  using neighbor_type = neighbor<T, distance_type>;
+  static constexpr std::size_t leaf_size = LeafSize;
+
+  /// Throws: whatever Space's and KeyOf's copy constructors throw; std::bad_alloc.
+  explicit kd_tree(Space space = {}, KeyOf key_of = {})
+      : space_(std::move(space)),
+        key_of_(std::move(key_of)),
+        layout_(space_),
+        root_context_(root_context(space_)) {
+    root_.store(make_leaf(root_context_), std::memory_order_relaxed);  // before any sharing
+  }
+  kd_tree(const kd_tree&) = delete;
+  kd_tree& operator=(const kd_tree&) = delete;
+  ~kd_tree() { free_subtree(root_.load(std::memory_order_relaxed)); }
+
+  /// Inserts a copy of value. Thread-safe under concurrent and locked.
+  /// Throws: std::invalid_argument if value's key is invalid for the space (non-finite, wrong
+  /// size, non-unit quaternion); the tree is unchanged. std::bad_alloc; the tree holds the same
+  /// values (regions on value's path may have grown, which only loosens bounds).
+  void insert(const T& value) {
+    detail::scratch<scalar> flat(layout_.dim), rp(layout_.rp);
+    space_.encode(std::invoke(key_of_, value), flat.data());  // validates: throws before any change
+    space_.to_region_point(flat.data(), rp.data());
+    std::lock_guard guard(structure_lock_);
+    insert_encoded(value, flat.data(), rp.data());
+    // [size.count] relaxed: a statistic; nothing is published through it.
+    size_.fetch_add(1, std::memory_order_relaxed);
+  }
+
+  /// Number of values whose insert has completed.
+  std::size_t size() const noexcept { return size_.load(std::memory_order_relaxed); }  // [size.count]
+  bool empty() const noexcept { return size() == 0; }
+  const Space& space() const noexcept { return space_; }
+
+  /// The nearest value, or nullopt if the tree is empty. Wait-free under concurrent.
+  /// Throws: std::invalid_argument for an invalid key.
+  std::optional<neighbor_type> nearest(const key_type& key) const {
+    detail::scratch<scalar> q(layout_.dim);
+    space_.encode(key, q.data());
+    std::shared_lock guard(structure_lock_);
+    detail::nearest_one<Space, T> set;
+    search(q.data(), set);
+    return set.finish(space_);
+  }
+  /// The k nearest values, sorted by distance, into out (cleared first; capacity reused).
+  /// Throws: std::invalid_argument for an invalid key.
+  void nearest(const key_type& key, std::size_t k, std::vector<neighbor_type>& out) const {
+    nearest(key, k, std::numeric_limits<distance_type>::infinity(), out);
+  }
+  /// The k nearest values at distance <= radius, sorted, into out.
+  /// Throws: std::invalid_argument for an invalid key or a negative or NaN radius.
+  void nearest(const key_type& key, std::size_t k, distance_type radius,
+               std::vector<neighbor_type>& out) const {
+    detail::check_radius(radius);
+    detail::scratch<scalar> q(layout_.dim);
+    space_.encode(key, q.data());
+    out.clear();
+    if (k == 0) return;
+    std::shared_lock guard(structure_lock_);
+    detail::k_nearest<Space, T> set{space_, k, radius, out};
+    search(q.data(), set);
+    set.finish();
+  }
+  /// Every value at distance <= radius, sorted, into out.
+  /// Throws: std::invalid_argument for an invalid key or a negative or NaN radius.
+  void within(const key_type& key, distance_type radius, std::vector<neighbor_type>& out) const {
+    detail::check_radius(radius);
+    detail::scratch<scalar> q(layout_.dim);
+    space_.encode(key, q.data());
+    std::shared_lock guard(structure_lock_);
+    detail::within_radius<Space, T> set{space_, radius, out};
+    search(q.data(), set);
+    set.finish();
+  }
+
+  /// Calls f(const T&) once for every value in the tree. Safe beside concurrent inserts: every
+  /// value inserted before the call is visited once, a concurrent one at most once.
+  template <class F>
+  void for_each(F&& f) const {
+    std::shared_lock guard(structure_lock_);
+    walk(root_.load(std::memory_order_acquire), f);  // [child.read]
+  }
+
+  /// Removes every value. Never thread-safe. Throws: std::bad_alloc (the tree is then empty).
+  void clear() {
+    node* old = root_.load(std::memory_order_relaxed);
+    root_.store(make_leaf(root_context_), std::memory_order_relaxed);  // not shared: no order needed
+    free_subtree(old);
+    size_.store(0, std::memory_order_relaxed);
+  }
+
+  /// Shape and memory of the tree. Not to be called beside inserts.
+  tree_stats stats() const {
+    tree_stats s;
+    stats_of(root_.load(std::memory_order_acquire), 1, s);
+    if (s.leaves) s.mean_leaf_fill = double(s.values) / double(s.leaves * LeafSize);
+    return s;
+  }
+
+  /// Checks the tree's invariants: every region holds the keys below it, every key lies on its
+  /// side of every split above it, every key below volume child v lies in volume v, leaves are
+  /// within capacity and the values number size(). Not to be called beside inserts.
+  /// Throws: std::logic_error describing the first violation.
+  void verify() const {
+    std::vector<const node*> path;
+    std::size_t count = 0;
+    verify_node(root_.load(std::memory_order_acquire), path, count);
+    if (count != size())
+      throw std::logic_error("cknn::kd_tree::verify: " + std::to_string(count) +
+                             " values reachable, size() is " + std::to_string(size()));
+  }
+
+ private:
+  // ---- nodes ---------------------------------------------------------------------------------
+  // A node is one allocation: header | region cells | body | (leaves: keys | values). The layout
+  // depends on the space's run-time sizes, so offsets live in `layout`, computed once.
+  enum class node_kind : std::uint8_t { leaf, branch, volume };
+  static constexpr std::size_t context_bytes = std::max<std::size_t>(1, Space::context_size);
+
+  struct node {
+    node_kind kind;                                   // immutable
+    std::array<std::int8_t, std::max<std::size_t>(1, Space::context_size)> context;  // immutable:
+                                                      // SO(3) volumes this region lies in
+  };
+  using child_ptr = cell<node*>;
+  struct branch_body {
+    // [child.read]/[branch.publish]: a child is replaced (leaf -> branch) by a release store and
+    // read with acquire, so a reader that sees the new branch sees it fully built.
+    child_ptr child[2];
+    scalar split;        // immutable: child[0] keys have coordinate <= split, child[1] >= split
+    std::uint32_t axis;  // immutable
+    node* replaced;      // immutable: the leaf this branch replaced (concurrent policy), or null
+  };
+  struct volume_body {
+    child_ptr child[4];  // as in branch_body; child v holds the keys of SO(3) volume v
+    std::uint32_t axis;  // immutable
+    node* replaced;      // immutable, as in branch_body
+  };
+  struct leaf_body {
+    typename traits::leaf_lock lock;  // held by the inserting thread; forever once replaced
+    // [leaf.publish]/[leaf.read]: slots [0, size) are complete and never change again. Written
+    // only by the lock holder (release), read by queries (acquire).
+    cell<std::uint32_t> size;
+  };
+
+  static constexpr std::size_t align_up(std::size_t n, std::size_t a) { return (n + a - 1) / a * a; }
+
+  struct layout_t {
+    std::size_t dim, rp, region_cells;
+    std::size_t region_off, body_off, keys_off, values_off, leaf_bytes, branch_bytes, volume_bytes;
+    static constexpr std::size_t align = std::max({alignof(node), alignof(cell<scalar>),
+                                                   alignof(branch_body), alignof(volume_body),
+                                                   alignof(leaf_body), alignof(T), alignof(scalar)});
+    explicit layout_t(const Space& s)
+        : dim(s.dimension()), rp(s.region_point_size()), region_cells(s.region_size()) {
+      region_off = align_up(sizeof(node), alignof(cell<scalar>));
+      const std::size_t region_end = region_off + region_cells * sizeof(cell<scalar>);
+      body_off = align_up(region_end, std::max({alignof(branch_body), alignof(volume_body),
+                                                alignof(leaf_body)}));
+      keys_off = align_up(body_off + sizeof(leaf_body), alignof(scalar));
+      values_off = align_up(keys_off + LeafSize * dim * sizeof(scalar), alignof(T));
+      leaf_bytes = align_up(values_off + LeafSize * sizeof(T), align);
+      branch_bytes = align_up(body_off + sizeof(branch_body), align);
+      volume_bytes = align_up(body_off + sizeof(volume_body), align);
+    }
+  };
+
+  template <class X>
+  static X* at(const node* n, std::size_t off) noexcept {
+    return std::launder(reinterpret_cast<X*>(reinterpret_cast<char*>(const_cast<node*>(n)) + off));
+  }
+  cell<scalar>* region(const node* n) const noexcept { return at<cell<scalar>>(n, layout_.region_off); }
+  branch_body& as_branch(const node* n) const noexcept { return *at<branch_body>(n, layout_.body_off); }
+  volume_body& as_volume(const node* n) const noexcept { return *at<volume_body>(n, layout_.body_off); }
+  leaf_body& as_leaf(const node* n) const noexcept { return *at<leaf_body>(n, layout_.body_off); }
+  scalar* keys(const node* n) const noexcept { return at<scalar>(n, layout_.keys_off); }
+  T* values(const node* n) const noexcept { return at<T>(n, layout_.values_off); }
+  scalar* key(const node* leaf, std::size_t i) const noexcept { return keys(leaf) + i * layout_.dim; }
+
+  using context_t = std::array<std::int8_t, context_bytes>;
+
+  /// The context of a region that lies in no SO(3) volume: what region_clear writes.
+  static context_t root_context(const Space& s) {
+    const auto cells = std::make_unique<cell<scalar>[]>(s.region_size());
+    context_t ctx{};
+    s.region_clear(cells.get(), ctx.data());
+    return ctx;
+  }
+
+  /// A node of the given kind with an empty region in context ctx; the caller constructs its body.
+  node* make_node(node_kind kind, std::size_t bytes, const context_t& ctx) const {
+    void* mem = ::operator new(bytes, std::align_val_t{layout_t::align});
+    node* n = ::new (mem) node{kind, ctx};
+    cell<scalar>* r = region(n);
+    for (std::size_t i = 0; i < layout_.region_cells; ++i) ::new (r + i) cell<scalar>();
+    context_t discarded = ctx;  // region_clear also resets a context; n keeps the one it was given
+    space_.region_clear(r, discarded.data());
+    return n;
+  }
+  node* make_leaf(const context_t& ctx) const {
+    node* n = make_node(node_kind::leaf, layout_.leaf_bytes, ctx);
+    ::new (&as_leaf(n)) leaf_body{};
+    return n;
+  }
+
+  void free_node(node* n) const noexcept {
+    if (n->kind == node_kind::leaf) {
+      const std::uint32_t m = as_leaf(n).size.load(std::memory_order_relaxed);  // not shared now
+      for (std::uint32_t i = 0; i < m; ++i) values(n)[i].~T();
+    }
+    const std::size_t bytes = n->kind == node_kind::leaf     ? layout_.leaf_bytes
+                              : n->kind == node_kind::branch ? layout_.branch_bytes
+                                                             : layout_.volume_bytes;
+    ::operator delete(static_cast<void*>(n), bytes, std::align_val_t{layout_t::align});
+  }
+  void free_subtree(node* n) const noexcept {
+    if (!n) return;
+    if (n->kind == node_kind::branch) {
+      for (auto& c : as_branch(n).child) free_subtree(c.load(std::memory_order_relaxed));
+      free_subtree(as_branch(n).replaced);
+    } else if (n->kind == node_kind::volume) {
+      for (auto& c : as_volume(n).child) free_subtree(c.load(std::memory_order_relaxed));
+      free_subtree(as_volume(n).replaced);
+    }
+    free_node(n);
+  }
+
+  /// Copies a region's cells (the new branch takes over the leaf's region).
+  void copy_region(const node* from, node* to) const noexcept {
+    const cell<scalar>* a = region(from);
+    cell<scalar>* b = region(to);
+    for (std::size_t i = 0; i < layout_.region_cells; ++i)
+      b[i].store(a[i].load(std::memory_order_relaxed), std::memory_order_relaxed);  // guarded by
+      // the leaf lock: only its holder grows the leaf's region; `to` is not yet shared.
+  }
+
+  // ---- insert (Algorithms 1-3) -----------------------------------------------------------------
+  void insert_encoded(const T& value, const scalar* flat, const scalar* rp) {
+    child_ptr* slot = &root_;
+    for (;;) {
+      // [child.read] acquire: pairs with [branch.publish]; a branch read here is fully built.
+      node* n = slot->load(std::memory_order_acquire);
+      if (n->kind == node_kind::branch) {
+        // [region.grow] before the value is published below, so that any reader that sees the
+        // value sees every region on its path containing it (pruning stays a lower bound).
+        space_.region_grow(region(n), n->context.data(), rp);
+        slot = &as_branch(n).child[follow(as_branch(n), rp)];
+        continue;
+      }
+      if (n->kind == node_kind::volume) {
+        space_.region_grow(region(n), n->context.data(), rp);  // [region.grow]
+        volume_body& vb = as_volume(n);
+        slot = &vb.child[space_.volume(vb.axis, rp)];
+        continue;
+      }
+      leaf_body& leaf = as_leaf(n);
+      if (!leaf.lock.try_lock()) {  // [lock.acquire]
+        detail::cpu_relax();        // held by another insert, or replaced: re-read the slot
+        continue;
+      }
+      // relaxed: guarded by the leaf lock; only the holder writes size.
+      const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);
+      if (m < LeafSize) {
+        try {
+          ::new (values(n) + m) T(value);
+        } catch (...) {
+          leaf.lock.unlock();
+          throw;
+        }
+        std::copy(flat, flat + layout_.dim, key(n, m));
+        space_.region_grow(region(n), n->context.data(), rp);  // [region.grow], guarded by lock
+        // [leaf.publish] release: makes values(n)[m], its key and the regions grown above visible
+        // to any reader that acquires size >= m + 1; pairs with [leaf.read].
+        leaf.size.store(m + 1, std::memory_order_release);  // LINEARIZES insert (case 1)
+        leaf.lock.unlock();  // [lock.release]
+        return;
+      }
+      node* replacement;
+      try {
+        replacement = split(n);
+      } catch (...) {
+        leaf.lock.unlock();
+        throw;
+      }
+      // [branch.publish] release: the new subtree (nodes, regions, copied values) is complete
+      // before any reader or inserter can load it; pairs with [child.read].
+      slot->store(replacement, std::memory_order_release);  // LINEARIZES the split (case 2)
+      // The old leaf stays locked forever: waiters re-read the slot and follow the new branch.
+      if constexpr (!traits::concurrent_readers) free_node(n);
+      // loop: the next iteration loads the replacement and descends into it
+    }
+  }
+
+  /// Child of a binary branch for a key: by its coordinate, ties (coordinate == split) to a
+  /// random side so that equal keys spread over both children instead of piling into one.
+  std::size_t follow(const branch_body& b, const scalar* rp) const noexcept {
+    const scalar c = space_.coordinate(b.axis, rp);
+    if (c < b.split) return 0;
+    if (c > b.split) return 1;
+    return tie_bit();
+  }
+  static std::size_t tie_bit() noexcept {
+    thread_local std::uint64_t state = 0x9e3779b97f4a7c15ull ^ reinterpret_cast<std::uintptr_t>(&state);
+    state ^= state << 13, state ^= state >> 7, state ^= state << 17;  // xorshift64
+    return static_cast<std::size_t>(state >> 63);
+  }
+
+  /// Builds the subtree that replaces full leaf n (Algorithm 3). n is locked, so its values and
+  /// region do not change; nothing built here is shared until the caller publishes it.
+  node* split(const node* n) const {
+    const cell<scalar>* reg = region(n);
+    const split_candidate<scalar> cand = space_.best_split(reg, n->context.data());
+    const std::size_t axis = cand.axis;
+    detail::scratch<scalar> rps(LeafSize * layout_.rp);
+    for (std::size_t i = 0; i < LeafSize; ++i)
+      space_.to_region_point(key(n, i), rps.data() + i * layout_.rp);
+    auto rp_of = [&](std::size_t i) { return rps.data() + i * layout_.rp; };
+
+    std::vector<node*> made;  // freed if a copy or an allocation throws
+    try {
+      if (space_.kind_of(axis) == split_kind::volume) {
+        node* b = make_node(node_kind::volume, layout_.volume_bytes, n->context);
+        made.push_back(b);
+        volume_body& vb = *::new (&as_volume(b)) volume_body{};
+        vb.axis = static_cast<std::uint32_t>(axis);
+        vb.replaced = traits::concurrent_readers ? const_cast<node*>(n) : nullptr;
+        copy_region(n, b);
+        node* kids[4];
+        for (int v = 0; v < 4; ++v) {
+          auto ctx = n->context;
+          space_.enter_volume(ctx.data(), axis, v);
+          kids[v] = make_leaf(ctx);
+          made.push_back(kids[v]);
+          vb.child[v].store(kids[v], std::memory_order_relaxed);  // b not yet shared
+        }
+        for (std::size_t i = 0; i < LeafSize; ++i) append(kids[space_.volume(axis, rp_of(i))], n, i, rp_of(i));
+        return b;
+      }
+      // Median split: the lower half of the coordinates left, the upper half right.
+      std::array<std::pair<scalar, std::uint32_t>, LeafSize> order;
+      for (std::size_t i = 0; i < LeafSize; ++i)
+        order[i] = {space_.coordinate(axis, rp_of(i)), static_cast<std::uint32_t>(i)};
+      constexpr std::size_t half = LeafSize / 2;
+      std::nth_element(order.begin(), order.begin() + half, order.end());
+      const scalar hi = order[half].first;
+      const scalar lo = std::max_element(order.begin(), order.begin() + half)->first;
+      node* b = make_node(node_kind::branch, layout_.branch_bytes, n->context);
+      made.push_back(b);
+      branch_body& bb = *::new (&as_branch(b)) branch_body{};
+      bb.axis = static_cast<std::uint32_t>(axis);
+      bb.split = std::clamp(lo + (hi - lo) / 2, lo, hi);  // midway, never outside [lo, hi]
+      bb.replaced = traits::concurrent_readers ? const_cast<node*>(n) : nullptr;
+      copy_region(n, b);
+      node* kids[2] = {make_leaf(n->context), nullptr};
+      made.push_back(kids[0]);
+      kids[1] = make_leaf(n->context);
+      made.push_back(kids[1]);
+      for (int c = 0; c < 2; ++c) bb.child[c].store(kids[c], std::memory_order_relaxed);  // not shared
+      for (std::size_t r = 0; r < LeafSize; ++r) {
+        const std::uint32_t i = order[r].second;
+        append(kids[r < half ? 0 : 1], n, i, rp_of(i));
+      }
+      return b;
+    } catch (...) {
+      for (auto it = made.rbegin(); it != made.rend(); ++it) free_node(*it);
+      throw;
+    }
+  }
+  /// Appends value i of leaf `from` to the unshared leaf `to`.
+  void append(node* to, const node* from, std::size_t i, const scalar* rp) const {
+    leaf_body& leaf = as_leaf(to);
+    const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // `to` is not shared yet
+    ::new (values(to) + m) T(values(from)[i]);
+    std::copy(key(from, i), key(from, i) + layout_.dim, key(to, m));
+    space_.region_grow(region(to), to->context.data(), rp);
+    leaf.size.store(m + 1, std::memory_order_relaxed);  // published by [branch.publish]
+  }
+
+  // ---- queries (Algorithm 4) -------------------------------------------------------------------
+  scalar bound(const node* n, const scalar* q) const noexcept {
+    // [region.read] relaxed: a region only grows, and every growth that a value's insert made is
+    // ordered before that value's [leaf.publish]. So for every value this query can have
+    // synchronised with, the region read here already contains it; values it has not synchronised
+    // with are concurrent inserts, which the query may or may not see.
+    return space_.region_rbound(region(n), n->context.data(), q);
+  }
+
+  template <class Set>
+  void search(const scalar* q, Set& set) const {
+    const node* root = root_.load(std::memory_order_acquire);  // [child.read]
+    const scalar b = bound(root, q);
+    if (set.admits(b)) visit(root, q, set);
+  }
+
+  template <class Set>
+  void visit(const node* n, const scalar* q, Set& set) const {
+    switch (n->kind) {
+      case node_kind::leaf: {
+        // [leaf.read] acquire: pairs with [leaf.publish]; slots below m are complete.
+        const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);
+        const scalar* k = keys(n);
+        const T* v = values(n);
+        for (std::uint32_t i = 0; i < m; ++i, k += layout_.dim) set.offer(space_.rdistance(q, k), v[i]);
+        return;
+      }
+      case node_kind::branch: {
+        const branch_body& bb = as_branch(n);
+        // [child.read] acquire: pairs with [branch.publish].
+        const node* c0 = bb.child[0].load(std::memory_order_acquire);
+        const node* c1 = bb.child[1].load(std::memory_order_acquire);
+        scalar b0 = bound(c0, q), b1 = bound(c1, q);
+        if (b1 < b0) std::swap(c0, c1), std::swap(b0, b1);  // nearer child first
+        if (set.admits(b0)) visit(c0, q, set);
+        if (set.admits(b1)) visit(c1, q, set);  // re-checked: the first child may have tightened
+        return;
+      }
+      case node_kind::volume: {
+        const volume_body& vb = as_volume(n);
+        std::array<std::pair<scalar, const node*>, 4> kids;
+        for (int v = 0; v < 4; ++v) {
+          const node* c = vb.child[v].load(std::memory_order_acquire);  // [child.read]
+          kids[v] = {bound(c, q), c};
+        }
+        std::sort(kids.begin(), kids.end(),
+                  [](const auto& a, const auto& b) { return a.first < b.first; });
+        for (const auto& [b, c] : kids)
+          if (set.admits(b)) visit(c, q, set);
+        return;
+      }
+    }
+  }
+
+  template <class F>
+  void walk(const node* n, F& f) const {
+    if (n->kind == node_kind::leaf) {
+      const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);  // [leaf.read]
+      for (std::uint32_t i = 0; i < m; ++i) f(std::as_const(values(n)[i]));
+      return;
+    }
+    for (const node* c : children(n)) walk(c, f);
+  }
+
+  /// The children of a branch or volume node ([child.read] acquire loads); null-padded.
+  std::array<const node*, 4> children(const node* n) const noexcept {
+    std::array<const node*, 4> out{};
+    if (n->kind == node_kind::branch)
+      for (int c = 0; c < 2; ++c) out[c] = as_branch(n).child[c].load(std::memory_order_acquire);
+    else if (n->kind == node_kind::volume)
+      for (int c = 0; c < 4; ++c) out[c] = as_volume(n).child[c].load(std::memory_order_acquire);
+    return out;
+  }
+
+  // ---- introspection ---------------------------------------------------------------------------
+  void stats_of(const node* n, std::size_t depth, tree_stats& s) const {
+    if (!n) return;
+    s.depth = std::max(s.depth, depth);
+    if (n->kind == node_kind::leaf) {
+      ++s.leaves;
+      s.values += as_leaf(n).size.load(std::memory_order_acquire);
+      s.bytes += layout_.leaf_bytes;
+      return;
+    }
+    ++s.branches;
+    const node* replaced = n->kind == node_kind::branch ? as_branch(n).replaced : as_volume(n).replaced;
+    s.bytes += n->kind == node_kind::branch ? layout_.branch_bytes : layout_.volume_bytes;
+    count_retired(replaced, s);
+    for (const node* c : children(n)) stats_of(c, depth + 1, s);
+  }
+  void count_retired(const node* n, tree_stats& s) const {
+    if (!n) return;
+    ++s.retired_leaves;
+    s.bytes += layout_.leaf_bytes;
+  }
+
+  [[noreturn]] static void fail(const std::string& what) {
+    throw std::logic_error("cknn::kd_tree::verify: " + what);
+  }
+  void verify_node(const node* n, std::vector<const node*>& path, std::size_t& count) const {
+    path.push_back(n);
+    if (n->kind == node_kind::leaf) {
+      const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);
+      if (m > LeafSize) fail("leaf holds " + std::to_string(m) + " values, more than LeafSize");
+      detail::scratch<scalar> rp(layout_.rp);
+      for (std::uint32_t i = 0; i < m; ++i) {
+        space_.to_region_point(key(n, i), rp.data());
+        for (std::size_t d = 0; d < path.size(); ++d) {
+          const node* a = path[d];
+          if (!space_.region_contains(region(a), a->context.data(), rp.data()))
+            fail("a key lies outside the region of its ancestor at depth " + std::to_string(d));
+          if (d + 1 == path.size()) break;
+          const node* below = path[d + 1];
+          if (a->kind == node_kind::branch) {
+            const branch_body& bb = as_branch(a);
+            const scalar c = space_.coordinate(bb.axis, rp.data());
+            const bool left = bb.child[0].load(std::memory_order_acquire) == below;
+            if (left ? !(c <= bb.split) : !(c >= bb.split))
+              fail("a key lies on the wrong side of the split at depth " + std::to_string(d));
+          } else if (a->kind == node_kind::volume) {
+            const volume_body& vb = as_volume(a);
+            const int v = space_.volume(vb.axis, rp.data());
+            if (vb.child[v].load(std::memory_order_acquire) != below)
+              fail("a key lies below the wrong SO(3) volume at depth " + std::to_string(d));
+          }
+        }
+      }
+      count += m;
+    } else {
+      for (const node* c : children(n))
+        if (c) verify_node(c, path, count);
+    }
+    path.pop_back();
+  }
+
+  Space space_;
+  [[no_unique_address]] KeyOf key_of_;
+  layout_t layout_;
+  context_t root_context_;
+  child_ptr root_;  // [child.read]/[branch.publish], as a branch's child slot
+  alignas(detail::cache_line) cell<std::size_t> size_{0};  // [size.count]
+  mutable typename traits::structure_lock structure_lock_;
+};
+
+}  // namespace cknn

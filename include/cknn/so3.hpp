@@ -1,0 +1,185 @@
+#pragma once
+// cknn/so3.hpp -- SO(3), 3-D rotations as unit quaternions, q and -q the same rotation.
+//
+// The key is `Eigen::Quaternion<Scalar>`. Mind the order: Eigen's constructor takes (w, x, y, z)
+// and stores (x, y, z, w); `coeffs()` is (x, y, z, w), and so is the stored form here. The metric
+// is the paper's d(a, b) = acos|a . b|, half the angle of the relative rotation, in [0, pi/2],
+// computed in the stable form 2 asin(|a - s b| / 2) with s = sign(a . b), so d(q, q) = 0 and
+// d(q, -q) = 0 exactly. A key whose norm is off 1 by more than `norm_tolerance` is rejected; one
+// within it is normalised before it is stored.
+//
+// Partitioning (DESIGN.md section 4): the first split of an SO(3) axis is the *volume* split into
+// four children, volume v holding the rotations whose largest-magnitude component is v (first
+// such on ties), represented with q_v > 0. Inside volume v, axis j != v has coordinate
+// t_j = q_j / q_v in [-1, 1] (monotone in the angle theta_j = atan(t_j) of the paper); a region
+// is {lo_j <= t_j <= hi_j}, the intersection of half-spaces p . a >= 0 with a in {n(lo_j),
+// -n(hi_j), e_v}, n(t) = (e_j - t e_v) / sqrt(1 + t^2). The bound from a unit x is the largest
+// geodesic distance asin(-x . a) from x to a violated half-space; both x = q and x = -q are tried
+// and the smaller kept, because the nearer representative of a rotation may be -p.
+// Thread contract: every member is const and safe from any thread.
+//
+//   cknn::so3<> s;
+//   Eigen::Quaterniond a = Eigen::Quaterniond::Identity();
+//   s.distance(a, Eigen::Quaterniond(-1, 0, 0, 0));   // 0: the same rotation
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+#include "space.hpp"
+
+namespace cknn {
+
+template <class Scalar = double>
+struct so3 {
+  static_assert(std::is_floating_point_v<Scalar>, "cknn: Scalar must be float or double");
+  using scalar = Scalar;
+  using distance_type = Scalar;
+  using key_type = Eigen::Quaternion<Scalar>;
+  static constexpr std::size_t context_size = 1;
+  /// Largest accepted | |q| - 1 |: 1e-6 for double, 1e-4 for float.
+  static constexpr Scalar norm_tolerance = std::is_same_v<Scalar, float> ? Scalar(1e-4) : Scalar(1e-6);
+
+  distance_type distance(const key_type& a, const key_type& b) const noexcept {
+    return rdistance(a.coeffs().data(), b.coeffs().data());
+  }
+
+  static constexpr std::size_t dimension() noexcept { return 4; }
+  /// Region form: t_0..t_3 (t_v = 0) and v, the key's volume.
+  static constexpr std::size_t region_point_size() noexcept { return 5; }
+  /// Cells: lo_0..lo_3, hi_0..hi_3 (the pair of the node's own volume stays unused).
+  static constexpr std::size_t region_size() noexcept { return 8; }
+  /// Axes 0..3: the coordinates t_j; axis 4: the volume split.
+  static constexpr std::size_t axis_count() noexcept { return 5; }
+
+  /// Throws: std::invalid_argument for a non-finite component or a norm off 1 by more than
+  /// norm_tolerance.
+  static void encode(const key_type& q, Scalar* out) {
+    const auto& c = q.coeffs();
+    for (int i = 0; i < 4; ++i)
+      if (!std::isfinite(c[i]))
+        throw std::invalid_argument("cknn::so3: quaternion component " + std::to_string(i) +
+                                    " is " + std::to_string(c[i]) + " (not finite)");
+    const Scalar norm = c.norm();
+    if (!(std::abs(norm - 1) <= norm_tolerance))
+      throw std::invalid_argument("cknn::so3: quaternion norm " + std::to_string(norm) +
+                                  " is off 1 by more than the tolerance " +
+                                  std::to_string(norm_tolerance));
+    for (int i = 0; i < 4; ++i) out[i] = c[i] / norm;
+  }
+  static void to_region_point(const Scalar* p, Scalar* out) noexcept {
+    const int v = volume_of(p);
+    for (int j = 0; j < 4; ++j) out[j] = j == v ? Scalar(0) : p[j] / p[v];
+    out[4] = Scalar(v);
+  }
+  /// The volume of a stored quaternion: index of its first largest-magnitude component.
+  static int volume_of(const Scalar* p) noexcept {
+    int v = 0;
+    for (int j = 1; j < 4; ++j)
+      if (std::abs(p[j]) > std::abs(p[v])) v = j;
+    return v;
+  }
+
+  static Scalar rdistance(const Scalar* a, const Scalar* b) noexcept {
+    const Scalar dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    const Scalar s = dot < 0 ? Scalar(-1) : Scalar(1);
+    Scalar sq = 0;
+    for (int i = 0; i < 4; ++i) {
+      const Scalar e = a[i] - s * b[i];
+      sq += e * e;
+    }
+    return 2 * std::asin(std::min(Scalar(1), std::sqrt(sq) / 2));
+  }
+  static Scalar reduce(Scalar d) noexcept { return d; }
+  static Scalar unreduce(Scalar r) noexcept { return r; }
+
+  template <class Cell>
+  static void region_clear(Cell* c, std::int8_t* ctx) noexcept {
+    for (int j = 0; j < 4; ++j) {
+      c[j].store(std::numeric_limits<Scalar>::infinity(), std::memory_order_relaxed);
+      c[4 + j].store(-std::numeric_limits<Scalar>::infinity(), std::memory_order_relaxed);
+    }
+    ctx[0] = no_volume;
+  }
+  /// Outside a volume there is nothing to grow: the region is all of SO(3).
+  template <class Cell>
+  static void region_grow(Cell* c, const std::int8_t* ctx, const Scalar* rp) noexcept {
+    const int v = ctx[0];
+    if (v == no_volume) return;
+    for (int j = 0; j < 4; ++j) {
+      if (j == v) continue;
+      c[j].lower(rp[j]);
+      c[4 + j].raise(rp[j]);
+    }
+  }
+  template <class Cell>
+  static Scalar region_rbound(const Cell* c, const std::int8_t* ctx, const Scalar* x) noexcept {
+    const int v = ctx[0];
+    if (v == no_volume) return 0;
+    // Largest violation of any half-space, for x (sq) and for -x (snq).
+    Scalar sq = std::max(-x[v], Scalar(0));  // half-space p_v >= 0
+    Scalar snq = std::max(x[v], Scalar(0));
+    for (int j = 0; j < 4; ++j) {
+      if (j == v) continue;
+      // relaxed: see kd_tree.hpp [region.read].
+      const Scalar lo = c[j].load(std::memory_order_relaxed);
+      const Scalar hi = c[4 + j].load(std::memory_order_relaxed);
+      if (!(lo <= hi)) return std::numeric_limits<Scalar>::infinity();  // empty
+      const Scalar a_lo = (x[j] - lo * x[v]) / std::sqrt(1 + lo * lo);   // x . n(lo)
+      const Scalar a_hi = (hi * x[v] - x[j]) / std::sqrt(1 + hi * hi);   // x . -n(hi)
+      sq = std::max({sq, -a_lo, -a_hi});
+      snq = std::max({snq, a_lo, a_hi});
+    }
+    const Scalar s = std::min({sq, snq, Scalar(1)});
+    // Rounding slack: the bound may be computed a few ulps high; a lower bound must never be.
+    return std::max(Scalar(0), std::asin(s) - slack);
+  }
+  template <class Cell>
+  static bool region_contains(const Cell* c, const std::int8_t* ctx, const Scalar* rp) noexcept {
+    const int v = ctx[0];
+    if (v == no_volume) return true;
+    if (static_cast<int>(rp[4]) != v) return false;
+    for (int j = 0; j < 4; ++j) {
+      if (j == v) continue;
+      if (!(c[j].load(std::memory_order_relaxed) <= rp[j] &&
+            rp[j] <= c[4 + j].load(std::memory_order_relaxed)))
+        return false;
+    }
+    return true;
+  }
+  /// Outside a volume: the volume split, extent pi/2 (the diameter of SO(3)). Inside volume v:
+  /// the axis j != v whose angle range atan(hi_j) - atan(lo_j) is widest.
+  template <class Cell>
+  static split_candidate<Scalar> best_split(const Cell* c, const std::int8_t* ctx) noexcept {
+    const int v = ctx[0];
+    if (v == no_volume) return {volume_axis, std::numbers::pi_v<Scalar> / 2};
+    split_candidate<Scalar> best{0, -std::numeric_limits<Scalar>::infinity()};
+    for (int j = 0; j < 4; ++j) {
+      if (j == v) continue;
+      const Scalar extent = std::atan(c[4 + j].load(std::memory_order_relaxed)) -
+                            std::atan(c[j].load(std::memory_order_relaxed));
+      if (extent > best.extent) best = {static_cast<std::size_t>(j), extent};
+    }
+    return best;
+  }
+  static constexpr split_kind kind_of(std::size_t axis) noexcept {
+    return axis == volume_axis ? split_kind::volume : split_kind::binary;
+  }
+  static Scalar coordinate(std::size_t axis, const Scalar* rp) noexcept { return rp[axis]; }
+  static int volume(std::size_t, const Scalar* rp) noexcept { return static_cast<int>(rp[4]); }
+  static void enter_volume(std::int8_t* ctx, std::size_t, int v) noexcept {
+    ctx[0] = static_cast<std::int8_t>(v);
+  }
+
+ private:
+  static constexpr std::int8_t no_volume = -1;
+  static constexpr std::size_t volume_axis = 4;
+  static constexpr Scalar slack = 256 * std::numeric_limits<Scalar>::epsilon();
+};
+
+}  // namespace cknn
