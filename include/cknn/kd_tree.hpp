@@ -27,6 +27,7 @@
 //   auto best = tree.nearest({p2, q2});  // std::optional<neighbor<...>>
 #include <algorithm>
 #include <array>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -66,7 +67,7 @@ template <class T, class Space, class KeyOf = std::identity, class Policy = conc
 class kd_tree {
   static_assert(space<Space>, "cknn: Space does not satisfy cknn::space (see cknn/space.hpp)");
   static_assert(std::is_copy_constructible_v<T>, "cknn: stored values must be copyable");
-  static_assert(LeafSize >= 2 && LeafSize <= (1u << 20), "cknn: LeafSize must be in [2, 2^20]");
+  static_assert(LeafSize >= 2 && LeafSize <= 4096, "cknn: LeafSize must be in [2, 4096]");
   static_assert(std::is_invocable_v<const KeyOf&, const T&>,
                 "cknn: KeyOf must be callable on a const T& and return the key");
 
@@ -155,6 +156,27 @@ class kd_tree {
     set.finish();
   }
 
+  /// Removes one stored value equal to `value`, found through its key; returns whether there was
+  /// one. Thread-safe under concurrent (beside inserts, queries and other erases) and locked.
+  /// Once it has returned true, no query returns the removed value and size() counts it out; its
+  /// slot is reclaimed when its leaf next fills up (the leaf is compacted or split without it).
+  /// Expected cost: one descent, plus one leaf lock.
+  /// Throws: std::invalid_argument for an invalid key (the tree is unchanged).
+  bool erase(const T& value)
+    requires std::equality_comparable<T>
+  {
+    detail::scratch<scalar> q(layout_.dim);
+    space_.encode(std::invoke(key_of_, value), q.data());
+    std::lock_guard guard(structure_lock_);
+    for (;;) {
+      const erase_result r = erase_below(root_, q.data(), value);
+      if (r == erase_result::retry) continue;  // a leaf on the way was replaced: descend again
+      if (r == erase_result::absent) return false;
+      size_.fetch_sub(1, std::memory_order_relaxed);  // [size.count]
+      return true;
+    }
+  }
+
   /// Calls f(const T&) once for every value in the tree. Safe beside concurrent inserts: every
   /// value inserted before the call is visited once, a concurrent one at most once.
   template <class F>
@@ -203,6 +225,9 @@ class kd_tree {
     node_kind kind;                                   // immutable
     std::array<std::int8_t, std::max<std::size_t>(1, Space::context_size)> context;  // immutable:
                                                       // SO(3) volumes this region lies in
+    // immutable, set before the node is published: the leaf this node replaced, kept because
+    // readers may still be inside it (concurrent policy only; null otherwise). Freed with n.
+    node* replaced;
   };
   using child_ptr = cell<node*>;
   struct branch_body {
@@ -211,18 +236,19 @@ class kd_tree {
     child_ptr child[2];
     scalar split;        // immutable: child[0] keys have coordinate <= split, child[1] >= split
     std::uint32_t axis;  // immutable
-    node* replaced;      // immutable: the leaf this branch replaced (concurrent policy), or null
   };
   struct volume_body {
     child_ptr child[4];  // as in branch_body; child v holds the keys of SO(3) volume v
     std::uint32_t axis;  // immutable
-    node* replaced;      // immutable, as in branch_body
   };
   struct leaf_body {
     typename traits::leaf_lock lock;  // held by the inserting thread; forever once replaced
     // [leaf.publish]/[leaf.read]: slots [0, size) are complete and never change again. Written
     // only by the lock holder (release), read by queries (acquire).
     cell<std::uint32_t> size;
+    // [erase.mark]/[erase.read]: erased[i] turns true once (under the lock, so never during a
+    // split's copy) and never back; queries skip erased slots. Splits drop erased values.
+    std::array<cell<bool>, LeafSize> erased;
   };
 
   static constexpr std::size_t align_up(std::size_t n, std::size_t a) { return (n + a - 1) / a * a; }
@@ -272,7 +298,7 @@ class kd_tree {
   /// A node of the given kind with an empty region in context ctx; the caller constructs its body.
   node* make_node(node_kind kind, std::size_t bytes, const context_t& ctx) const {
     void* mem = ::operator new(bytes, std::align_val_t{layout_t::align});
-    node* n = ::new (mem) node{kind, ctx};
+    node* n = ::new (mem) node{kind, ctx, nullptr};
     cell<scalar>* r = region(n);
     for (std::size_t i = 0; i < layout_.region_cells; ++i) ::new (r + i) cell<scalar>();
     context_t discarded = ctx;  // region_clear also resets a context; n keeps the one it was given
@@ -299,11 +325,10 @@ class kd_tree {
     if (!n) return;
     if (n->kind == node_kind::branch) {
       for (auto& c : as_branch(n).child) free_subtree(c.load(std::memory_order_relaxed));
-      free_subtree(as_branch(n).replaced);
     } else if (n->kind == node_kind::volume) {
       for (auto& c : as_volume(n).child) free_subtree(c.load(std::memory_order_relaxed));
-      free_subtree(as_volume(n).replaced);
     }
+    free_subtree(n->replaced);
     free_node(n);
   }
 
@@ -359,7 +384,7 @@ class kd_tree {
       }
       node* replacement;
       try {
-        replacement = split(n);
+        replacement = split(n);  // a branch, or a compacted leaf if values were erased
       } catch (...) {
         leaf.lock.unlock();
         throw;
@@ -387,67 +412,81 @@ class kd_tree {
     return static_cast<std::size_t>(state >> 63);
   }
 
-  /// Builds the subtree that replaces full leaf n (Algorithm 3). n is locked, so its values and
-  /// region do not change; nothing built here is shared until the caller publishes it.
-  node* split(const node* n) const {
-    const cell<scalar>* reg = region(n);
-    const split_candidate<scalar> cand = space_.best_split(reg, n->context.data());
-    const std::size_t axis = cand.axis;
+  /// Builds the node that replaces full leaf n (Algorithm 3): a branch or volume node over two or
+  /// four new leaves or, when some of n's values were erased, one compacted leaf. n is locked, so
+  /// its values, erase marks and region do not change; nothing built here is shared until the
+  /// caller publishes it.
+  node* split(node* n) const {
+    std::array<std::uint32_t, LeafSize> live;
+    std::size_t m = 0;
+    for (std::uint32_t i = 0; i < LeafSize; ++i)
+      if (!as_leaf(n).erased[i].load(std::memory_order_relaxed)) live[m++] = i;  // guarded by lock
     detail::scratch<scalar> rps(LeafSize * layout_.rp);
-    for (std::size_t i = 0; i < LeafSize; ++i)
-      space_.to_region_point(key(n, i), rps.data() + i * layout_.rp);
     auto rp_of = [&](std::size_t i) { return rps.data() + i * layout_.rp; };
+    for (std::size_t r = 0; r < m; ++r) space_.to_region_point(key(n, live[r]), rp_of(live[r]));
 
     std::vector<node*> made;  // freed if a copy or an allocation throws
+    auto leaf_in = [&](const context_t& ctx) {
+      made.push_back(nullptr);  // reserve first, so that push_back cannot throw after make_leaf
+      return made.back() = make_leaf(ctx);
+    };
     try {
+      if (m < LeafSize) {  // compaction: drop the erased values, keep the rest in one leaf
+        node* fresh = leaf_in(n->context);
+        for (std::size_t r = 0; r < m; ++r) append(fresh, n, live[r], rp_of(live[r]));
+        fresh->replaced = retire(n);
+        return fresh;
+      }
+      const split_candidate<scalar> cand = space_.best_split(region(n), n->context.data());
+      const std::size_t axis = cand.axis;
       if (space_.kind_of(axis) == split_kind::volume) {
-        node* b = make_node(node_kind::volume, layout_.volume_bytes, n->context);
-        made.push_back(b);
+        made.push_back(nullptr);
+        node* b = made.back() = make_node(node_kind::volume, layout_.volume_bytes, n->context);
         volume_body& vb = *::new (&as_volume(b)) volume_body{};
         vb.axis = static_cast<std::uint32_t>(axis);
-        vb.replaced = traits::concurrent_readers ? const_cast<node*>(n) : nullptr;
         copy_region(n, b);
         node* kids[4];
         for (int v = 0; v < 4; ++v) {
-          auto ctx = n->context;
+          context_t ctx = n->context;
           space_.enter_volume(ctx.data(), axis, v);
-          kids[v] = make_leaf(ctx);
-          made.push_back(kids[v]);
+          kids[v] = leaf_in(ctx);
           vb.child[v].store(kids[v], std::memory_order_relaxed);  // b not yet shared
         }
         for (std::size_t i = 0; i < LeafSize; ++i) append(kids[space_.volume(axis, rp_of(i))], n, i, rp_of(i));
+        b->replaced = retire(n);
         return b;
       }
       // Median split: the lower half of the coordinates left, the upper half right.
       std::array<std::pair<scalar, std::uint32_t>, LeafSize> order;
-      for (std::size_t i = 0; i < LeafSize; ++i)
-        order[i] = {space_.coordinate(axis, rp_of(i)), static_cast<std::uint32_t>(i)};
+      for (std::uint32_t i = 0; i < LeafSize; ++i) order[i] = {space_.coordinate(axis, rp_of(i)), i};
       constexpr std::size_t half = LeafSize / 2;
       std::nth_element(order.begin(), order.begin() + half, order.end());
       const scalar hi = order[half].first;
       const scalar lo = std::max_element(order.begin(), order.begin() + half)->first;
-      node* b = make_node(node_kind::branch, layout_.branch_bytes, n->context);
-      made.push_back(b);
+      made.push_back(nullptr);
+      node* b = made.back() = make_node(node_kind::branch, layout_.branch_bytes, n->context);
       branch_body& bb = *::new (&as_branch(b)) branch_body{};
       bb.axis = static_cast<std::uint32_t>(axis);
       bb.split = std::clamp(lo + (hi - lo) / 2, lo, hi);  // midway, never outside [lo, hi]
-      bb.replaced = traits::concurrent_readers ? const_cast<node*>(n) : nullptr;
       copy_region(n, b);
-      node* kids[2] = {make_leaf(n->context), nullptr};
-      made.push_back(kids[0]);
-      kids[1] = make_leaf(n->context);
-      made.push_back(kids[1]);
+      node* kids[2] = {leaf_in(n->context), leaf_in(n->context)};
       for (int c = 0; c < 2; ++c) bb.child[c].store(kids[c], std::memory_order_relaxed);  // not shared
       for (std::size_t r = 0; r < LeafSize; ++r) {
         const std::uint32_t i = order[r].second;
         append(kids[r < half ? 0 : 1], n, i, rp_of(i));
       }
+      b->replaced = retire(n);
       return b;
     } catch (...) {
-      for (auto it = made.rbegin(); it != made.rend(); ++it) free_node(*it);
+      for (auto it = made.rbegin(); it != made.rend(); ++it)
+        if (*it) free_node(*it);
       throw;
     }
   }
+  /// What a replacement keeps of the node it replaces: the node itself where readers may still be
+  /// inside it (concurrent), else nothing (the caller frees it once the replacement is published).
+  static node* retire(node* n) noexcept { return traits::concurrent_readers ? n : nullptr; }
+
   /// Appends value i of leaf `from` to the unshared leaf `to`.
   void append(node* to, const node* from, std::size_t i, const scalar* rp) const {
     leaf_body& leaf = as_leaf(to);
@@ -458,7 +497,62 @@ class kd_tree {
     leaf.size.store(m + 1, std::memory_order_relaxed);  // published by [branch.publish]
   }
 
+  // ---- erase -----------------------------------------------------------------------------------
+  enum class erase_result { erased, absent, retry };
+
+  /// Erases one live slot equal to (q, value) below the node in slot. Visits only nodes whose
+  /// region may hold q (bound 0).
+  erase_result erase_below(child_ptr& slot, const scalar* q, const T& value) {
+    node* n = slot.load(std::memory_order_acquire);  // [child.read]
+    if (!(bound(n, q) <= 0)) return erase_result::absent;
+    if (n->kind == node_kind::branch || n->kind == node_kind::volume) {
+      const int count = n->kind == node_kind::branch ? 2 : 4;
+      for (int c = 0; c < count; ++c) {
+        child_ptr& child = n->kind == node_kind::branch ? as_branch(n).child[c] : as_volume(n).child[c];
+        const erase_result r = erase_below(child, q, value);
+        if (r != erase_result::absent) return r;
+      }
+      return erase_result::absent;
+    }
+    auto match = [&](std::uint32_t m) -> std::uint32_t {
+      for (std::uint32_t i = 0; i < m; ++i)
+        if (!erased(n, i) && std::equal(q, q + layout_.dim, key(n, i)) && values(n)[i] == value) return i;
+      return m;
+    };
+    leaf_body& leaf = as_leaf(n);
+    std::uint32_t m = leaf.size.load(std::memory_order_acquire);  // [leaf.read]
+    if (match(m) == m) return erase_result::absent;
+    // Lock the leaf so that no split copies it while a slot is marked. A replaced leaf stays
+    // locked forever; the slot then no longer holds it, and the caller descends again.
+    while (!leaf.lock.try_lock()) {  // [lock.acquire]
+      if (slot.load(std::memory_order_acquire) != n) return erase_result::retry;  // [child.read]
+      detail::cpu_relax();
+    }
+    m = leaf.size.load(std::memory_order_relaxed);  // guarded by the lock
+    const std::uint32_t i = match(m);               // again: another erase may have taken it
+    if (i < m) {
+      // [erase.mark] relaxed: queries that happen after this erase returns see it by coherence;
+      // the next lock holder (a split or another erase) sees it through [lock.release].
+      leaf.erased[i].store(true, std::memory_order_relaxed);  // LINEARIZES erase
+    }
+    leaf.lock.unlock();  // [lock.release]
+    return i < m ? erase_result::erased : erase_result::absent;
+  }
+
   // ---- queries (Algorithm 4) -------------------------------------------------------------------
+  /// Whether slot i of leaf n was erased.
+  bool erased(const node* n, std::uint32_t i) const noexcept {
+    // [erase.read] relaxed: an erase that happened before this query set the flag before that,
+    // so coherence makes this load see it; a concurrent erase may or may not be seen.
+    return as_leaf(n).erased[i].load(std::memory_order_relaxed);
+  }
+  std::size_t live_count(const node* n) const noexcept {
+    const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);  // [leaf.read]
+    std::size_t live = 0;
+    for (std::uint32_t i = 0; i < m; ++i) live += erased(n, i) ? 0 : 1;
+    return live;
+  }
+
   scalar bound(const node* n, const scalar* q) const noexcept {
     // [region.read] relaxed: a region only grows, and every growth that a value's insert made is
     // ordered before that value's [leaf.publish]. So for every value this query can have
@@ -482,7 +576,8 @@ class kd_tree {
         const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);
         const scalar* k = keys(n);
         const T* v = values(n);
-        for (std::uint32_t i = 0; i < m; ++i, k += layout_.dim) set.offer(space_.rdistance(q, k), v[i]);
+        for (std::uint32_t i = 0; i < m; ++i, k += layout_.dim)
+          if (!erased(n, i)) set.offer(space_.rdistance(q, k), v[i]);
         return;
       }
       case node_kind::branch: {
@@ -516,7 +611,8 @@ class kd_tree {
   void walk(const node* n, F& f) const {
     if (n->kind == node_kind::leaf) {
       const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);  // [leaf.read]
-      for (std::uint32_t i = 0; i < m; ++i) f(std::as_const(values(n)[i]));
+      for (std::uint32_t i = 0; i < m; ++i)
+        if (!erased(n, i)) f(std::as_const(values(n)[i]));
       return;
     }
     for (const node* c : children(n)) walk(c, f);
@@ -536,22 +632,19 @@ class kd_tree {
   void stats_of(const node* n, std::size_t depth, tree_stats& s) const {
     if (!n) return;
     s.depth = std::max(s.depth, depth);
+    for (const node* r = n->replaced; r; r = r->replaced) {
+      ++s.retired_leaves;
+      s.bytes += layout_.leaf_bytes;
+    }
     if (n->kind == node_kind::leaf) {
       ++s.leaves;
-      s.values += as_leaf(n).size.load(std::memory_order_acquire);
+      s.values += live_count(n);
       s.bytes += layout_.leaf_bytes;
       return;
     }
     ++s.branches;
-    const node* replaced = n->kind == node_kind::branch ? as_branch(n).replaced : as_volume(n).replaced;
     s.bytes += n->kind == node_kind::branch ? layout_.branch_bytes : layout_.volume_bytes;
-    count_retired(replaced, s);
     for (const node* c : children(n)) stats_of(c, depth + 1, s);
-  }
-  void count_retired(const node* n, tree_stats& s) const {
-    if (!n) return;
-    ++s.retired_leaves;
-    s.bytes += layout_.leaf_bytes;
   }
 
   [[noreturn]] static void fail(const std::string& what) {
@@ -564,6 +657,7 @@ class kd_tree {
       if (m > LeafSize) fail("leaf holds " + std::to_string(m) + " values, more than LeafSize");
       detail::scratch<scalar> rp(layout_.rp);
       for (std::uint32_t i = 0; i < m; ++i) {
+        if (erased(n, i)) continue;
         space_.to_region_point(key(n, i), rp.data());
         for (std::size_t d = 0; d < path.size(); ++d) {
           const node* a = path[d];
@@ -585,7 +679,7 @@ class kd_tree {
           }
         }
       }
-      count += m;
+      count += live_count(n);
     } else {
       for (const node* c : children(n))
         if (c) verify_node(c, path, count);

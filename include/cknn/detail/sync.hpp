@@ -71,6 +71,8 @@ class cell<T, true> {
   }
   /// Atomic increment; the caller names the order.
   T fetch_add(T d, std::memory_order order) noexcept { return v_.fetch_add(d, order); }
+  /// Atomic decrement; the caller names the order.
+  T fetch_sub(T d, std::memory_order order) noexcept { return v_.fetch_sub(d, order); }
 
  private:
   std::atomic<T> v_{};
@@ -97,6 +99,11 @@ class cell<T, false> {
   T fetch_add(T d, std::memory_order) noexcept {
     T old = v_;
     v_ += d;
+    return old;
+  }
+  T fetch_sub(T d, std::memory_order) noexcept {
+    T old = v_;
+    v_ -= d;
     return old;
   }
 

@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.22)
+project(cknn VERSION 0.1.0 DESCRIPTION "Concurrent exact nearest-neighbour search for robotics spaces"
+        LANGUAGES CXX)
+
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(cknn_top_level ON)
+else()
+  set(cknn_top_level OFF)
+endif()
+
+option(CKNN_BUILD_TESTS "Build the tests" ${cknn_top_level})
+option(CKNN_BUILD_EXAMPLES "Build the examples" ${cknn_top_level})
+option(CKNN_BUILD_BENCH "Build cknn-bench and the benchmarks" ${cknn_top_level})
+option(CKNN_BUILD_PLANNER "Build the PRRT* planner library and cknn-plan" ${cknn_top_level})
+option(CKNN_WERROR "Treat warnings in cknn's own targets as errors" OFF)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+# ---- the library: header-only --------------------------------------------------------------------
+add_library(cknn INTERFACE)
+add_library(cknn::cknn ALIAS cknn)
+target_include_directories(cknn INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(cknn INTERFACE cxx_std_20)
+target_link_libraries(cknn INTERFACE Eigen3::Eigen Threads::Threads)
+
+install(TARGETS cknn EXPORT cknnTargets)
+install(DIRECTORY include/cknn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT cknnTargets NAMESPACE cknn:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cknn)
+configure_package_config_file(cmake/cknnConfig.cmake.in ${PROJECT_BINARY_DIR}/cknnConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cknn)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/cknnConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/cknnConfig.cmake ${PROJECT_BINARY_DIR}/cknnConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cknn)
+
+# ---- warnings for our own targets (never exported) ------------------------------------------------
+add_library(cknn_warnings INTERFACE)
+target_compile_options(cknn_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  $<$<BOOL:${CKNN_WERROR}>:-Werror>)
+
+# ---- parts beyond the library; each directory's CMakeLists finds its own dependencies ------------
+# (planner: assimp, FCL, OMPL; bench: Google Benchmark, nanoflann, FLANN, OMPL)
+if(CKNN_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(CKNN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,22 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# cknn_test(NAME SOURCES...): one GoogleTest executable, registered with ctest.
+function(cknn_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE cknn::cknn cknn_warnings GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
+endfunction()
+
+cknn_test(spaces_test spaces_test.cpp)
+cknn_test(kd_tree_test kd_tree_test.cpp)
+cknn_test(bad_input_test bad_input_test.cpp)
+cknn_test(concurrency_test concurrency_test.cpp)
+
+# A consumer built against an installed copy: proves install(EXPORT) + find_package(cknn) work.
+add_test(NAME install_consumer
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install_consumer
+          -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+set_tests_properties(install_consumer PROPERTIES LABELS core TIMEOUT 300)
