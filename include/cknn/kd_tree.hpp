@@ -39,6 +39,7 @@
 #include <shared_mutex>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -50,6 +51,14 @@
 #include "space.hpp"
 
 namespace cknn {
+namespace detail {
+/// Whether values of T can be compared with ==; tuples only if every element can (the standard
+/// tuple's operator== is unconstrained, so the concept alone would say yes for Eigen quaternions).
+template <class T>
+struct comparable : std::bool_constant<std::equality_comparable<T>> {};
+template <class... E>
+struct comparable<std::tuple<E...>> : std::bool_constant<(comparable<E>::value && ...)> {};
+}  // namespace detail
 
 /// Shape of a tree, for tests and benchmarks (taken while no insert runs).
 struct tree_stats {
@@ -156,15 +165,13 @@ class kd_tree {
     set.finish();
   }
 
-  /// Removes one stored value equal to `value`, found through its key; returns whether there was
-  /// one. Thread-safe under concurrent (beside inserts, queries and other erases) and locked.
+  /// Removes one stored value equal to `value` -- the same stored key and, where T has an
+  /// operator==, an equal value -- found through its key; returns whether there was one. Thread-safe under concurrent (beside inserts, queries and other erases) and locked.
   /// Once it has returned true, no query returns the removed value and size() counts it out; its
   /// slot is reclaimed when its leaf next fills up (the leaf is compacted or split without it).
   /// Expected cost: one descent, plus one leaf lock.
   /// Throws: std::invalid_argument for an invalid key (the tree is unchanged).
-  bool erase(const T& value)
-    requires std::equality_comparable<T>
-  {
+  bool erase(const T& value) {
     detail::scratch<scalar> q(layout_.dim);
     space_.encode(std::invoke(key_of_, value), q.data());
     std::lock_guard guard(structure_lock_);
@@ -498,6 +505,10 @@ class kd_tree {
   }
 
   // ---- erase -----------------------------------------------------------------------------------
+  static bool same_value(const T& a, const T& b) {
+    if constexpr (detail::comparable<T>::value) return a == b;
+    else return true;  // no operator==: the equal key decides
+  }
   enum class erase_result { erased, absent, retry };
 
   /// Erases one live slot equal to (q, value) below the node in slot. Visits only nodes whose
@@ -516,7 +527,8 @@ class kd_tree {
     }
     auto match = [&](std::uint32_t m) -> std::uint32_t {
       for (std::uint32_t i = 0; i < m; ++i)
-        if (!erased(n, i) && std::equal(q, q + layout_.dim, key(n, i)) && values(n)[i] == value) return i;
+        if (!erased(n, i) && std::equal(q, q + layout_.dim, key(n, i)) && same_value(values(n)[i], value))
+          return i;
       return m;
     };
     leaf_body& leaf = as_leaf(n);
@@ -615,7 +627,8 @@ class kd_tree {
         if (!erased(n, i)) f(std::as_const(values(n)[i]));
       return;
     }
-    for (const node* c : children(n)) walk(c, f);
+    for (const node* c : children(n))
+      if (c) walk(c, f);
   }
 
   /// The children of a branch or volume node ([child.read] acquire loads); null-padded.

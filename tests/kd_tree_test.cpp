@@ -1,0 +1,223 @@
+// kd_tree against brute force: every space x policy x query type, on uniform, clustered,
+// duplicate-heavy, grid (on-split-plane), antipodal and volume-border data; invariants after
+// every build; erase interleaved with inserts and queries.
+#include "test_support.hpp"
+
+namespace {
+
+using namespace cknn_test;
+
+template <class Space, class Policy, std::size_t LeafSize = 8>
+struct config {
+  using space = Space;
+  using policy = Policy;
+  static constexpr std::size_t leaf_size = LeafSize;
+};
+
+using configs = ::testing::Types<
+    config<cknn::l2<3>, cknn::concurrent>, config<cknn::l2<3>, cknn::locked>,
+    config<cknn::l2<3>, cknn::single_thread>, config<cknn::l1<3>, cknn::concurrent>,
+    config<cknn::linf<3>, cknn::concurrent>, config<cknn::lp<4, 3>, cknn::concurrent>,
+    config<cknn::l2<Eigen::Dynamic>, cknn::concurrent>, config<cknn::l2<3, float>, cknn::concurrent>,
+    config<cknn::so2<>, cknn::concurrent>, config<cknn::so3<>, cknn::concurrent>,
+    config<cknn::so3<>, cknn::locked>, config<cknn::so3<>, cknn::single_thread>,
+    config<cknn::so3<float>, cknn::concurrent>, config<cknn::se2<>, cknn::concurrent>,
+    config<cknn::se3<>, cknn::concurrent>, config<cknn::se3<>, cknn::locked>,
+    config<cknn::se3<>, cknn::single_thread>, config<cknn::se3<float>, cknn::single_thread>,
+    config<cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>, cknn::concurrent>,
+    config<cknn::se3<>, cknn::concurrent, 2>, config<cknn::se3<>, cknn::concurrent, 32>>;
+
+template <class C>
+class kd_tree_vs_brute_force : public ::testing::Test {
+ protected:
+  using space = typename C::space;
+  using key = typename space::key_type;
+  using tree_t = cknn::kd_tree<key, space, std::identity, typename C::policy, C::leaf_size>;
+  using oracle_t = cknn::linear<key, space, std::identity, cknn::single_thread>;
+  using scalar = typename space::scalar;
+  using result = std::vector<cknn::neighbor<key, scalar>>;
+
+  /// Builds tree and oracle from n keys of the given shape and compares every query type on
+  /// `queries` queries: half fresh keys, half stored keys (exact hits).
+  void check(shape sh, std::size_t n, std::size_t queries, std::uint64_t seed) {
+    SCOPED_TRACE(std::string("shape ") + name(sh) + ", seed " + std::to_string(seed));
+    const space s = gen<space>::make();
+    tree_t tree{s};
+    oracle_t oracle{s};
+    rng_t rng(seed);
+    std::vector<key> keys;
+    for (std::size_t i = 0; i < n; ++i) {
+      keys.push_back(gen<space>::key(s, rng, sh));
+      tree.insert(keys.back());
+      oracle.insert(keys.back());
+    }
+    ASSERT_EQ(tree.size(), n);
+    ASSERT_NO_THROW(tree.verify());
+    result got, want;
+    for (std::size_t i = 0; i < queries; ++i) {
+      const key q = i % 2 ? keys[rng() % keys.size()] : gen<space>::key(s, rng, sh);
+      const auto one = tree.nearest(q);
+      const auto best = oracle.nearest(q);
+      ASSERT_TRUE(one && best);
+      ASSERT_EQ(one->distance, best->distance) << "query " << i;
+      for (std::size_t k : {std::size_t{1}, std::size_t{5}, std::size_t{16}, n + 3}) {
+        tree.nearest(q, k, got);
+        oracle.nearest(q, k, want);
+        ASSERT_TRUE(same_results(s, q, got, want)) << "k = " << k << ", query " << i;
+      }
+      // Radius at the 10th distance: ties at the border are included by both.
+      oracle.nearest(q, 10, want);
+      const scalar r = want.back().distance;
+      tree.within(q, r, got);
+      oracle.within(q, r, want);
+      ASSERT_TRUE(same_results(s, q, got, want)) << "within r = " << r << ", query " << i;
+      ASSERT_GE(got.size(), std::min<std::size_t>(10, n));
+      tree.nearest(q, 4, r, got);
+      oracle.nearest(q, 4, r, want);
+      ASSERT_TRUE(same_results(s, q, got, want)) << "4 within r = " << r << ", query " << i;
+      tree.within(q, 0, got);
+      oracle.within(q, 0, want);
+      ASSERT_TRUE(same_results(s, q, got, want)) << "within 0, query " << i;
+    }
+  }
+};
+TYPED_TEST_SUITE(kd_tree_vs_brute_force, configs);
+
+TYPED_TEST(kd_tree_vs_brute_force, every_query_matches_on_every_shape) {
+  std::uint64_t seed = 1;
+  for (shape sh : all_shapes) this->check(sh, 3000, 60, seed++);
+}
+
+TYPED_TEST(kd_tree_vs_brute_force, tiny_trees_match) {
+  for (std::size_t n : {1, 2, 7, 8, 9, 17}) this->check(shape::uniform, n, 10, 100 + n);
+}
+
+TYPED_TEST(kd_tree_vs_brute_force, empty_tree_answers_nothing) {
+  typename TestFixture::tree_t tree{gen<typename TestFixture::space>::make()};
+  rng_t rng(5);
+  const auto q = gen<typename TestFixture::space>::key(tree.space(), rng, shape::uniform);
+  EXPECT_FALSE(tree.nearest(q));
+  typename TestFixture::result out(3);
+  tree.nearest(q, 4, out);
+  EXPECT_TRUE(out.empty());
+  tree.within(q, 1, out);
+  EXPECT_TRUE(out.empty());
+  EXPECT_TRUE(tree.empty());
+}
+
+TYPED_TEST(kd_tree_vs_brute_force, erase_interleaved_with_inserts_and_queries) {
+  using key_t = typename TestFixture::key;
+  const auto s = gen<typename TestFixture::space>::make();
+  typename TestFixture::tree_t tree{s};
+  std::vector<key_t> live;  // the oracle: the multiset of stored keys
+  rng_t rng(77);
+  typename TestFixture::result got, want;
+  for (int step = 0; step < 4000; ++step) {
+    const auto action = rng() % 10;
+    if (action < 6 || live.empty()) {
+      live.push_back(gen<typename TestFixture::space>::key(s, rng, step % 3 ? shape::uniform : shape::duplicates));
+      tree.insert(live.back());
+    } else if (action < 9) {
+      const std::size_t i = rng() % live.size();
+      ASSERT_TRUE(tree.erase(live[i])) << "step " << step;
+      live[i] = live.back();
+      live.pop_back();
+    } else {
+      typename TestFixture::oracle_t oracle{s};
+      for (const key_t& k : live) oracle.insert(k);
+      const key_t q = gen<typename TestFixture::space>::key(s, rng, shape::uniform);
+      tree.nearest(q, 8, got);
+      oracle.nearest(q, 8, want);
+      ASSERT_TRUE(same_results(s, q, got, want)) << "step " << step;
+    }
+    ASSERT_EQ(tree.size(), live.size());
+  }
+  ASSERT_NO_THROW(tree.verify());
+  std::size_t seen = 0;
+  tree.for_each([&](const key_t&) { ++seen; });
+  EXPECT_EQ(seen, live.size());
+  // Erasing what is not there finds nothing and changes nothing.
+  const key_t absent = gen<typename TestFixture::space>::key(s, rng, shape::uniform);
+  EXPECT_FALSE(tree.erase(absent));
+  EXPECT_EQ(tree.size(), live.size());
+}
+
+TYPED_TEST(kd_tree_vs_brute_force, clear_empties_and_tree_is_reusable) {
+  const auto s = gen<typename TestFixture::space>::make();
+  typename TestFixture::tree_t tree{s};
+  rng_t rng(3);
+  for (int i = 0; i < 500; ++i) tree.insert(gen<typename TestFixture::space>::key(s, rng, shape::uniform));
+  tree.clear();
+  EXPECT_TRUE(tree.empty());
+  const auto k = gen<typename TestFixture::space>::key(s, rng, shape::uniform);
+  EXPECT_FALSE(tree.nearest(k));
+  tree.insert(k);
+  ASSERT_TRUE(tree.nearest(k));
+  EXPECT_EQ(tree.nearest(k)->distance, 0);
+}
+
+// ---- non-generic properties --------------------------------------------------------------------
+
+struct tagged {
+  int id;
+  Eigen::Vector3d p;
+  bool operator==(const tagged& o) const { return id == o.id; }
+};
+struct key_of_tagged {
+  const Eigen::Vector3d& operator()(const tagged& t) const { return t.p; }
+};
+
+TEST(kd_tree, stores_values_through_key_of) {
+  cknn::kd_tree<tagged, cknn::l2<3>, key_of_tagged> tree;
+  for (int i = 0; i < 100; ++i) tree.insert({i, Eigen::Vector3d(i, 0, 0)});
+  const auto n = tree.nearest(Eigen::Vector3d(41.4, 0, 0));
+  ASSERT_TRUE(n);
+  EXPECT_EQ(n->value.id, 41);
+  EXPECT_NEAR(n->distance, 0.4, 1e-12);
+  EXPECT_TRUE(tree.erase({41, Eigen::Vector3d(41, 0, 0)}));
+  EXPECT_EQ(tree.nearest(Eigen::Vector3d(41.4, 0, 0))->value.id, 42);
+  // Same key, other value: not erased.
+  EXPECT_FALSE(tree.erase({7, Eigen::Vector3d(8, 0, 0)}));
+}
+
+TEST(kd_tree, a_million_identical_keys_keep_depth_logarithmic) {
+  cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>, std::identity, cknn::single_thread> tree;
+  const Eigen::Vector3d p(1, 2, 3);
+  for (int i = 0; i < 1'000'000; ++i) tree.insert(p);
+  const cknn::tree_stats st = tree.stats();
+  EXPECT_EQ(st.values, 1'000'000u);
+  EXPECT_LE(st.depth, 40u) << "ties must spread over both children";
+  std::vector<cknn::neighbor<Eigen::Vector3d, double>> out;
+  tree.nearest(Eigen::Vector3d(1, 2, 4), 16, out);
+  ASSERT_EQ(out.size(), 16u);
+  EXPECT_EQ(out.back().distance, 1.0);
+}
+
+TEST(kd_tree, identical_se3_keys_with_both_quaternion_signs) {
+  cknn::kd_tree<std::tuple<Eigen::Vector3d, Eigen::Quaterniond>, cknn::se3<>> tree{paper_se3()};
+  const Eigen::Quaterniond q = Eigen::Quaterniond(0.3, -0.5, 0.1, 0.8).normalized();
+  Eigen::Quaterniond nq = q;
+  nq.coeffs() = -q.coeffs();
+  for (int i = 0; i < 100'000; ++i) tree.insert({Eigen::Vector3d(5, 5, 5), i % 2 ? q : nq});
+  EXPECT_LE(tree.stats().depth, 36u);
+  ASSERT_NO_THROW(tree.verify());
+  std::vector<cknn::neighbor<std::tuple<Eigen::Vector3d, Eigen::Quaterniond>, double>> out;
+  tree.nearest({Eigen::Vector3d(5, 5, 5), q}, 10, out);
+  ASSERT_EQ(out.size(), 10u);
+  for (const auto& n : out) EXPECT_EQ(n.distance, 0.0);
+}
+
+TEST(kd_tree, results_reuse_the_output_capacity) {
+  cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>> tree;
+  rng_t rng(1);
+  for (int i = 0; i < 1000; ++i) tree.insert(gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform));
+  std::vector<cknn::neighbor<Eigen::Vector3d, double>> out;
+  out.reserve(64);
+  const auto* data = out.data();
+  tree.nearest(Eigen::Vector3d::Zero(), 16, out);
+  tree.within(Eigen::Vector3d::Zero(), 0.2, out);
+  EXPECT_EQ(out.data(), data);
+  EXPECT_LE(out.size(), 64u);
+}
+
+}  // namespace

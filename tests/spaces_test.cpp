@@ -1,0 +1,154 @@
+// Properties of every space: d(a, a) = 0, symmetry, triangle inequality, q ~ -q on SO(3), and the
+// region bound never exceeding the true distance to any key in the region (random regions,
+// random queries, both quaternion signs).
+#include "test_support.hpp"
+
+namespace {
+
+using namespace cknn_test;
+
+template <class Space>
+class space_properties : public ::testing::Test {};
+using spaces = ::testing::Types<cknn::l1<3>, cknn::l2<3>, cknn::linf<3>, cknn::lp<4, 3>,
+                                cknn::l2<Eigen::Dynamic>, cknn::l2<3, float>, cknn::so2<>,
+                                cknn::so2<float>, cknn::so3<>, cknn::so3<float>, cknn::se2<>,
+                                cknn::se3<>, cknn::se3<float>,
+                                cknn::cartesian<cknn::l1<2>, cknn::so2<>, cknn::so3<>>>;
+TYPED_TEST_SUITE(space_properties, spaces);
+
+TYPED_TEST(space_properties, metric_axioms_hold) {
+  using scalar = typename TypeParam::scalar;
+  const TypeParam s = gen<TypeParam>::make();
+  const scalar tol = std::is_same_v<scalar, float> ? scalar(1e-4) : scalar(1e-9);
+  rng_t rng(11);
+  for (shape sh : all_shapes) {
+    for (int i = 0; i < 300; ++i) {
+      const auto a = gen<TypeParam>::key(s, rng, sh), b = gen<TypeParam>::key(s, rng, sh),
+                 c = gen<TypeParam>::key(s, rng, sh);
+      EXPECT_EQ(stored_distance(s, a, a), 0) << name(sh);
+      EXPECT_EQ(stored_distance(s, a, b), stored_distance(s, b, a)) << name(sh);
+      EXPECT_GE(stored_distance(s, a, b), 0);
+      EXPECT_LE(stored_distance(s, a, c), stored_distance(s, a, b) + stored_distance(s, b, c) + tol)
+          << name(sh);
+      EXPECT_NEAR(s.distance(a, b), stored_distance(s, a, b), tol) << "public and stored forms agree";
+    }
+  }
+}
+
+/// Builds regions the way the tree does -- descend by random splits from a root region, growing
+/// each region with the keys that fall in it -- and checks bound <= distance for random queries.
+TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
+  using scalar = typename TypeParam::scalar;
+  using cell = cknn::detail::cell<scalar, false>;
+  const TypeParam s = gen<TypeParam>::make();
+  rng_t rng(23);
+  const std::size_t dim = s.dimension(), rpn = s.region_point_size();
+  for (shape sh : all_shapes) {
+    for (int trial = 0; trial < 60; ++trial) {
+      // Keys of one region: a random sample, restricted to one SO(3) volume per component
+      // after a random number of volume splits (as a subtree below a volume node would be).
+      std::vector<std::vector<scalar>> flats, rps;
+      std::vector<std::int8_t> ctx(std::max<std::size_t>(1, TypeParam::context_size));
+      std::vector<cell> cells(s.region_size());
+      s.region_clear(cells.data(), ctx.data());
+      const bool enter = trial % 2 == 1;
+      std::vector<scalar> first(dim), first_rp(rpn);
+      s.encode(gen<TypeParam>::key(s, rng, sh), first.data());
+      s.to_region_point(first.data(), first_rp.data());
+      if (enter)
+        for (std::size_t axis = 0; axis < s.axis_count(); ++axis)
+          if (s.kind_of(axis) == cknn::split_kind::volume)
+            s.enter_volume(ctx.data(), axis, s.volume(axis, first_rp.data()));
+      for (int i = 0; i < 200 && flats.size() < 12; ++i) {
+        std::vector<scalar> f(dim), rp(rpn);
+        s.encode(gen<TypeParam>::key(s, rng, sh), f.data());
+        s.to_region_point(f.data(), rp.data());
+        bool same_volume = true;
+        if (enter)
+          for (std::size_t axis = 0; axis < s.axis_count(); ++axis)
+            if (s.kind_of(axis) == cknn::split_kind::volume)
+              same_volume = same_volume && s.volume(axis, rp.data()) == s.volume(axis, first_rp.data());
+        if (!same_volume) continue;
+        s.region_grow(cells.data(), ctx.data(), rp.data());
+        ASSERT_TRUE(s.region_contains(cells.data(), ctx.data(), rp.data()));
+        flats.push_back(f);
+        rps.push_back(rp);
+      }
+      ASSERT_FALSE(flats.empty());
+      for (int qi = 0; qi < 40; ++qi) {
+        std::vector<scalar> q(dim);
+        if (qi % 4 == 0) {
+          q = flats[rng() % flats.size()];  // a stored key: bound must be 0 (up to slack)
+        } else {
+          s.encode(gen<TypeParam>::key(s, rng, qi % 4 == 1 ? shape::uniform : sh), q.data());
+        }
+        const scalar bound = s.unreduce(s.region_rbound(cells.data(), ctx.data(), q.data()));
+        scalar nearest = std::numeric_limits<scalar>::infinity();
+        for (const auto& f : flats) nearest = std::min(nearest, s.unreduce(s.rdistance(q.data(), f.data())));
+        ASSERT_LE(bound, nearest) << name(sh) << " trial " << trial << " query " << qi;
+      }
+    }
+  }
+}
+
+TEST(so3, a_quaternion_and_its_negative_are_the_same_rotation) {
+  const cknn::so3<> s;
+  rng_t rng(3);
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Quaterniond q = gen<cknn::so3<>>::uniform(rng);
+    Eigen::Quaterniond nq = q;
+    nq.coeffs() = -q.coeffs();
+    EXPECT_EQ(s.distance(q, nq), 0);
+    EXPECT_EQ(s.distance(q, q), 0);
+    const Eigen::Quaterniond r = gen<cknn::so3<>>::uniform(rng);
+    EXPECT_EQ(s.distance(q, r), s.distance(nq, r));
+    EXPECT_LE(s.distance(q, r), std::numbers::pi / 2);
+    EXPECT_NEAR(s.distance(q, r), std::acos(std::min(1.0, std::abs(q.coeffs().dot(r.coeffs())))), 1e-7);
+  }
+}
+
+TEST(so3, distance_is_accurate_for_tiny_angles) {
+  const cknn::so3<> s;
+  const double angle = 1e-9;  // rotation by 2e-9 rad about z: half-angle 1e-9
+  const Eigen::Quaterniond a = Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond b(std::cos(angle), 0, 0, std::sin(angle));
+  EXPECT_NEAR(s.distance(a, b), angle, 1e-20);  // acos(|a.b|) would give 0 here
+}
+
+TEST(so3, volume_of_border_quaternion_is_the_first_largest_component) {
+  const double h = std::sqrt(0.5);
+  const double p[4] = {0, h, -h, 0};  // x, y, z, w: |y| == |z|
+  EXPECT_EQ(cknn::so3<>::volume_of(p), 1);
+}
+
+TEST(so2, wraps_around) {
+  const cknn::so2<> s;
+  EXPECT_NEAR(s.distance(3.0, -3.0), 2 * std::numbers::pi - 6, 1e-12);
+  EXPECT_NEAR(s.distance(0.5, 0.5 + 8 * std::numbers::pi), 0, 1e-12);
+  EXPECT_NEAR(s.distance(-std::numbers::pi, std::numbers::pi), 0, 1e-12);
+}
+
+TEST(cartesian, distance_is_the_weighted_sum) {
+  const cknn::se3<> s{2.0, 100.0};
+  const Eigen::Quaterniond a = Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond b(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX()));
+  const double d = s.distance({Eigen::Vector3d(0, 0, 0), a}, {Eigen::Vector3d(3, 4, 0), b});
+  EXPECT_NEAR(d, 2 * 5 + 100 * 0.25, 1e-12);  // so3 distance = half the rotation angle
+  EXPECT_EQ(s.weight(1), 100.0);
+}
+
+TEST(lp, dynamic_dimension_comes_from_the_constructor) {
+  const cknn::l2<Eigen::Dynamic> s{7};
+  EXPECT_EQ(s.dimension(), 7u);
+  Eigen::VectorXd a = Eigen::VectorXd::Zero(7), b = Eigen::VectorXd::Ones(7);
+  EXPECT_NEAR(s.distance(a, b), std::sqrt(7.0), 1e-12);
+  const cknn::lp<2, 3> p3;
+  EXPECT_NEAR(p3.distance(Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 2)), std::cbrt(9.0), 1e-12);
+  const cknn::linf<2> inf;
+  EXPECT_EQ(inf.distance(Eigen::Vector2d(0, 0), Eigen::Vector2d(-1, 2)), 2.0);
+}
+
+static_assert(cknn::space<cknn::l2<3>> && cknn::space<cknn::so3<float>> && cknn::space<cknn::se3<>> &&
+              cknn::space<cknn::l2<Eigen::Dynamic>> && cknn::space<cknn::se2<float>>);
+
+}  // namespace
