@@ -1,0 +1,7 @@
+add_executable(cknn-plan main.cpp)
+target_link_libraries(cknn-plan PRIVATE cknn::planner cknn_warnings)
+target_compile_definitions(cknn-plan PRIVATE CKNN_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot_plan.py")
+if(EXISTS ${PROJECT_SOURCE_DIR}/baselines/lockfree_kd_tree.hpp)
+  target_compile_definitions(cknn-plan PRIVATE CKNN_PLANNER_HAVE_LOCKFREE=1)
+endif()
+install(TARGETS cknn-plan)

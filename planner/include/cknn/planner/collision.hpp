@@ -1,0 +1,84 @@
+#pragma once
+// cknn/planner/collision.hpp -- FCL collision checking of a rigid robot against a static scene.
+//
+// Both meshes become `fcl::BVHModel<fcl::OBBRSSd>` once (with FCL 0.7 other bounding-volume
+// types copy both models on every collide()). The checker is immutable after construction and
+// shared by all threads; each thread makes its own `context`, which holds the thread's robot
+// collision object (its pose changes with every check) and its counters. A state is valid when its
+// position lies in the scene's bounds and the robot placed there does not touch the environment.
+// A motion is checked by interpolating position linearly and rotation by slerp at a fixed
+// resolution, measured in the planner's metric d = w_p |dp| + w_r acos|q1.q2|; by default the
+// resolution is 1% of the metric's extent (bounds diagonal * w_p + pi/2 * w_r), OMPL's default.
+// Thread contract: all members of collision_checker are const and safe from any thread; a context
+// is used by one thread at a time.
+//
+//   cknn::planner::collision_checker checker{scene, {1.0, 100.0}};
+//   auto ctx = checker.make_context();
+//   bool ok = checker.motion_valid(ctx, a, b);
+#include <fcl/geometry/bvh/BVH_model.h>
+#include <fcl/math/bv/OBBRSS.h>
+#include <fcl/narrowphase/collision_object.h>
+
+#include <cstdint>
+#include <memory>
+
+#include "cknn/planner/scene.hpp"
+
+namespace cknn::planner {
+
+/// Weights of the SE(3) metric d = position * |dp| + rotation * acos|q1.q2|.
+struct metric_weights {
+  double position = 1.0;
+  double rotation = 100.0;
+};
+
+/// The planner's SE(3) distance (same formula as cknn::se3 with these weights).
+double distance(const metric_weights& w, const pose& a, const pose& b);
+/// The pose a fraction t in [0, 1] of the way from a to b: lerp of position, slerp of rotation.
+pose interpolate(const pose& a, const pose& b, double t);
+
+class collision_checker {
+ public:
+  /// One thread's robot object and counters.
+  class context {
+   public:
+    std::uint64_t state_checks() const noexcept { return state_checks_; }
+
+   private:
+    friend class collision_checker;
+    explicit context(std::shared_ptr<fcl::CollisionGeometryd> robot);
+    std::unique_ptr<fcl::CollisionObjectd> robot_;
+    std::uint64_t state_checks_ = 0;
+  };
+
+  /// resolution_fraction: the motion-check step as a fraction of the metric's extent.
+  /// Throws: std::invalid_argument if the scene has an empty mesh or the fraction is not in (0, 1].
+  collision_checker(const scene& s, metric_weights w, double resolution_fraction = 0.01);
+
+  context make_context() const { return context(robot_model_); }
+
+  /// Whether the robot at p lies in bounds and touches nothing.
+  bool valid(context& ctx, const pose& p) const;
+  /// Whether every pose on the motion from a to b, sampled at the planning resolution, is valid;
+  /// a is assumed valid (OMPL's convention), b is checked first.
+  bool motion_valid(context& ctx, const pose& a, const pose& b) const {
+    return motion_valid(ctx, a, b, resolution_);
+  }
+  /// The same at a given step length (in metric units), e.g. finer to re-verify a path.
+  bool motion_valid(context& ctx, const pose& a, const pose& b, double step) const;
+
+  double resolution() const noexcept { return resolution_; }
+  double extent() const noexcept { return extent_; }
+  const metric_weights& weights() const noexcept { return weights_; }
+  const Eigen::AlignedBox3d& bounds() const noexcept { return bounds_; }
+
+ private:
+  metric_weights weights_;
+  Eigen::AlignedBox3d bounds_;
+  double extent_, resolution_;
+  std::shared_ptr<fcl::CollisionGeometryd> robot_model_;
+  std::shared_ptr<fcl::CollisionGeometryd> environment_model_;
+  std::unique_ptr<fcl::CollisionObjectd> environment_;  // identity pose; read only
+};
+
+}  // namespace cknn::planner

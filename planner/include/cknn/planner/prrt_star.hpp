@@ -1,0 +1,148 @@
+#pragma once
+// cknn/planner/prrt_star.hpp -- PRRT*, the parallel RRT* of the paper's evaluation.
+//
+// T threads share one motion tree and one nearest-neighbour structure (nn_index.hpp). Each loops:
+// sample (uniform position in the bounds x uniform rotation; the goal with probability goal_bias),
+// find the nearest node, steer towards the sample by at most `range`, check the motion, find the
+// k nearest (k = ceil(k_rrt ln(n + 1)), OMPL's rule) or the r-nearest ball, choose the cheapest
+// parent whose motion is valid, link the new node, insert it into the structure, and rewire the
+// neighbours that get cheaper through it. Parents and costs change by CAS on immutable link
+// records (tree.hpp), so the tree never has a cycle; a cost decrease is pushed down the subtree by
+// whoever made it, so that once the run is quiescent every node's cost equals the cost summed
+// along its parent chain. Goal nodes are nodes whose state is exactly the goal (a goal sample
+// connected within range), as with OMPL's GoalState.
+// Thread contract: one solve() at a time; the inspection functions are for after solve() returns.
+//
+//   cknn::planner::prrt_options opt;  opt.threads = 4;  opt.time_limit = 30;
+//   cknn::planner::prrt_star planner{cknn::planner::builtin_scene(), opt};
+//   cknn::planner::prrt_result r = planner.solve();
+#include <atomic>
+#include <chrono>
+#include <cknn/cartesian.hpp>
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cknn/planner/collision.hpp"
+#include "cknn/planner/nn_index.hpp"
+#include "cknn/planner/scene.hpp"
+#include "cknn/planner/tree.hpp"
+
+namespace cknn::planner {
+
+struct prrt_options {
+  std::size_t threads = 0;           ///< 0: all hardware threads
+  double time_limit = 10;            ///< seconds of planning
+  std::uint64_t max_samples = 0;     ///< stop after this many samples in all (0: no limit)
+  std::uint64_t seed = 1;
+  std::string nn = "cknn";           ///< see nn_index_names()
+  metric_weights weights{1.0, 100.0};
+  double range_fraction = 0.2;       ///< steering range as a fraction of the metric's extent
+  double resolution_fraction = 0.01; ///< motion-check step as a fraction of the metric's extent
+  double goal_bias = 0.05;
+  double rewire_factor = 1.1;        ///< OMPL's default
+  bool r_nearest = false;            ///< r-nearest ball instead of k-nearest
+  double report_period = 0.1;        ///< seconds between convergence rows
+};
+
+/// Totals over all threads, in nanoseconds; iterations counts samples drawn.
+struct time_split {
+  std::int64_t nn_ns = 0;         ///< nearest, k/r-nearest and insert, lock waiting excluded
+  std::int64_t lock_wait_ns = 0;  ///< waiting for the nearest-neighbour structure's lock
+  std::int64_t collision_ns = 0;  ///< state and motion checks
+  std::int64_t total_ns = 0;      ///< whole iterations
+  std::uint64_t iterations = 0;
+};
+
+struct convergence_row {
+  double time;          ///< seconds since the threads started
+  double best_cost;     ///< infinity before the first solution
+  std::size_t tree_size;
+  std::uint64_t samples;
+};
+
+/// Passed to the progress callback about once a second.
+struct progress {
+  double elapsed;
+  std::uint64_t samples;
+  std::size_t tree_size;
+  double best_cost;
+};
+
+struct prrt_result {
+  bool solved = false;
+  double best_cost;                 ///< infinity when unsolved
+  double first_solution_time = -1;  ///< seconds; -1 when unsolved
+  double elapsed = 0;               ///< seconds the threads ran
+  std::vector<pose> path;           ///< start .. goal; empty when unsolved
+  std::vector<convergence_row> convergence;
+  time_split split;
+  std::uint64_t samples = 0, nodes = 0, rewires = 0, cost_updates = 0, state_checks = 0;
+  std::size_t threads = 0;
+};
+
+class prrt_star {
+ public:
+  /// Throws: std::invalid_argument for bad options (unknown structure, non-positive time, range or
+  /// weights) or a start state that is in collision or out of bounds.
+  prrt_star(const scene& s, prrt_options options);
+  ~prrt_star();
+  prrt_star(const prrt_star&) = delete;
+  prrt_star& operator=(const prrt_star&) = delete;
+
+  /// Plans for options.time_limit seconds (or max_samples); on_progress, if given, is called from
+  /// the calling thread about once a second.
+  prrt_result solve(const std::function<void(const progress&)>& on_progress = {});
+
+  const collision_checker& checker() const noexcept { return checker_; }
+  const prrt_options& options() const noexcept { return options_; }
+  double range() const noexcept { return range_; }
+
+  /// Every node of the tree (after solve).
+  std::vector<const node*> nodes() const;
+  /// Checks the tree after solve: every node reaches the root in at most nodes().size() steps (no
+  /// cycle), every link cost equals parent cost + edge length exactly, and equals the cost summed
+  /// along the chain from the root. Returns an empty string when all hold, else the first problem.
+  std::string check_tree() const;
+  /// The edge length the planner uses (cknn's se3 distance with the options' weights).
+  double edge_length(const node* a, const node* b) const;
+
+ private:
+  struct worker;
+  void run_worker(worker& w);
+  void relax_subtree(worker& w, node* from);
+  bool relax_child(worker& w, const node* p, node* c);
+  bool try_rewire(worker& w, node* c, node* p, double d);
+  const link* new_link(worker& w, const node* parent, double cost);
+  void push_child(worker& w, node* parent, node* child);
+  double best_goal_cost() const;
+  std::vector<pose> best_path() const;
+
+  prrt_options options_;
+  scene scene_;
+  collision_checker checker_;
+  std::unique_ptr<nn_index> nn_;
+  double range_, k_rrt_, r_rrt_;
+  node* root_ = nullptr;
+  std::deque<node> root_arena_;
+  std::deque<link> root_links_;
+  std::vector<std::unique_ptr<worker>> workers_;
+  cknn::se3<> space_;
+  std::chrono::steady_clock::time_point start_time_;
+  // [goals.push] push-only list of goal nodes (an entry's child is the goal node), entries from the
+  // pushing worker's arena. acq_rel CAS / acquire loads: a reader that sees an entry sees its
+  // fields and the goal node's first link. Read by the monitor for the best cost.
+  std::atomic<child_entry*> goals_{nullptr};
+  // [stop.flag] relaxed: set by the monitor when time is up; workers poll it. It publishes nothing
+  // (results are read after join, which synchronises).
+  std::atomic<bool> stop_{false};
+  // [first.solution] relaxed CAS-min: nanoseconds from start_time_ to the first goal node (-1:
+  // none). A statistic, read after join.
+  std::atomic<std::int64_t> first_solution_ns_{-1};
+};
+
+}  // namespace cknn::planner

@@ -1,0 +1,73 @@
+#pragma once
+// cknn/planner/scene.hpp -- a rigid-body SE(3) planning problem: robot and environment triangle
+// meshes, start and goal poses, and the position bounds that states are sampled from.
+//
+// `load_scene` reads an OMPL.app problem file (`.cfg`, an INI file whose `[problem]` section names
+// the robot and world COLLADA meshes, gives start/goal as position + axis-angle and the position
+// bounds `volume.min.*`/`volume.max.*`). Meshes are flattened with assimp: every node transform is
+// applied (parent times child), line and point primitives are dropped, and the robot's vertices are
+// shifted so that its reference point -- the mean of its vertices, as OMPL.app computes it -- is the
+// origin. `builtin_scene` makes an office of box walls and an L-shaped robot in code, for machines
+// without mesh files. Every failure is a `scene_error` whose message names the file and the problem.
+// Thread contract: a scene is a plain value; reading one from many threads is safe.
+//
+//   cknn::planner::scene s = cknn::planner::load_scene("Home.cfg");
+//   s.environment.triangles.size();   // 696
+//   cknn::planner::scene b = cknn::planner::builtin_scene();
+#include <Eigen/Geometry>
+#include <array>
+#include <cstddef>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace cknn::planner {
+
+/// A load or parse failure; what() names the file and the problem.
+class scene_error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A rigid-body pose. Eigen's quaternion constructor takes (w, x, y, z) and stores (x, y, z, w).
+struct pose {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+};
+
+/// A triangle soup.
+struct mesh {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<std::array<int, 3>> triangles;  ///< indices into vertices
+  std::size_t dropped_primitives = 0;         ///< faces with other than 3 indices (lines, points)
+
+  Eigen::AlignedBox3d bounding_box() const;
+};
+
+struct scene {
+  std::string name;
+  mesh robot;        ///< in the robot frame: its reference point (mean vertex) is the origin
+  mesh environment;  ///< in the world frame
+  pose start, goal;
+  Eigen::AlignedBox3d bounds;                             ///< position bounds for sampling
+  Eigen::Vector3d robot_reference = Eigen::Vector3d::Zero();  ///< subtracted from the robot's vertices
+};
+
+/// Loads an OMPL.app problem file; meshes are resolved relative to the file's folder.
+/// Throws: scene_error for a missing or unreadable file, a missing or non-numeric key, empty or
+/// inverted bounds, or a mesh that assimp cannot read or that holds no triangle.
+scene load_scene(const std::filesystem::path& cfg);
+
+/// Loads one mesh file with every node transform applied and non-triangle primitives dropped.
+/// Throws: scene_error as load_scene.
+mesh load_mesh(const std::filesystem::path& file);
+
+/// The built-in office: three rooms in a row joined by doorways, full-height box walls, and an
+/// L-shaped robot that has to turn to pass; start in the first room, goal in the last.
+scene builtin_scene();
+
+/// Appends the 12 triangles of an axis-aligned box to m.
+void add_box(mesh& m, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
+
+}  // namespace cknn::planner

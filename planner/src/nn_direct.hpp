@@ -1,0 +1,35 @@
+#pragma once
+// nn_direct.hpp (private to cknn_planner) -- nn_index over a structure that is thread-safe by
+// itself (cknn's concurrent kd_tree and linear, the lock-free baseline): no outer lock, so the
+// lock wait it reports is always zero.
+#include <cknn/cartesian.hpp>
+
+#include "cknn/planner/nn_index.hpp"
+
+namespace cknn::planner {
+
+using space_t = cknn::se3<>;
+
+inline space_t make_space(metric_weights w) { return space_t{w.position, w.rotation}; }
+
+template <class Tree>
+class direct_index final : public nn_index {
+ public:
+  explicit direct_index(metric_weights w) : tree_(make_space(w), node_key{}) {}
+  void insert(node* n, std::int64_t&) override { tree_.insert(n); }
+  nn_neighbor nearest(const se3_key& key, std::int64_t&) const override { return *tree_.nearest(key); }
+  void nearest_k(const se3_key& key, std::size_t k, std::vector<nn_neighbor>& out,
+                 std::int64_t&) const override {
+    tree_.nearest(key, k, out);
+  }
+  void nearest_r(const se3_key& key, double radius, std::vector<nn_neighbor>& out,
+                 std::int64_t&) const override {
+    tree_.within(key, radius, out);
+  }
+  std::size_t size() const override { return tree_.size(); }
+
+ private:
+  Tree tree_;
+};
+
+}  // namespace cknn::planner

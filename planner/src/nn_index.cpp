@@ -1,0 +1,134 @@
+// The run-time choice of nearest-neighbour structure (see nn_index.hpp).
+#include "cknn/planner/nn_index.hpp"
+
+#include "nn_direct.hpp"
+
+#include <ompl/datastructures/NearestNeighborsGNAT.h>
+
+#include <chrono>
+#include <cknn/cknn.hpp>
+#include <mutex>
+#include <optional>
+#include <shared_mutex>
+#include <stdexcept>
+
+
+namespace cknn::planner {
+
+#ifdef CKNN_PLANNER_HAVE_LOCKFREE
+std::unique_ptr<nn_index> make_lockfree_index(metric_weights w);  // nn_lockfree.cpp
+#endif
+
+namespace {
+
+std::int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+/// A single-threaded structure behind a reader/writer lock; lock waits are timed.
+template <class Tree>
+class rw_locked_index final : public nn_index {
+ public:
+  explicit rw_locked_index(metric_weights w) : tree_(make_space(w), node_key{}) {}
+  void insert(node* n, std::int64_t& wait) override {
+    const std::int64_t t0 = now_ns();
+    std::unique_lock guard(mutex_);
+    wait += now_ns() - t0;
+    tree_.insert(n);
+  }
+  nn_neighbor nearest(const se3_key& key, std::int64_t& wait) const override {
+    const std::int64_t t0 = now_ns();
+    std::shared_lock guard(mutex_);
+    wait += now_ns() - t0;
+    return *tree_.nearest(key);
+  }
+  void nearest_k(const se3_key& key, std::size_t k, std::vector<nn_neighbor>& out,
+                 std::int64_t& wait) const override {
+    const std::int64_t t0 = now_ns();
+    std::shared_lock guard(mutex_);
+    wait += now_ns() - t0;
+    tree_.nearest(key, k, out);
+  }
+  void nearest_r(const se3_key& key, double radius, std::vector<nn_neighbor>& out,
+                 std::int64_t& wait) const override {
+    const std::int64_t t0 = now_ns();
+    std::shared_lock guard(mutex_);
+    wait += now_ns() - t0;
+    tree_.within(key, radius, out);
+  }
+  std::size_t size() const override {
+    std::shared_lock guard(mutex_);
+    return tree_.size();
+  }
+
+ private:
+  mutable std::shared_mutex mutex_;
+  Tree tree_;  // guarded by mutex_
+};
+
+/// OMPL's GNAT with the interface of a cknn structure. Not thread-safe by itself: concurrent
+/// const queries are safe (GNAT keeps no query state in the object), inserts are not.
+class gnat_tree {
+ public:
+  gnat_tree(space_t space, node_key key) : space_(std::move(space)) {
+    gnat_.setDistanceFunction(
+        [s = space_, key](node* const& a, node* const& b) { return s.distance(key(a), key(b)); });
+  }
+  void insert(node* n) { gnat_.add(n); }
+  std::optional<nn_neighbor> nearest(const se3_key& key) const {
+    node query = query_node(key);
+    node* found = gnat_.nearest(&query);
+    return nn_neighbor{found, space_.distance(key, node_key{}(found))};
+  }
+  void nearest(const se3_key& key, std::size_t k, std::vector<nn_neighbor>& out) const {
+    node query = query_node(key);
+    std::vector<node*> found;
+    gnat_.nearestK(&query, k, found);
+    fill(key, found, out);
+  }
+  void within(const se3_key& key, double radius, std::vector<nn_neighbor>& out) const {
+    node query = query_node(key);
+    std::vector<node*> found;
+    gnat_.nearestR(&query, radius, found);
+    fill(key, found, out);
+  }
+  std::size_t size() const { return gnat_.size(); }
+
+ private:
+  static node query_node(const se3_key& key) { return node(pose{std::get<0>(key), std::get<1>(key)}, false); }
+  void fill(const se3_key& key, const std::vector<node*>& found, std::vector<nn_neighbor>& out) const {
+    out.clear();
+    for (node* n : found) out.push_back({n, space_.distance(key, node_key{}(n))});  // GNAT sorts them
+  }
+  space_t space_;
+  ompl::NearestNeighborsGNAT<node*> gnat_;
+};
+
+}  // namespace
+
+std::vector<std::string> nn_index_names() {
+  std::vector<std::string> names{"cknn", "cknn-locked", "linear", "gnat"};
+#ifdef CKNN_PLANNER_HAVE_LOCKFREE
+  names.emplace_back("lockfree");
+#endif
+  return names;
+}
+
+std::unique_ptr<nn_index> make_nn_index(const std::string& name, metric_weights w) {
+  if (name == "cknn") return std::make_unique<direct_index<cknn::kd_tree<node*, space_t, node_key>>>(w);
+  if (name == "cknn-locked")
+    return std::make_unique<
+        rw_locked_index<cknn::kd_tree<node*, space_t, node_key, cknn::single_thread>>>(w);
+  if (name == "linear") return std::make_unique<direct_index<cknn::linear<node*, space_t, node_key>>>(w);
+  if (name == "gnat") return std::make_unique<rw_locked_index<gnat_tree>>(w);
+#ifdef CKNN_PLANNER_HAVE_LOCKFREE
+  if (name == "lockfree") return make_lockfree_index(w);
+#endif
+  std::string list;
+  for (const auto& n : nn_index_names()) list += (list.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown nearest-neighbour structure '" + name + "' (choose one of " + list + ")");
+}
+
+}  // namespace cknn::planner

@@ -1,0 +1,441 @@
+// PRRT* (see prrt_star.hpp; the concurrency argument is in docs/planner.md).
+#include "cknn/planner/prrt_star.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <latch>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+#include <thread>
+#include <unordered_map>
+
+namespace cknn::planner {
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+std::int64_t ns_since(clock_type::time_point t0) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now() - t0).count();
+}
+
+se3_key key_of(const pose& p) { return {p.position, p.orientation}; }
+
+/// A neighbour of the new state: the edge length to it, the cost through it, and whether the
+/// motion between them is valid (-1: not checked yet).
+struct candidate {
+  node* n;
+  double d;
+  double cost;
+  int valid;
+};
+
+/// State dimension of SE(3), for OMPL's k_rrt and r_rrt.
+constexpr double se3_dimension = 6;
+
+}  // namespace
+
+struct prrt_star::worker {
+  worker(std::size_t i, std::uint64_t seed, collision_checker::context c)
+      : index(i), rng(seed), ctx(std::move(c)) {}
+  std::size_t index;
+  std::mt19937_64 rng;
+  collision_checker::context ctx;
+  // Arenas owned by this worker: only it appends; others read elements through published
+  // pointers. std::deque never moves its elements, so those pointers stay valid.
+  std::deque<node> nodes;
+  std::deque<link> links;
+  std::deque<child_entry> entries;
+  std::vector<nn_neighbor> near;
+  std::vector<candidate> candidates;
+  std::vector<node*> stack;
+  link* spare_link = nullptr;  // an allocated, never-published link (from a failed CAS) to reuse
+  time_split split;
+  std::uint64_t rewires = 0, cost_updates = 0;
+  // [samples.count] relaxed: written by this worker only, read by the monitor for progress; it
+  // publishes nothing.
+  alignas(64) std::atomic<std::uint64_t> samples{0};
+  std::atomic<bool> done{false};  // [worker.done] relaxed: the monitor stops waiting early; join syncs
+};
+
+prrt_star::prrt_star(const scene& s, prrt_options options)
+    : options_(std::move(options)),
+      scene_(s),
+      checker_(scene_, options_.weights, options_.resolution_fraction),
+      space_(options_.weights.position, options_.weights.rotation) {
+  if (options_.threads == 0) options_.threads = std::max(1u, std::thread::hardware_concurrency());
+  if (!(options_.time_limit > 0) || !std::isfinite(options_.time_limit))
+    throw std::invalid_argument("time limit must be positive and finite, got " + std::to_string(options_.time_limit));
+  if (!(options_.range_fraction > 0 && options_.range_fraction <= 1))
+    throw std::invalid_argument("range fraction must be in (0, 1], got " + std::to_string(options_.range_fraction));
+  if (!(options_.goal_bias >= 0 && options_.goal_bias <= 1))
+    throw std::invalid_argument("goal bias must be in [0, 1], got " + std::to_string(options_.goal_bias));
+  if (!(options_.rewire_factor > 0) || !std::isfinite(options_.rewire_factor))
+    throw std::invalid_argument("rewire factor must be positive, got " + std::to_string(options_.rewire_factor));
+  if (!(options_.report_period > 0))
+    throw std::invalid_argument("report period must be positive");
+  nn_ = make_nn_index(options_.nn, options_.weights);
+  range_ = options_.range_fraction * checker_.extent();
+  // OMPL's RRT* constants: k_rrt = f (e + e / d); r_rrt = f (2 (1 + 1/d))^(1/d) (mu / zeta_d)^(1/d),
+  // with mu the measure of the space scaled by the metric weights and zeta_d the unit d-ball.
+  const double d = se3_dimension;
+  k_rrt_ = options_.rewire_factor * (std::numbers::e + std::numbers::e / d);
+  const Eigen::Vector3d side = scene_.bounds.sizes();
+  const double mu = side.prod() * std::pow(options_.weights.position, 3) * std::numbers::pi * std::numbers::pi *
+                    std::pow(options_.weights.rotation, 3);
+  const double zeta = std::pow(std::numbers::pi, 3) / 6;
+  r_rrt_ = options_.rewire_factor * std::pow(2 * (1 + 1 / d), 1 / d) * std::pow(mu / zeta, 1 / d);
+
+  auto ctx = checker_.make_context();
+  if (!checker_.valid(ctx, scene_.start))
+    throw std::invalid_argument("the start state of scene '" + scene_.name + "' is in collision or out of bounds");
+  if (!checker_.valid(ctx, scene_.goal))
+    throw std::invalid_argument("the goal state of scene '" + scene_.name + "' is in collision or out of bounds");
+  root_ = &root_arena_.emplace_back(scene_.start, false);
+  root_->current.store(&root_links_.emplace_back(link{nullptr, 0.0}), std::memory_order_relaxed);  // not shared yet
+  std::int64_t wait = 0;
+  nn_->insert(root_, wait);  // publishes the root (the structure's insert releases)
+}
+
+prrt_star::~prrt_star() = default;
+
+double prrt_star::edge_length(const node* a, const node* b) const {
+  return space_.distance(key_of(a->state), key_of(b->state));
+}
+
+const link* prrt_star::new_link(worker& w, const node* parent, double cost) {
+  if (w.spare_link) {
+    link* l = std::exchange(w.spare_link, nullptr);
+    *l = link{parent, cost};  // never published: no other thread can see it
+    return l;
+  }
+  return &w.links.emplace_back(link{parent, cost});
+}
+
+void prrt_star::push_child(worker& w, node* parent, node* child) {
+  child_entry* e = &w.entries.emplace_back(child_entry{child, nullptr});
+  child_entry* head = parent->children.load(std::memory_order_seq_cst);  // [children.sc]
+  do e->next = head;  // e is unpublished until the CAS succeeds
+  while (!parent->children.compare_exchange_weak(head, e, std::memory_order_seq_cst,  // [children.sc]
+                                                 std::memory_order_seq_cst));
+}
+
+bool prrt_star::relax_child(worker& w, const node* p, node* c) {
+  const double d = edge_length(p, c);
+  for (;;) {
+    const link* lc = c->current.load(std::memory_order_seq_cst);  // [link.sc]
+    if (lc->parent != p) return false;  // a stale child entry
+    const double pc = p->cost();
+    const double nc = pc + d;
+    if (!(nc < lc->cost) || !(nc > pc)) return false;  // nothing to gain (or COST would break)
+    const link* nl = new_link(w, p, nc);
+    if (c->current.compare_exchange_strong(lc, nl, std::memory_order_seq_cst)) {  // [link.sc]
+      ++w.cost_updates;
+      return true;
+    }
+    w.spare_link = const_cast<link*>(nl);  // lost the race: nl stays unpublished; retry
+  }
+}
+
+void prrt_star::relax_subtree(worker& w, node* from) {
+  w.stack.clear();
+  w.stack.push_back(from);
+  while (!w.stack.empty()) {
+    node* y = w.stack.back();
+    w.stack.pop_back();
+    // [children.sc] the head load acquires every entry pushed before it (each push releases, and
+    // an entry's next is written before its push).
+    for (child_entry* e = y->children.load(std::memory_order_seq_cst); e; e = e->next)
+      if (relax_child(w, y, e->child)) w.stack.push_back(e->child);
+  }
+}
+
+bool prrt_star::try_rewire(worker& w, node* c, node* p, double d) {
+  for (;;) {
+    const link* lc = c->current.load(std::memory_order_seq_cst);  // [link.sc]
+    const double pc = p->cost();
+    const double nc = pc + d;
+    if (!(nc < lc->cost) || !(nc > pc)) return false;
+    const link* nl = new_link(w, p, nc);
+    if (c->current.compare_exchange_strong(lc, nl, std::memory_order_seq_cst)) {  // [link.sc] LINEARIZES rewire
+      if (lc->parent != p) push_child(w, p, c);
+      // p's cost may have fallen between our read of it and the push, by a thread whose walk of
+      // p's children missed c: read it again now that c is in the list (docs/planner.md, Dekker).
+      relax_child(w, p, c);
+      relax_subtree(w, c);
+      return true;
+    }
+    w.spare_link = const_cast<link*>(nl);
+  }
+}
+
+void prrt_star::run_worker(worker& w) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const Eigen::Vector3d lo = scene_.bounds.min(), side = scene_.bounds.sizes();
+  const double min_edge = 1e-9 * checker_.extent();
+  const std::uint64_t quota =
+      options_.max_samples ? (options_.max_samples + options_.threads - 1) / options_.threads : 0;
+  time_split& split = w.split;
+  auto random_pose = [&] {
+    pose p;
+    p.position = lo + Eigen::Vector3d(unit(w.rng), unit(w.rng), unit(w.rng)).cwiseProduct(side);
+    // Uniform rotation (Shoemake): coefficients in Eigen's stored order (x, y, z, w).
+    const double u1 = unit(w.rng), u2 = 2 * std::numbers::pi * unit(w.rng), u3 = 2 * std::numbers::pi * unit(w.rng);
+    const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+    p.orientation.coeffs() << a * std::sin(u2), a * std::cos(u2), b * std::sin(u3), b * std::cos(u3);
+    p.orientation.normalize();
+    return p;
+  };
+
+  while (!stop_.load(std::memory_order_relaxed)) {  // [stop.flag]
+    const std::uint64_t done_samples = w.samples.load(std::memory_order_relaxed);  // own counter
+    if (quota && done_samples >= quota) break;
+    w.samples.store(done_samples + 1, std::memory_order_relaxed);  // [samples.count]
+    const auto t_iter = clock_type::now();
+    ++split.iterations;
+    auto finish = [&] { split.total_ns += ns_since(t_iter); };
+
+    const bool goal_sample = unit(w.rng) < options_.goal_bias;
+    const pose x_rand = goal_sample ? scene_.goal : random_pose();
+
+    std::int64_t wait = 0;
+    auto t = clock_type::now();
+    const nn_neighbor near = nn_->nearest(key_of(x_rand), wait);
+    split.nn_ns += ns_since(t) - wait, split.lock_wait_ns += wait;
+    node* nearest = near.value;
+    if (near.distance < min_edge) {  // e.g. the goal, already in the tree
+      finish();
+      continue;
+    }
+    const bool reaches = near.distance <= range_;
+    const pose x_new = reaches ? x_rand : interpolate(nearest->state, x_rand, range_ / near.distance);
+
+    t = clock_type::now();
+    const bool free = checker_.motion_valid(w.ctx, nearest->state, x_new);
+    split.collision_ns += ns_since(t);
+    if (!free) {
+      finish();
+      continue;
+    }
+
+    // Neighbours of the new state.
+    const std::size_t n = nn_->size();
+    wait = 0;
+    t = clock_type::now();
+    if (options_.r_nearest) {
+      const double r = std::min(range_, r_rrt_ * std::pow(std::log(double(n + 1)) / double(n + 1), 1 / se3_dimension));
+      nn_->nearest_r(key_of(x_new), r, w.near, wait);
+    } else {
+      const auto k = static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(double(n + 1))));
+      nn_->nearest_k(key_of(x_new), k, w.near, wait);
+    }
+    split.nn_ns += ns_since(t) - wait, split.lock_wait_ns += wait;
+
+    node* x = &w.nodes.emplace_back(x_new, goal_sample && reaches);  // unpublished until linked
+    w.candidates.clear();
+    bool duplicate = false, has_nearest = false;
+    for (const nn_neighbor& nb : w.near) {
+      const double d = edge_length(nb.value, x);
+      duplicate = duplicate || d < min_edge;
+      has_nearest = has_nearest || nb.value == nearest;
+      w.candidates.push_back({nb.value, d, nb.value->cost() + d, nb.value == nearest ? 1 : -1});
+    }
+    if (duplicate) {  // the state is already in the tree
+      w.nodes.pop_back();
+      finish();
+      continue;
+    }
+    if (!has_nearest) {
+      const double d = edge_length(nearest, x);
+      w.candidates.push_back({nearest, d, nearest->cost() + d, 1});
+    }
+    std::sort(w.candidates.begin(), w.candidates.end(),
+              [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
+
+    // The cheapest parent with a valid motion (the nearest node always has one).
+    candidate* parent = nullptr;
+    for (candidate& c : w.candidates) {
+      if (c.valid < 0) {
+        t = clock_type::now();
+        c.valid = checker_.motion_valid(w.ctx, c.n->state, x_new) ? 1 : 0;
+        split.collision_ns += ns_since(t);
+      }
+      if (c.valid == 1) {
+        parent = &c;
+        break;
+      }
+    }
+    const double pc = parent->n->cost();
+    const double cost = pc + parent->d;
+    if (!(cost > pc)) {  // an edge too short to add to the cost: COST needs a strict increase
+      w.nodes.pop_back();
+      finish();
+      continue;
+    }
+    x->current.store(new_link(w, parent->n, cost), std::memory_order_relaxed);  // published by the push
+    push_child(w, parent->n, x);
+    wait = 0;
+    t = clock_type::now();
+    nn_->insert(x, wait);
+    split.nn_ns += ns_since(t) - wait, split.lock_wait_ns += wait;
+    if (x->goal) {
+      child_entry* e = &w.entries.emplace_back(child_entry{x, nullptr});
+      child_entry* head = goals_.load(std::memory_order_acquire);  // [goals.push]
+      do e->next = head;
+      while (!goals_.compare_exchange_weak(head, e, std::memory_order_acq_rel, std::memory_order_acquire));
+      std::int64_t first = first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
+      const std::int64_t now = ns_since(start_time_);
+      while ((first < 0 || now < first) &&
+             !first_solution_ns_.compare_exchange_weak(first, now, std::memory_order_relaxed)) {
+      }
+    }
+    // The parent's cost may have fallen since we read it (see try_rewire).
+    if (relax_child(w, parent->n, x)) relax_subtree(w, x);
+
+    // Rewire: neighbours that get cheaper through x.
+    for (candidate& c : w.candidates) {
+      if (c.n == parent->n || !(x->cost() + c.d < c.n->cost())) continue;
+      if (c.valid < 0) {
+        t = clock_type::now();
+        c.valid = checker_.motion_valid(w.ctx, x_new, c.n->state) ? 1 : 0;
+        split.collision_ns += ns_since(t);
+      }
+      if (c.valid == 1 && try_rewire(w, c.n, x, c.d)) ++w.rewires;
+    }
+    finish();
+  }
+  w.done.store(true, std::memory_order_relaxed);  // [worker.done]
+}
+
+double prrt_star::best_goal_cost() const {
+  double best = std::numeric_limits<double>::infinity();
+  for (const child_entry* e = goals_.load(std::memory_order_acquire); e; e = e->next)  // [goals.push]
+    best = std::min(best, e->child->cost());
+  return best;
+}
+
+std::vector<pose> prrt_star::best_path() const {
+  const node* best = nullptr;
+  for (const child_entry* e = goals_.load(std::memory_order_acquire); e; e = e->next)  // [goals.push]
+    if (!best || e->child->cost() < best->cost()) best = e->child;
+  std::vector<pose> path;
+  const std::size_t limit = nodes().size();
+  for (const node* n = best; n && path.size() <= limit; n = n->parent()) path.push_back(n->state);
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
+prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_progress) {
+  if (!workers_.empty()) throw std::logic_error("cknn::planner::prrt_star::solve: called twice");
+  for (std::size_t i = 0; i < options_.threads; ++i)
+    workers_.push_back(std::make_unique<worker>(i, options_.seed * 0x9E3779B97F4A7C15ull + i, checker_.make_context()));
+
+  prrt_result result;
+  result.threads = options_.threads;
+  auto row = [&](double elapsed) {
+    std::uint64_t samples = 0;
+    for (const auto& w : workers_) samples += w->samples.load(std::memory_order_relaxed);  // [samples.count]
+    return convergence_row{elapsed, best_goal_cost(), nn_->size(), samples};
+  };
+
+  std::latch ready(static_cast<std::ptrdiff_t>(options_.threads) + 1);
+  std::vector<std::jthread> threads;
+  for (auto& w : workers_)
+    threads.emplace_back([this, &ready, wp = w.get()] {
+      ready.arrive_and_wait();
+      run_worker(*wp);
+    });
+  start_time_ = clock_type::now();
+  ready.arrive_and_wait();
+  result.convergence.push_back(row(0));
+
+  double next_row = options_.report_period, next_progress = 1.0;
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const double elapsed = double(ns_since(start_time_)) * 1e-9;
+    bool all_done = true;
+    for (const auto& w : workers_) all_done = all_done && w->done.load(std::memory_order_relaxed);  // [worker.done]
+    if (elapsed >= options_.time_limit || all_done) break;
+    if (elapsed >= next_row) {
+      result.convergence.push_back(row(elapsed));
+      next_row += options_.report_period;
+    }
+    if (on_progress && elapsed >= next_progress) {
+      const convergence_row& r = result.convergence.back();
+      on_progress(progress{elapsed, r.samples, r.tree_size, r.best_cost});
+      next_progress += 1.0;
+    }
+  }
+  stop_.store(true, std::memory_order_relaxed);  // [stop.flag]
+  threads.clear();                               // joins: every worker's writes are visible now
+  result.elapsed = double(ns_since(start_time_)) * 1e-9;
+  result.convergence.push_back(row(result.elapsed));
+
+  for (const auto& w : workers_) {
+    result.split.nn_ns += w->split.nn_ns;
+    result.split.lock_wait_ns += w->split.lock_wait_ns;
+    result.split.collision_ns += w->split.collision_ns;
+    result.split.total_ns += w->split.total_ns;
+    result.split.iterations += w->split.iterations;
+    result.samples += w->samples.load(std::memory_order_relaxed);
+    result.nodes += w->nodes.size();
+    result.rewires += w->rewires;
+    result.cost_updates += w->cost_updates;
+    result.state_checks += w->ctx.state_checks();
+  }
+  result.nodes += 1;  // the root
+  result.best_cost = best_goal_cost();
+  result.solved = std::isfinite(result.best_cost);
+  const std::int64_t first = first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
+  result.first_solution_time = first < 0 ? -1.0 : double(first) * 1e-9;
+  if (result.solved) result.path = best_path();
+  return result;
+}
+
+std::vector<const node*> prrt_star::nodes() const {
+  std::vector<const node*> out{root_};
+  for (const auto& w : workers_)
+    for (const node& n : w->nodes) out.push_back(&n);
+  return out;
+}
+
+std::string prrt_star::check_tree() const {
+  const std::vector<const node*> all = nodes();
+  std::unordered_map<const node*, double> chain;  // cost summed from the root
+  chain[root_] = 0.0;
+  std::vector<const node*> up;
+  for (const node* n : all) {
+    const link* l = n->current.load(std::memory_order_seq_cst);  // [link.sc]
+    if (n != root_) {
+      if (!l->parent) return "a node other than the root has no parent";
+      const double expected = l->parent->cost() + edge_length(l->parent, n);
+      if (l->cost != expected)
+        return "a node's cost " + std::to_string(l->cost) + " differs from its parent's cost + edge " +
+               std::to_string(expected);
+    } else if (l->parent || l->cost != 0) {
+      return "the root has a parent or a non-zero cost";
+    }
+    // Walk up to a node whose chain cost is known; more than all.size() steps means a cycle.
+    up.clear();
+    const node* a = n;
+    while (!chain.count(a)) {
+      if (!a) return "a parent chain ends without reaching the root";
+      up.push_back(a);
+      if (up.size() > all.size()) return "the parent pointers form a cycle";
+      a = a->parent();
+    }
+    double c = chain[a];
+    for (auto it = up.rbegin(); it != up.rend(); ++it) {
+      c = c + edge_length((*it)->parent(), *it);
+      chain[*it] = c;
+    }
+    if (chain[n] != n->cost())
+      return "a node's cost " + std::to_string(n->cost()) + " differs from the cost along its chain " +
+             std::to_string(chain[n]);
+  }
+  return {};
+}
+
+}  // namespace cknn::planner
