@@ -57,3 +57,8 @@ if(CKNN_BUILD_PLANNER)
   add_subdirectory(planner)
   add_subdirectory(apps/plan)
 endif()
+# OMPL adapter (include/cknn/ompl.hpp): its tests and example need OMPL (Debian: libompl-dev).
+find_package(ompl QUIET)
+if(ompl_FOUND AND CKNN_BUILD_TESTS)
+  add_subdirectory(tests/ompl)
+endif()
