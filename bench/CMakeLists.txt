@@ -1,0 +1,38 @@
+# cknn-bench: the paper's comparisons against real peers (see docs/benchmarks.md).
+# Peers come from Debian: OMPL (libompl-dev), nanoflann (libnanoflann-dev).
+find_package(ompl CONFIG REQUIRED)
+find_package(nanoflann CONFIG REQUIRED)
+
+# A benchmark is only meaningful optimised: without a build type, build this target as Release.
+if(NOT CMAKE_CONFIGURATION_TYPES AND NOT CMAKE_BUILD_TYPE)
+  set(cknn_bench_default_opt -O3 -DNDEBUG)
+endif()
+string(TOUPPER "${CMAKE_BUILD_TYPE}" cknn_bench_bt)
+string(STRIP "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${cknn_bench_bt}} ${cknn_bench_default_opt}" cknn_bench_flags)
+if(cknn_bench_bt STREQUAL "DEBUG")
+  message(WARNING "cknn-bench is built with CMAKE_BUILD_TYPE=Debug: its timings will not mean much")
+endif()
+
+# OMPL lists /usr/include among its include directories; as a SYSTEM directory that would break
+# libstdc++'s #include_next, so keep only OMPL's own.
+set(cknn_bench_ompl_includes ${OMPL_INCLUDE_DIRS})
+list(FILTER cknn_bench_ompl_includes EXCLUDE REGEX "^/usr/include/?$")
+# OMPL_LIBRARIES also names Boost's and ODE's development libraries, which the bench does not use
+# (and Debian may not have installed); libompl itself, the first entry, is all it links.
+list(GET OMPL_LIBRARIES 0 cknn_bench_ompl_library)
+
+add_executable(cknn-bench main.cpp report.cpp bench_r3.cpp bench_so3.cpp bench_se3.cpp)
+target_include_directories(cknn-bench PRIVATE ${PROJECT_SOURCE_DIR}/baselines)
+target_include_directories(cknn-bench SYSTEM PRIVATE ${cknn_bench_ompl_includes})
+target_link_libraries(cknn-bench PRIVATE cknn::cknn cknn_warnings nanoflann::nanoflann
+  ${cknn_bench_ompl_library})
+target_compile_options(cknn-bench PRIVATE ${cknn_bench_default_opt})
+target_compile_definitions(cknn-bench PRIVATE
+  CKNN_BENCH_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"
+  CKNN_BENCH_FLAGS="${cknn_bench_flags}"
+  CKNN_BENCH_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot_bench.py")
+
+# CI's smoke test: the quick mode, which fails on any answer that differs from brute force.
+add_test(NAME bench_quick
+  COMMAND cknn-bench --quick --no-plots --out ${CMAKE_CURRENT_BINARY_DIR}/bench-quick)
+set_tests_properties(bench_quick PROPERTIES LABELS bench TIMEOUT 300)

@@ -1,0 +1,216 @@
+#pragma once
+// bench/adapters.hpp -- every structure behind one small interface, on key ids of a workload.
+//
+// An adapter stores ids (cknn_bench::id_t) of a workload's keys and answers queries by id:
+//   insert(id); nearest(q, out); nearest_k(q, k, out); within(q, r, out)  -- out: std::vector<hit>
+//   static constexpr bool inserts      (false: a static index, built once by build(n))
+//   static constexpr bool thread_safe  (false: only one thread at a time, see rw_locked)
+//   lock_wait_ns()                     (time spent waiting for the bench's lock; 0 if none)
+//   shape()                            (depth, leaf fill, structure bytes where the structure says)
+// A hit carries the distance the structure reported, or NaN where it reports none (OMPL); the
+// checker recomputes every distance from the id anyway. rw_locked<A> puts any adapter behind a
+// std::shared_mutex (insert exclusive, queries shared unless A says otherwise) and accounts for the
+// time spent waiting for it: the paper's shaded regions.
+// Thread contract: as each structure's; rw_locked adapters are safe from any threads.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <shared_mutex>
+#include <vector>
+
+#include <cknn/cknn.hpp>
+
+#include "lockfree_kd_tree.hpp"
+#include "workloads.hpp"
+
+namespace cknn_bench {
+
+struct hit {
+  id_t id;
+  double distance;  // as reported by the structure; NaN if it reports none
+};
+
+/// What a structure can tell about its own shape; NaN where it cannot.
+struct shape_info {
+  double depth = std::numeric_limits<double>::quiet_NaN();
+  double mean_leaf_fill = std::numeric_limits<double>::quiet_NaN();
+  double bytes = std::numeric_limits<double>::quiet_NaN();
+};
+
+inline constexpr double no_distance = std::numeric_limits<double>::quiet_NaN();
+
+/// Looks a key up by id: the KeyOf of cknn structures that store ids.
+template <class W>
+struct key_of_id {
+  const W* w;
+  const typename W::key_type& operator()(id_t i) const noexcept { return w->keys[i]; }
+};
+
+template <class N>
+void copy_hits(const std::vector<N>& in, std::vector<hit>& out) {
+  out.clear();
+  for (const auto& n : in) out.push_back(hit{n.value, n.distance});
+}
+
+// ---- cknn ------------------------------------------------------------------------------------
+
+/// cknn::kd_tree or cknn::linear (Structure) over ids.
+template <class W, class Structure, bool ThreadSafe>
+class cknn_adapter {
+ public:
+  static constexpr bool inserts = true;
+  static constexpr bool thread_safe = ThreadSafe;
+  static constexpr bool shared_queries = true;
+  cknn_adapter(const W& w, std::size_t) : s_(w.space, key_of_id<W>{&w}), w_(w) {}
+  void insert(id_t i) { s_.insert(i); }
+  void nearest(id_t q, std::vector<hit>& out) const {
+    out.clear();
+    if (const auto n = s_.nearest(w_.key(q))) out.push_back(hit{n->value, n->distance});
+  }
+  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
+    thread_local std::vector<typename Structure::neighbor_type> buf;
+    s_.nearest(w_.key(q), k, buf);
+    copy_hits(buf, out);
+  }
+  void within(id_t q, double r, std::vector<hit>& out) const {
+    thread_local std::vector<typename Structure::neighbor_type> buf;
+    s_.within(w_.key(q), r, buf);
+    copy_hits(buf, out);
+  }
+  std::uint64_t lock_wait_ns() const { return 0; }
+  shape_info shape() const {
+    shape_info s;
+    if constexpr (requires { s_.stats().mean_leaf_fill; }) {
+      const cknn::tree_stats t = s_.stats();
+      s.depth = double(t.depth), s.mean_leaf_fill = t.mean_leaf_fill, s.bytes = double(t.bytes);
+    }
+    return s;
+  }
+
+ private:
+  Structure s_;
+  const W& w_;
+};
+
+template <class W, class Policy>
+using cknn_tree = cknn_adapter<W, cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>, Policy>,
+                               !std::is_same_v<Policy, cknn::single_thread>>;
+template <class W, class Policy>
+using cknn_linear = cknn_adapter<W, cknn::linear<id_t, typename W::space_type, key_of_id<W>, Policy>,
+                                 !std::is_same_v<Policy, cknn::single_thread>>;
+
+// ---- the paper's prior work ------------------------------------------------------------------
+
+template <class W>
+class lockfree_adapter {
+  using tree = cknn_baselines::lockfree_kd_tree<id_t, typename W::space_type, key_of_id<W>>;
+
+ public:
+  static constexpr bool inserts = true;
+  static constexpr bool thread_safe = true;
+  static constexpr bool shared_queries = true;
+  lockfree_adapter(const W& w, std::size_t) : t_(w.space, key_of_id<W>{&w}), w_(w) {}
+  void insert(id_t i) { t_.insert(i); }
+  void nearest(id_t q, std::vector<hit>& out) const {
+    out.clear();
+    if (const auto n = t_.nearest(w_.key(q))) out.push_back(hit{n->value, n->distance});
+  }
+  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
+    thread_local std::vector<typename tree::neighbor_type> buf;
+    t_.nearest(w_.key(q), k, buf);
+    copy_hits(buf, out);
+  }
+  void within(id_t q, double r, std::vector<hit>& out) const {
+    thread_local std::vector<typename tree::neighbor_type> buf;
+    t_.within(w_.key(q), r, buf);
+    copy_hits(buf, out);
+  }
+  std::uint64_t lock_wait_ns() const { return 0; }
+  shape_info shape() const {
+    const auto s = t_.stats();
+    shape_info i;
+    i.depth = double(s.depth), i.bytes = double(s.bytes);
+    return i;
+  }
+
+ private:
+  tree t_;
+  const W& w_;
+};
+
+// ---- a reader/writer lock around a structure that is not thread-safe ------------------------
+
+/// std::shared_mutex that adds up the time callers spend blocked. An uncontended acquisition
+/// costs one try_lock and no clock reads.
+class timed_rwlock {
+ public:
+  void lock() {
+    if (m_.try_lock()) return;
+    const auto t0 = std::chrono::steady_clock::now();
+    m_.lock();
+    account(t0);
+  }
+  void unlock() { m_.unlock(); }
+  void lock_shared() {
+    if (m_.try_lock_shared()) return;
+    const auto t0 = std::chrono::steady_clock::now();
+    m_.lock_shared();
+    account(t0);
+  }
+  void unlock_shared() { m_.unlock_shared(); }
+  std::uint64_t wait_ns() const { return wait_ns_.load(std::memory_order_relaxed); }
+
+ private:
+  void account(std::chrono::steady_clock::time_point t0) {
+    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0);
+    // relaxed: a statistic summed by every waiter and read after the threads are joined.
+    wait_ns_.fetch_add(static_cast<std::uint64_t>(ns.count()), std::memory_order_relaxed);
+  }
+  std::shared_mutex m_;
+  std::atomic<std::uint64_t> wait_ns_{0};
+};
+
+/// Inner behind a timed_rwlock: insert exclusive; queries shared if Inner::shared_queries, else
+/// exclusive (a structure whose const queries write to itself).
+template <class Inner>
+class rw_locked {
+ public:
+  static constexpr bool inserts = Inner::inserts;
+  static constexpr bool thread_safe = true;
+  static constexpr bool shared_queries = Inner::shared_queries;
+  template <class W>
+  rw_locked(const W& w, std::size_t capacity) : inner_(w, capacity) {}
+  void insert(id_t i) {
+    std::lock_guard g(lock_);
+    inner_.insert(i);
+  }
+  void build(std::size_t n) { inner_.build(n); }
+  void nearest(id_t q, std::vector<hit>& out) const { query([&] { inner_.nearest(q, out); }); }
+  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
+    query([&] { inner_.nearest_k(q, k, out); });
+  }
+  void within(id_t q, double r, std::vector<hit>& out) const { query([&] { inner_.within(q, r, out); }); }
+  std::uint64_t lock_wait_ns() const { return lock_.wait_ns(); }
+  shape_info shape() const { return inner_.shape(); }
+
+ private:
+  template <class F>
+  void query(F&& f) const {
+    if constexpr (shared_queries) {
+      std::shared_lock g(lock_);
+      f();
+    } else {
+      std::lock_guard g(lock_);
+      f();
+    }
+  }
+  Inner inner_;
+  mutable timed_rwlock lock_;
+};
+
+}  // namespace cknn_bench

@@ -1,0 +1,21 @@
+// bench/bench_se3.cpp -- SE(3), the paper's setting: position uniform in [-250, 250]^3, rotation
+// weight 100. Serves both the static SE(3) workload and the planner-like loop, which inserts the
+// same keys and draws its samples from the query keys (so it needs as many of them as steps).
+#include "suite.hpp"
+
+namespace cknn_bench {
+
+void run_se3(const options& opt, results& res) {
+  const std::size_t data = opt.sizes.empty() ? 0 : *std::max_element(opt.sizes.begin(), opt.sizes.end());
+  const bool planner = opt.wants_workload("planner");
+  const workload<se3_keys> w(data, planner ? std::max(opt.query_pool, data) : opt.query_pool, opt.seed + 2);
+  auto none = [](run_context&, const oracle&, std::size_t, std::size_t) {};
+  if (opt.wants_workload("se3")) run_suite(opt, res, "se3", w, false, none);
+  if (planner) {
+    options p = opt;
+    p.sizes = opt.planner_sizes();
+    run_suite(p, res, "planner", w, true, none);
+  }
+}
+
+}  // namespace cknn_bench

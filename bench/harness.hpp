@@ -1,0 +1,356 @@
+#pragma once
+// bench/harness.hpp -- runs one structure on one workload, size and thread count; times it and
+// checks its answers against the brute-force oracle.
+//
+// A run builds a fresh structure from the first n keys (threads insert interleaved ids), then
+// times 1-nearest, k-nearest (k = 16) and radius queries (the oracle's radius, ~16 results) from
+// all threads at once, each op until its query list or its time budget runs out. Times are per
+// thread: "ns per op" is the sum of the threads' busy time over the ops they did (what one op
+// costs a caller, lock waits included); throughput is ops over wall time. A run repeats `repeats`
+// times on fresh structures; rows keep min / median / max. The planner-like loop instead runs, per
+// step, insert(key) then a 1-nearest and a k-nearest with k = ceil(e (1 + 1/d) ln size) from a
+// fresh sample. After each build (and after each loop) the structure answers the oracle's sample
+// queries; any difference from brute force is recorded as an error.
+// Thread contract: one run at a time; a run starts and joins its own threads.
+#include <malloc.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <latch>
+#include <limits>
+#include <memory>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "adapters.hpp"
+#include "workloads.hpp"
+
+namespace cknn_bench {
+
+inline constexpr std::size_t k_query = 16;
+
+struct options {
+  bool quick = false;
+  std::vector<std::size_t> sizes, threads;
+  std::vector<std::string> workloads{"r3", "so3", "se3", "planner"};
+  std::vector<std::string> structures;  // empty: all
+  std::uint64_t seed = 20260612;
+  std::size_t repeats = 3;         // for sizes below big_size
+  std::size_t big_size = 1000000;  // sizes >= this run once
+  std::size_t planner_max = 100000;  // the planner-like loop stops at this size
+  std::size_t query_pool = 10000;  // distinct query keys per static workload
+  std::size_t samples = 32;        // oracle queries checked per run
+  double budget_ms = 100;          // per op and repeat, per thread
+  std::string out_dir = "bench-out";
+  bool wants(const std::string& structure) const {
+    return structures.empty() || std::find(structures.begin(), structures.end(), structure) != structures.end();
+  }
+  bool wants_workload(const std::string& w) const {
+    return std::find(workloads.begin(), workloads.end(), w) != workloads.end();
+  }
+  std::size_t repeats_for(std::size_t n) const { return n >= big_size ? 1 : repeats; }
+  std::vector<std::size_t> planner_sizes() const {
+    std::vector<std::size_t> p;
+    for (std::size_t n : sizes)
+      if (n <= planner_max) p.push_back(n);
+    return p;
+  }
+};
+
+/// One CSV row: a structure on a workload, size and thread count, for one operation.
+struct row {
+  std::string structure, workload, op, locking;
+  std::size_t size = 0, threads = 0, ops = 0, repeats = 0, k = 0;
+  double ns_min = 0, ns_median = 0, ns_max = 0;  // per op, per thread (lock waits included)
+  double throughput = 0;                         // ops per second of wall time (median repeat)
+  double lock_wait_share = std::numeric_limits<double>::quiet_NaN();  // of busy time (median)
+  double radius = std::numeric_limits<double>::quiet_NaN();
+  double bytes_per_value = std::numeric_limits<double>::quiet_NaN();  // heap growth / n
+  double structure_bytes_per_value = std::numeric_limits<double>::quiet_NaN();  // as it reports
+  double depth = std::numeric_limits<double>::quiet_NaN();
+  double mean_leaf_fill = std::numeric_limits<double>::quiet_NaN();
+  std::size_t checked = 0, errors = 0;  // oracle queries compared, mismatches
+};
+
+struct results {
+  std::vector<row> rows;
+  std::vector<std::string> errors;  // one line per mismatch (first few per run)
+  double seconds = 0;
+};
+
+/// How a structure synchronises, for the CSV and the plots' line styles.
+enum class locking { concurrent, library_lock, bench_lock, none, static_index };
+inline const char* locking_name(locking l) {
+  switch (l) {
+    case locking::concurrent: return "concurrent";
+    case locking::library_lock: return "locked (library)";
+    case locking::bench_lock: return "locked (bench rwlock)";
+    case locking::none: return "single thread";
+    case locking::static_index: return "static, read-only";
+  }
+  return "";
+}
+
+// ---- measuring ----------------------------------------------------------------------------------
+
+using clock_type = std::chrono::steady_clock;
+inline double ns_since(clock_type::time_point t0) {
+  return double(std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now() - t0).count());
+}
+
+/// Bytes the allocator has handed out and not taken back (every arena).
+inline double heap_in_use() {
+  const struct mallinfo2 m = mallinfo2();
+  return double(m.uordblks + m.hblkhd);
+}
+
+struct phase {
+  double busy_ns = 0;  // sum over threads
+  double wall_ns = 0;
+  std::size_t ops = 0;
+  double wait_ns = 0;
+  double ns_per_op() const { return ops ? busy_ns / double(ops) : 0; }
+  double throughput() const { return wall_ns > 0 ? double(ops) / (wall_ns * 1e-9) : 0; }
+};
+
+/// Runs body(i) for i = t, t + T, ... < count on T threads; a thread stops early once budget_ns
+/// of its time has passed (checked every 8 ops; +inf: never).
+template <class Body>
+phase run_threads(std::size_t threads, std::size_t count, double budget_ns, Body body) {
+  std::vector<double> busy(threads, 0);
+  std::vector<std::size_t> done(threads, 0);
+  std::latch start(static_cast<std::ptrdiff_t>(threads + 1));
+  std::vector<std::jthread> pool;
+  for (std::size_t t = 0; t < threads; ++t)
+    pool.emplace_back([&, t] {
+      start.arrive_and_wait();
+      const auto t0 = clock_type::now();
+      std::size_t n = 0;
+      for (std::size_t i = t; i < count; i += threads) {
+        body(i);
+        ++n;
+        if ((n & 7) == 0 && ns_since(t0) > budget_ns) break;
+      }
+      busy[t] = ns_since(t0);
+      done[t] = n;
+    });
+  start.arrive_and_wait();
+  const auto w0 = clock_type::now();
+  for (auto& th : pool) th.join();
+  phase p;
+  p.wall_ns = ns_since(w0);
+  for (std::size_t t = 0; t < threads; ++t) p.busy_ns += busy[t], p.ops += done[t];
+  return p;
+}
+
+// ---- checking against the oracle ----------------------------------------------------------------
+
+inline bool close(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+
+/// Compares one answer (ids) with the oracle's distances; returns "" when they agree.
+template <class W>
+std::string compare(const W& w, id_t q, std::size_t n, const std::vector<hit>& got,
+                    const std::vector<double>& want, double radius) {
+  std::vector<double> d;
+  std::vector<id_t> seen;
+  for (const hit& h : got) {
+    if (h.id >= n) return "returned id " + std::to_string(h.id) + ", which was never inserted";
+    const double true_d = w.distance(h.id, q);
+    if (!std::isnan(h.distance) && !close(h.distance, true_d))
+      return "reported distance " + std::to_string(h.distance) + " for id " + std::to_string(h.id) +
+             ", true distance " + std::to_string(true_d);
+    d.push_back(true_d);
+    seen.push_back(h.id);
+  }
+  std::sort(seen.begin(), seen.end());
+  if (std::adjacent_find(seen.begin(), seen.end()) != seen.end()) return "returned an id twice";
+  std::sort(d.begin(), d.end());
+  std::vector<double> expect = want;
+  if (std::isfinite(radius)) {  // keys within rounding of the radius may fall either way
+    const double slack = 1e-9 * std::max(1.0, radius);
+    for (double x : d)
+      if (x > radius + slack) return "returned distance " + std::to_string(x) + " beyond the radius";
+    auto inside = [&](std::vector<double>& v) { std::erase_if(v, [&](double x) { return x >= radius - slack; }); };
+    inside(d), inside(expect);
+  }
+  if (d.size() != expect.size())
+    return "returned " + std::to_string(d.size()) + " results, brute force finds " + std::to_string(expect.size());
+  for (std::size_t i = 0; i < d.size(); ++i)
+    if (!close(d[i], expect[i]))
+      return "result " + std::to_string(i) + " at distance " + std::to_string(d[i]) + ", brute force " +
+             std::to_string(expect[i]);
+  return "";
+}
+
+/// Asks structure s every oracle query (1-nearest, k-nearest, radius); returns mismatches.
+template <class W, class A>
+std::vector<std::string> check(const W& w, const A& s, const oracle& o) {
+  std::vector<std::string> bad;
+  std::vector<hit> out;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const oracle_answer& a : o.answers) {
+    auto note = [&](const char* op, const std::string& why) {
+      if (!why.empty()) bad.push_back(std::string(op) + " query " + std::to_string(a.query) + ": " + why);
+    };
+    s.nearest(a.query, out);
+    note("1-nearest", compare(w, a.query, o.n, out, {a.nearest}, inf));
+    s.nearest_k(a.query, o.k, out);
+    note("k-nearest", compare(w, a.query, o.n, out, a.k_nearest, inf));
+    s.within(a.query, o.radius, out);
+    note("radius", compare(w, a.query, o.n, out, a.within, o.radius));
+  }
+  return bad;
+}
+
+// ---- runs ---------------------------------------------------------------------------------------
+
+struct run_context {
+  const options& opt;
+  results& res;
+  std::string workload;
+};
+
+inline double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+/// Aggregates repeats of one op into a row.
+inline row make_row(const std::string& structure, const std::string& workload, const std::string& op,
+                    locking l, std::size_t n, std::size_t threads, const std::vector<phase>& reps,
+                    bool lock_counted) {
+  row r;
+  r.structure = structure, r.workload = workload, r.op = op, r.locking = locking_name(l);
+  r.size = n, r.threads = threads, r.repeats = reps.size();
+  std::vector<double> ns, tp, share;
+  for (const phase& p : reps) {
+    ns.push_back(p.ns_per_op()), tp.push_back(p.throughput());
+    share.push_back(p.busy_ns > 0 ? p.wait_ns / p.busy_ns : 0);
+    r.ops += p.ops;
+  }
+  r.ns_min = *std::min_element(ns.begin(), ns.end());
+  r.ns_max = *std::max_element(ns.begin(), ns.end());
+  r.ns_median = median_of(ns);
+  r.throughput = median_of(tp);
+  if (lock_counted) r.lock_wait_share = median_of(share);
+  return r;
+}
+
+inline void record_errors(run_context& ctx, const std::string& what, const std::vector<std::string>& bad) {
+  for (std::size_t i = 0; i < bad.size() && i < 5; ++i) ctx.res.errors.push_back(what + ": " + bad[i]);
+  if (bad.size() > 5) ctx.res.errors.push_back(what + ": ... " + std::to_string(bad.size() - 5) + " more");
+}
+
+/// Builds A from the first n keys and times the three queries; appends four rows (insert or
+/// build, nearest, knn, radius).
+template <class A, class W>
+void run_static(run_context& ctx, const std::string& name, locking l, const W& w, const oracle& o,
+                std::size_t n, std::size_t threads) {
+  const options& opt = ctx.opt;
+  const bool counted = l == locking::bench_lock;
+  std::vector<phase> build_p, near_p, knn_p, radius_p;
+  shape_info shape;
+  double bytes = 0;
+  std::size_t checked = 0, errors = 0;
+  const double budget = opt.budget_ms * 1e6;
+  for (std::size_t rep = 0; rep < opt.repeats_for(n); ++rep) {
+    const double heap0 = heap_in_use();
+    auto s = std::make_unique<A>(w, n);
+    if constexpr (A::inserts) {
+      build_p.push_back(run_threads(threads, n, std::numeric_limits<double>::infinity(),
+                                    [&](std::size_t i) { s->insert(static_cast<id_t>(i)); }));
+      build_p.back().wait_ns = double(s->lock_wait_ns());
+    } else {
+      const auto t0 = clock_type::now();
+      s->build(n);
+      phase p;
+      p.busy_ns = p.wall_ns = ns_since(t0), p.ops = n;
+      build_p.push_back(p);
+    }
+    bytes = (heap_in_use() - heap0) / double(n);
+    shape = s->shape();
+    if (rep == 0) {
+      const auto bad = check(w, *s, o);
+      checked += o.answers.size() * 3, errors += bad.size();
+      record_errors(ctx, name + " " + ctx.workload + " n=" + std::to_string(n) + " threads=" + std::to_string(threads), bad);
+    }
+    auto time_queries = [&](auto&& op) {
+      const double w0 = double(s->lock_wait_ns());
+      thread_local std::vector<hit> out;
+      phase p = run_threads(threads, w.queries, budget, [&](std::size_t i) { op(w.query(i), out); });
+      p.wait_ns = double(s->lock_wait_ns()) - w0;
+      return p;
+    };
+    near_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->nearest(q, out); }));
+    knn_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->nearest_k(q, k_query, out); }));
+    radius_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->within(q, o.radius, out); }));
+  }
+  auto add = [&](const std::string& op, const std::vector<phase>& reps, bool lock) {
+    row r = make_row(name, ctx.workload, op, l, n, threads, reps, lock && counted);
+    r.bytes_per_value = bytes;
+    r.structure_bytes_per_value = shape.bytes / double(n);
+    r.depth = shape.depth, r.mean_leaf_fill = shape.mean_leaf_fill;
+    r.checked = checked, r.errors = errors;
+    if (op == "knn") r.k = k_query;
+    if (op == "radius") r.radius = o.radius;
+    ctx.res.rows.push_back(r);
+  };
+  add(A::inserts ? "insert" : "build", build_p, A::inserts);
+  add("nearest", near_p, true);
+  add("knn", knn_p, true);
+  add("radius", radius_p, true);
+}
+
+/// k of the planner-like loop: ceil(e (1 + 1/d) ln size), at least 1 (RRT*'s k-nearest).
+inline std::size_t planner_k(std::size_t size, int d) {
+  const double k = std::ceil(std::numbers::e * (1 + 1.0 / d) * std::log(double(std::max<std::size_t>(size, 1))));
+  return std::max<std::size_t>(1, static_cast<std::size_t>(k));
+}
+
+/// The planner-like loop from empty to n values: step i inserts key i, then runs a 1-nearest and a
+/// k-nearest from sample i (a query key). One row, op "step".
+template <class A, class W>
+void run_planner(run_context& ctx, const std::string& name, locking l, const W& w, const oracle& o,
+                 std::size_t n, std::size_t threads) {
+  const options& opt = ctx.opt;
+  std::vector<phase> reps;
+  std::size_t checked = 0, errors = 0;
+  double bytes = 0;
+  shape_info shape;
+  for (std::size_t rep = 0; rep < opt.repeats_for(n); ++rep) {
+    const double heap0 = heap_in_use();
+    auto s = std::make_unique<A>(w, n);
+    phase p = run_threads(threads, n, std::numeric_limits<double>::infinity(), [&](std::size_t i) {
+      thread_local std::vector<hit> out;
+      const id_t sample = w.query(i);
+      s->insert(static_cast<id_t>(i));
+      s->nearest(sample, out);
+      s->nearest_k(sample, planner_k(i + 1, W::keys_type::dimension), out);
+    });
+    p.wait_ns = double(s->lock_wait_ns());
+    reps.push_back(p);
+    bytes = (heap_in_use() - heap0) / double(n);
+    shape = s->shape();
+    if (rep == 0) {
+      const auto bad = check(w, *s, o);
+      checked += o.answers.size() * 3, errors += bad.size();
+      record_errors(ctx, name + " planner n=" + std::to_string(n) + " threads=" + std::to_string(threads), bad);
+    }
+  }
+  row r = make_row(name, ctx.workload, "step", l, n, threads, reps, l == locking::bench_lock);
+  r.k = planner_k(n, W::keys_type::dimension);
+  r.bytes_per_value = bytes;
+  r.structure_bytes_per_value = shape.bytes / double(n);
+  r.depth = shape.depth, r.mean_leaf_fill = shape.mean_leaf_fill;
+  r.checked = checked, r.errors = errors;
+  ctx.res.rows.push_back(r);
+}
+
+}  // namespace cknn_bench

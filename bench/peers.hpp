@@ -1,0 +1,197 @@
+#pragma once
+// bench/peers.hpp -- adapters for the structures users would pick instead: OMPL's GNAT and linear
+// search, nanoflann's dynamic and static kd-trees (R^n only). Same interface as adapters.hpp.
+//
+// None of them is thread-safe for inserts, so the bench puts each behind rw_locked. OMPL's GNAT
+// writes a member (offset_) inside its const queries, so its queries take the lock exclusively;
+// sharing a reader lock there would be a data race. OMPL's distance function is the workload's
+// cknn space distance, the same metric every other structure uses. nanoflann reports squared L2
+// distances; the adapter takes the square root so that hits carry true distances.
+// Thread contract: not thread-safe (wrap in rw_locked); the static nanoflann index is read-only
+// after build() and safe for concurrent queries.
+#include <cmath>
+#include <cstddef>
+#include <memory>
+#include <utility>
+#include <vector>
+
+// nanoflann 1.4 leaves a bounding box uninitialised on a path GCC 12 cannot rule out after
+// inlining; the warning is about nanoflann's code, not ours.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include <nanoflann.hpp>
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+#include <ompl/datastructures/NearestNeighborsGNAT.h>
+#include <ompl/datastructures/NearestNeighborsLinear.h>
+
+#include "adapters.hpp"
+
+namespace cknn_bench {
+
+// ---- OMPL ------------------------------------------------------------------------------------
+
+template <class W, class NN, bool SharedQueries>
+class ompl_adapter {
+ public:
+  static constexpr bool inserts = true;
+  static constexpr bool thread_safe = false;
+  static constexpr bool shared_queries = SharedQueries;
+  ompl_adapter(const W& w, std::size_t) {
+    const W* wp = &w;
+    nn_.setDistanceFunction([wp](const id_t& a, const id_t& b) { return wp->distance(a, b); });
+  }
+  void insert(id_t i) { nn_.add(i); }
+  void nearest(id_t q, std::vector<hit>& out) const {
+    out.clear();
+    if (nn_.size()) out.push_back(hit{nn_.nearest(q), no_distance});
+  }
+  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
+    thread_local std::vector<id_t> buf;
+    nn_.nearestK(q, k, buf);
+    to_hits(buf, out);
+  }
+  void within(id_t q, double r, std::vector<hit>& out) const {
+    thread_local std::vector<id_t> buf;
+    nn_.nearestR(q, r, buf);
+    to_hits(buf, out);
+  }
+  std::uint64_t lock_wait_ns() const { return 0; }
+  shape_info shape() const { return {}; }
+
+ private:
+  static void to_hits(const std::vector<id_t>& ids, std::vector<hit>& out) {
+    out.clear();
+    for (id_t i : ids) out.push_back(hit{i, no_distance});
+  }
+  mutable NN nn_;  // mutable: OMPL's query functions are const, but GNAT's write offset_
+};
+
+template <class W>
+using ompl_gnat = ompl_adapter<W, ompl::NearestNeighborsGNAT<id_t>, false>;
+template <class W>
+using ompl_linear = ompl_adapter<W, ompl::NearestNeighborsLinear<id_t>, true>;
+
+// ---- nanoflann (R^n workloads) ----------------------------------------------------------------
+
+/// nanoflann's dataset interface over the ids an index holds: index slot i is workload key ids[i].
+template <class W>
+struct nanoflann_cloud {
+  const W* w;
+  std::vector<id_t> ids;
+  std::size_t kdtree_get_point_count() const { return ids.size(); }
+  double kdtree_get_pt(id_t slot, std::size_t d) const {
+    return w->keys[ids[slot]][static_cast<Eigen::Index>(d)];
+  }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+};
+
+/// Queries shared by the dynamic and the static index (Index::findNeighbors).
+template <class W, class Index>
+struct nanoflann_queries {
+  static void nearest(const W& w, const Index& idx, const nanoflann_cloud<W>& c, id_t q, std::vector<hit>& out) {
+    nearest_k(w, idx, c, q, 1, out);
+  }
+  static void nearest_k(const W& w, const Index& idx, const nanoflann_cloud<W>& c, id_t q, std::size_t k,
+                        std::vector<hit>& out) {
+    thread_local std::vector<id_t> slots;
+    thread_local std::vector<double> d2;
+    slots.resize(k), d2.resize(k);
+    nanoflann::KNNResultSet<double, id_t> set(k);
+    set.init(slots.data(), d2.data());
+    idx.findNeighbors(set, w.key(q).data(), nanoflann::SearchParams());
+    out.clear();
+    for (std::size_t i = 0; i < set.size(); ++i) out.push_back(hit{c.ids[slots[i]], std::sqrt(d2[i])});
+  }
+  static void within(const W& w, const Index& idx, const nanoflann_cloud<W>& c, id_t q, double r,
+                     std::vector<hit>& out) {
+    thread_local std::vector<std::pair<id_t, double>> found;
+    found.clear();
+    nanoflann::RadiusResultSet<double, id_t> set(r * r, found);  // squared radius: L2_Simple
+    idx.findNeighbors(set, w.key(q).data(), nanoflann::SearchParams());
+    std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    out.clear();
+    for (const auto& [slot, d2] : found) out.push_back(hit{c.ids[slot], std::sqrt(d2)});
+  }
+};
+
+template <class W>
+using nanoflann_metric = nanoflann::L2_Simple_Adaptor<double, nanoflann_cloud<W>, double, id_t>;
+inline constexpr std::size_t nanoflann_leaf = 10;  // nanoflann's default leaf_max_size
+
+/// KDTreeSingleIndexDynamicAdaptor: a forest of static trees rebuilt in powers of two.
+template <class W>
+class nanoflann_dynamic {
+  static constexpr int dim = W::keys_type::dimension;
+  using index = nanoflann::KDTreeSingleIndexDynamicAdaptor<nanoflann_metric<W>, nanoflann_cloud<W>, dim, id_t>;
+  using queries = nanoflann_queries<W, index>;
+
+ public:
+  static constexpr bool inserts = true;
+  static constexpr bool thread_safe = false;
+  static constexpr bool shared_queries = true;
+  nanoflann_dynamic(const W& w, std::size_t capacity)
+      : w_(w), cloud_{&w, {}},
+        index_(dim, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf),
+               std::max<std::size_t>(capacity, 2)) {
+    cloud_.ids.reserve(capacity);
+  }
+  void insert(id_t i) {
+    const auto slot = static_cast<id_t>(cloud_.ids.size());
+    cloud_.ids.push_back(i);
+    index_.addPoints(slot, slot);
+  }
+  void nearest(id_t q, std::vector<hit>& out) const { queries::nearest(w_, index_, cloud_, q, out); }
+  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
+    queries::nearest_k(w_, index_, cloud_, q, k, out);
+  }
+  void within(id_t q, double r, std::vector<hit>& out) const { queries::within(w_, index_, cloud_, q, r, out); }
+  std::uint64_t lock_wait_ns() const { return 0; }
+  shape_info shape() const { return {}; }
+
+ private:
+  const W& w_;
+  nanoflann_cloud<W> cloud_;
+  index index_;
+};
+
+/// KDTreeSingleIndexAdaptor built once from all n keys: queries only, the best a static tree can
+/// do. Read-only after build(), so queries from many threads need no lock.
+template <class W>
+class nanoflann_static {
+  static constexpr int dim = W::keys_type::dimension;
+  using index = nanoflann::KDTreeSingleIndexAdaptor<nanoflann_metric<W>, nanoflann_cloud<W>, dim, id_t>;
+  using queries = nanoflann_queries<W, index>;
+
+ public:
+  static constexpr bool inserts = false;
+  static constexpr bool thread_safe = true;
+  static constexpr bool shared_queries = true;
+  nanoflann_static(const W& w, std::size_t) : w_(w), cloud_{&w, {}} {}
+  void build(std::size_t n) {
+    cloud_.ids.resize(n);
+    for (std::size_t i = 0; i < n; ++i) cloud_.ids[i] = static_cast<id_t>(i);
+    index_ = std::make_unique<index>(dim, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf));
+    index_->buildIndex();
+  }
+  void nearest(id_t q, std::vector<hit>& out) const { queries::nearest(w_, *index_, cloud_, q, out); }
+  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
+    queries::nearest_k(w_, *index_, cloud_, q, k, out);
+  }
+  void within(id_t q, double r, std::vector<hit>& out) const { queries::within(w_, *index_, cloud_, q, r, out); }
+  std::uint64_t lock_wait_ns() const { return 0; }
+  shape_info shape() const { return {}; }
+
+ private:
+  const W& w_;
+  nanoflann_cloud<W> cloud_;
+  std::unique_ptr<index> index_;
+};
+
+}  // namespace cknn_bench

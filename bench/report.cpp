@@ -1,0 +1,241 @@
+// bench/report.cpp -- results.csv and summary.md.
+#include "report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <thread>
+
+namespace cknn_bench {
+namespace {
+
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) {
+      const auto colon = line.find(':');
+      return colon == std::string::npos ? line : line.substr(colon + 2);
+    }
+  return "unknown";
+}
+
+std::string fmt(double x, int precision = 3) {
+  if (std::isnan(x)) return "";
+  std::ostringstream s;
+  s.precision(precision);
+  s << x;
+  return s.str();
+}
+
+/// A time in ns, shown in the unit that keeps it short.
+std::string fmt_time(double ns) {
+  char buf[32];
+  if (ns >= 1e6) std::snprintf(buf, sizeof buf, "%.2f ms", ns / 1e6);
+  else if (ns >= 1e3) std::snprintf(buf, sizeof buf, "%.2f us", ns / 1e3);
+  else std::snprintf(buf, sizeof buf, "%.0f ns", ns);
+  return buf;
+}
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+using key = std::tuple<std::string, std::string, std::string, std::size_t, std::size_t>;  // s, w, op, n, t
+std::map<key, const row*> index_rows(const results& res) {
+  std::map<key, const row*> m;
+  for (const row& r : res.rows) m[{r.structure, r.workload, r.op, r.size, r.threads}] = &r;
+  return m;
+}
+
+const char* op_title(const std::string& op) {
+  if (op == "insert") return "insert";
+  if (op == "build") return "static build (per value)";
+  if (op == "nearest") return "1-nearest";
+  if (op == "knn") return "k-nearest, k = 16";
+  if (op == "radius") return "radius (~16 results)";
+  if (op == "step") return "planner-like step (insert + 1-nearest + k-nearest)";
+  return op.c_str();
+}
+
+}  // namespace
+
+environment describe(const options& opt, const std::string& command) {
+  environment e;
+  e.command = command;
+  const std::time_t now = std::time(nullptr);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
+  e.date = buf;
+  e.compiler = CKNN_BENCH_COMPILER;
+  e.flags = CKNN_BENCH_FLAGS;
+  e.cpu = cpu_model();
+  e.hardware_threads = std::thread::hardware_concurrency();
+  e.seed = opt.seed;
+  e.mode = opt.quick ? "quick" : "full";
+  return e;
+}
+
+void write_csv(const std::string& path, const environment& env, const results& res) {
+  std::ofstream out(path);
+  out << "# command: " << env.command << "\n# date: " << env.date << "\n# compiler: " << env.compiler
+      << "\n# flags: " << env.flags << "\n# cpu: " << env.cpu << " (" << env.hardware_threads
+      << " hardware threads)\n# seed: " << env.seed << "\n# mode: " << env.mode << "\n";
+  out << "structure,workload,size,threads,op,locking,ns_per_op_min,ns_per_op_median,ns_per_op_max,"
+         "throughput_ops_per_s,lock_wait_share,repeats,ops,k,radius,bytes_per_value,"
+         "structure_bytes_per_value,depth,mean_leaf_fill,checked,errors,seed\n";
+  for (const row& r : res.rows)
+    out << csv_field(r.structure) << ',' << r.workload << ',' << r.size << ',' << r.threads << ',' << r.op
+        << ',' << csv_field(r.locking) << ',' << fmt(r.ns_min, 6) << ',' << fmt(r.ns_median, 6) << ','
+        << fmt(r.ns_max, 6) << ',' << fmt(r.throughput, 6) << ',' << fmt(r.lock_wait_share, 4) << ','
+        << r.repeats << ',' << r.ops << ',' << (r.k ? std::to_string(r.k) : "") << ',' << fmt(r.radius, 6)
+        << ',' << fmt(r.bytes_per_value, 5) << ',' << fmt(r.structure_bytes_per_value, 5) << ','
+        << fmt(r.depth, 4) << ',' << fmt(r.mean_leaf_fill, 4) << ',' << r.checked << ',' << r.errors << ','
+        << env.seed << '\n';
+}
+
+void write_summary(const std::string& path, const environment& env, const options& opt, const results& res,
+                   bool plots) {
+  const auto rows = index_rows(res);
+  auto find = [&](const std::string& s, const std::string& w, const std::string& op, std::size_t n,
+                  std::size_t t) -> const row* {
+    const auto it = rows.find({s, w, op, n, t});
+    return it == rows.end() ? nullptr : it->second;
+  };
+  std::ofstream out(path);
+  std::size_t checked = 0, errors = 0;
+  for (const row& r : res.rows) checked += r.checked, errors += r.errors;
+  out << "# cknn-bench results (" << env.mode << " mode)\n\n"
+      << "| | |\n|---|---|\n| command | `" << env.command << "` |\n| date | " << env.date << " |\n| compiler | "
+      << env.compiler << " |\n| flags | `" << env.flags << "` |\n| CPU | " << env.cpu << " (" << env.hardware_threads
+      << " hardware threads) |\n| seed | " << env.seed << " |\n| running time | " << fmt(res.seconds, 4) << " s |\n"
+      << "| correctness | " << checked << " answers compared with brute force, " << errors << " mismatches |\n\n";
+  if (!res.errors.empty()) {
+    out << "## Mismatches against brute force\n\n";
+    for (const auto& e : res.errors) out << "- " << e << "\n";
+    out << "\n";
+  }
+  out << "Times are medians of " << opt.repeats << " repeats (1 at n >= " << opt.big_size
+      << ") in time per operation per calling thread, lock waits included; the ratio in brackets is that "
+         "time over cknn-concurrent's in the same workload, size and thread count (above 1: cknn-concurrent "
+         "is faster).\n\n";
+
+  // ---- targets from the issue ----
+  out << "## Targets\n\n| target | measured | met |\n|---|---|---|\n";
+  auto ratio = [&](const std::string& a, const std::string& b, const std::string& w, const std::string& op,
+                   std::size_t n, std::size_t t) -> std::optional<double> {
+    const row* x = find(a, w, op, n, t);
+    const row* y = find(b, w, op, n, t);
+    if (!x || !y || x->ns_median <= 0) return std::nullopt;
+    return y->ns_median / x->ns_median;
+  };
+  auto target = [&](const std::string& what, std::optional<double> v, double need, bool at_most = false) {
+    out << "| " << what << " | " << (v ? fmt(*v) + "x" : std::string("not run")) << " | "
+        << (v ? ((at_most ? *v <= need : *v >= need) ? "yes" : "**no**") : "-") << " |\n";
+  };
+  const std::size_t big = *std::max_element(opt.sizes.begin(), opt.sizes.end());
+  const std::string at = " (n = " + std::to_string(big) + ")";
+  {
+    const auto r = ratio("cknn-concurrent", "nanoflann-static", "r3", "nearest", big, 1);
+    target("R^3, 1 thread: nanoflann-static 1-nearest time / cknn-concurrent's >= 1/1.1" + at, r, 1 / 1.1);
+  }
+  target("R^3, 1 thread: nanoflann-dynamic insert time / cknn-concurrent's >= 3" + at,
+         ratio("cknn-concurrent", "nanoflann-dynamic", "r3", "insert", big, 1), 3);
+  target("SE(3), 1 thread: ompl-gnat 16-nearest time / cknn-concurrent's >= 2" + at,
+         ratio("cknn-concurrent", "ompl-gnat", "se3", "knn", big, 1), 2);
+  {
+    std::size_t pn = 0;
+    for (const row& r : res.rows)
+      if (r.workload == "planner") pn = std::max(pn, r.size);
+    const std::string pat = " (n = " + std::to_string(pn) + ")";
+    const row* one = find("cknn-concurrent", "planner", "step", pn, 1);
+    const row* two = find("cknn-concurrent", "planner", "step", pn, 2);
+    const row* lock2 = find("cknn-locked", "planner", "step", pn, 2);
+    target("planner loop: cknn-concurrent throughput, 2 threads / 1 thread >= 1.9" + pat,
+           one && two ? std::optional<double>(two->throughput / one->throughput) : std::nullopt, 1.9);
+    target("planner loop, 2 threads: cknn-concurrent throughput / cknn-locked's >= 1.8" + pat,
+           two && lock2 ? std::optional<double>(two->throughput / lock2->throughput) : std::nullopt, 1.8);
+  }
+  for (const char* w : {"r3", "se3"}) {
+    const row* c = find("cknn-concurrent", w, "insert", big, 1);
+    const row* s = find("cknn-single_thread", w, "insert", big, 1);
+    target(std::string("memory, ") + w + ": cknn-concurrent bytes per value / single_thread's <= 1.15" + at,
+           c && s ? std::optional<double>(c->structure_bytes_per_value / s->structure_bytes_per_value)
+                  : std::nullopt,
+           1.15, true);
+  }
+  out << "\n";
+
+  // ---- time tables ----
+  std::vector<std::string> workloads;
+  for (const row& r : res.rows)
+    if (std::find(workloads.begin(), workloads.end(), r.workload) == workloads.end()) workloads.push_back(r.workload);
+  for (const auto& w : workloads) {
+    out << "## " << w << "\n\n";
+    if (plots) out << "![" << w << "](" << w << ".png)\n\n";
+    std::vector<std::string> structures, ops;
+    std::set<std::size_t> sizes;
+    for (const row& r : res.rows) {
+      if (r.workload != w) continue;
+      if (std::find(structures.begin(), structures.end(), r.structure) == structures.end())
+        structures.push_back(r.structure);
+      if (std::find(ops.begin(), ops.end(), r.op) == ops.end()) ops.push_back(r.op);
+      sizes.insert(r.size);
+    }
+    for (const auto& op : ops) {
+      out << "### " << op_title(op) << "\n\n| structure | threads |";
+      for (std::size_t n : sizes) out << " n = " << n << " |";
+      out << "\n|---|---|";
+      for (std::size_t i = 0; i < sizes.size(); ++i) out << "---|";
+      out << "\n";
+      for (const auto& s : structures)
+        for (std::size_t t : opt.threads) {
+          bool any = false;
+          std::string line = "| " + s + " | " + std::to_string(t) + " |";
+          for (std::size_t n : sizes) {
+            const row* r = find(s, w, op, n, t);
+            const row* base = find("cknn-concurrent", w, op == "build" ? "nearest" : op, n, t);
+            std::string cell;
+            if (r) {
+              any = true;
+              cell = fmt_time(r->ns_median);
+              if (op != "build" && base && base->ns_median > 0)
+                cell += " (" + fmt(r->ns_median / base->ns_median, 3) + "x)";
+              if (!std::isnan(r->lock_wait_share) && r->threads > 1)
+                cell += ", " + fmt(100 * r->lock_wait_share, 2) + "% waiting";
+            }
+            line += " " + cell + " |";
+          }
+          if (any) out << line << "\n";
+        }
+      out << "\n";
+    }
+    // shape and memory at each size, one thread
+    out << "### memory and shape (1 thread)\n\n| structure | n | heap bytes per value | structure bytes per value "
+           "| depth | mean leaf fill |\n|---|---|---|---|---|---|\n";
+    for (const auto& s : structures)
+      for (std::size_t n : sizes) {
+        const row* r = find(s, w, w == "planner" ? "step" : "insert", n, 1);
+        if (!r) r = find(s, w, "build", n, 1);
+        if (!r) continue;
+        out << "| " << s << " | " << n << " | " << fmt(r->bytes_per_value, 4) << " | "
+            << fmt(r->structure_bytes_per_value, 4) << " | " << fmt(r->depth, 3) << " | "
+            << fmt(r->mean_leaf_fill, 3) << " |\n";
+      }
+    out << "\n";
+  }
+  out << "Heap bytes per value: growth of the allocator's bytes in use while the structure was built, "
+         "over n (it includes a structure's own copy of the keys; OMPL and nanoflann store ids only and "
+         "read the keys from the workload, which is not counted). Structure bytes: what the structure "
+         "reports of itself (cknn: tree_stats::bytes, retired leaves included; lockfree-kd: its nodes).\n";
+}
+
+}  // namespace cknn_bench

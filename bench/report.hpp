@@ -1,0 +1,24 @@
+#pragma once
+// bench/report.hpp -- what a run leaves in its output folder: results.csv, summary.md, and the
+// environment every number was measured in (compiler, flags, CPU, seed, command line).
+// Thread contract: called from main only.
+#include <string>
+
+#include "harness.hpp"
+
+namespace cknn_bench {
+
+struct environment {
+  std::string command, date, compiler, flags, cpu, mode;
+  unsigned hardware_threads = 0;
+  std::uint64_t seed = 0;
+};
+
+environment describe(const options& opt, const std::string& command);
+/// One row per structure x workload x size x threads x op; '#' lines first hold the environment.
+void write_csv(const std::string& path, const environment& env, const results& res);
+/// Tables of medians with ratios against cknn-concurrent, the paper's targets, shape and memory.
+void write_summary(const std::string& path, const environment& env, const options& opt, const results& res,
+                   bool plots);
+
+}  // namespace cknn_bench
