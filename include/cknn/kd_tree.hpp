@@ -10,6 +10,8 @@
 //   - insert, nearest, within, for_each, size and empty may all overlap, from any threads.
 //   - Queries are wait-free: no lock, no retry loop. An insert waits only while another insert
 //     holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4).
+//   - Every operation but clear is wait-free apart from that lock: entering and leaving the
+//     reclamation phase (detail/reclaim.hpp) is a fixed handful of atomic operations.
 //   - Visibility: once insert(v) has returned in thread A, every query that happens after that
 //     return (e.g. after A published it with a release store that B acquired) can find v; a value
 //     a query has found, every later query of the same thread finds (Lemma 3). A query never
@@ -17,8 +19,9 @@
 //   - size() counts completed inserts; during concurrent inserts it may briefly lag what queries
 //     can already see.
 //   - clear(), assignment and destruction are never thread-safe.
-//   - Memory: a leaf replaced by a split is retired, not freed, because readers may still be inside
-//     it; retired leaves are freed with the tree (clear or destruction).
+//   - Memory: a leaf replaced by a split is retired, not freed at once, because readers may still
+//     be inside it; it is freed once every operation that could have reached it has finished
+//     (detail/reclaim.hpp), so memory stays within a few hundred leaves of the single-thread tree.
 // Policy = locked takes a std::shared_mutex (exclusive for insert, shared for queries); Policy =
 // single_thread synchronises nothing. Both free replaced leaves at once.
 //
@@ -44,6 +47,7 @@
 #include <utility>
 #include <vector>
 
+#include "detail/reclaim.hpp"
 #include "detail/results.hpp"
 #include "detail/sync.hpp"
 #include "neighbor.hpp"
@@ -103,7 +107,10 @@ class kd_tree {
   }
   kd_tree(const kd_tree&) = delete;
   kd_tree& operator=(const kd_tree&) = delete;
-  ~kd_tree() { free_subtree(root_.load(std::memory_order_relaxed)); }
+  ~kd_tree() {
+    reclaimer_.drain();
+    free_subtree(root_.load(std::memory_order_relaxed));
+  }
 
   /// Inserts a copy of value. Thread-safe under concurrent and locked.
   /// Throws: std::invalid_argument if value's key is invalid for the space (non-finite, wrong
@@ -114,6 +121,7 @@ class kd_tree {
     space_.encode(std::invoke(key_of_, value), flat.data());  // validates: throws before any change
     space_.to_region_point(flat.data(), rp.data());
     std::lock_guard guard(structure_lock_);
+    const read_guard reading(reclaimer_);  // the insert reads nodes a split may replace
     insert_encoded(value, flat.data(), rp.data());
     // [size.count] relaxed: a statistic; nothing is published through it.
     size_.fetch_add(1, std::memory_order_relaxed);
@@ -130,6 +138,7 @@ class kd_tree {
     detail::scratch<scalar> q(layout_.dim);
     space_.encode(key, q.data());
     std::shared_lock guard(structure_lock_);
+    const read_guard reading(reclaimer_);
     detail::nearest_one<Space, T> set;
     search(q.data(), set);
     return set.finish(space_);
@@ -149,6 +158,7 @@ class kd_tree {
     out.clear();
     if (k == 0) return;
     std::shared_lock guard(structure_lock_);
+    const read_guard reading(reclaimer_);
     detail::k_nearest<Space, T> set{space_, k, radius, out};
     search(q.data(), set);
     set.finish();
@@ -160,6 +170,7 @@ class kd_tree {
     detail::scratch<scalar> q(layout_.dim);
     space_.encode(key, q.data());
     std::shared_lock guard(structure_lock_);
+    const read_guard reading(reclaimer_);
     detail::within_radius<Space, T> set{space_, radius, out};
     search(q.data(), set);
     set.finish();
@@ -175,6 +186,7 @@ class kd_tree {
     detail::scratch<scalar> q(layout_.dim);
     space_.encode(std::invoke(key_of_, value), q.data());
     std::lock_guard guard(structure_lock_);
+    const read_guard reading(reclaimer_);
     for (;;) {
       const erase_result r = erase_below(root_, q.data(), value);
       if (r == erase_result::retry) continue;  // a leaf on the way was replaced: descend again
@@ -189,6 +201,7 @@ class kd_tree {
   template <class F>
   void for_each(F&& f) const {
     std::shared_lock guard(structure_lock_);
+    const read_guard reading(reclaimer_);
     walk(root_.load(std::memory_order_acquire), f);  // [child.read]
   }
 
@@ -196,6 +209,7 @@ class kd_tree {
   void clear() {
     node* old = root_.load(std::memory_order_relaxed);
     root_.store(make_leaf(root_context_), std::memory_order_relaxed);  // not shared: no order needed
+    reclaimer_.drain();
     free_subtree(old);
     size_.store(0, std::memory_order_relaxed);
   }
@@ -204,6 +218,8 @@ class kd_tree {
   tree_stats stats() const {
     tree_stats s;
     stats_of(root_.load(std::memory_order_acquire), 1, s);
+    s.retired_leaves = reclaimer_.pending();
+    s.bytes += s.retired_leaves * layout_.leaf_bytes;
     if (s.leaves) s.mean_leaf_fill = double(s.values) / double(s.leaves * LeafSize);
     return s;
   }
@@ -232,9 +248,6 @@ class kd_tree {
     node_kind kind;                                   // immutable
     std::array<std::int8_t, std::max<std::size_t>(1, Space::context_size)> context;  // immutable:
                                                       // SO(3) volumes this region lies in
-    // immutable, set before the node is published: the leaf this node replaced, kept because
-    // readers may still be inside it (concurrent policy only; null otherwise). Freed with n.
-    node* replaced;
   };
   using child_ptr = cell<node*>;
   struct branch_body {
@@ -305,7 +318,7 @@ class kd_tree {
   /// A node of the given kind with an empty region in context ctx; the caller constructs its body.
   node* make_node(node_kind kind, std::size_t bytes, const context_t& ctx) const {
     void* mem = ::operator new(bytes, std::align_val_t{layout_t::align});
-    node* n = ::new (mem) node{kind, ctx, nullptr};
+    node* n = ::new (mem) node{kind, ctx};
     cell<scalar>* r = region(n);
     for (std::size_t i = 0; i < layout_.region_cells; ++i) ::new (r + i) cell<scalar>();
     context_t discarded = ctx;  // region_clear also resets a context; n keeps the one it was given
@@ -335,7 +348,6 @@ class kd_tree {
     } else if (n->kind == node_kind::volume) {
       for (auto& c : as_volume(n).child) free_subtree(c.load(std::memory_order_relaxed));
     }
-    free_subtree(n->replaced);
     free_node(n);
   }
 
@@ -400,7 +412,11 @@ class kd_tree {
       // before any reader or inserter can load it; pairs with [child.read].
       slot->store(replacement, std::memory_order_release);  // LINEARIZES the split (case 2)
       // The old leaf stays locked forever: waiters re-read the slot and follow the new branch.
-      if constexpr (!traits::concurrent_readers) free_node(n);
+      // Readers may still be inside it, so under concurrent it is retired, freed once they left.
+      if constexpr (traits::concurrent_readers)
+        reclaimer_.retire(n, &free_retired, this);
+      else
+        free_node(n);
       // loop: the next iteration loads the replacement and descends into it
     }
   }
@@ -441,7 +457,6 @@ class kd_tree {
       if (m < LeafSize) {  // compaction: drop the erased values, keep the rest in one leaf
         node* fresh = leaf_in(n->context);
         for (std::size_t r = 0; r < m; ++r) append(fresh, n, live[r], rp_of(live[r]));
-        fresh->replaced = retire(n);
         return fresh;
       }
       const split_candidate<scalar> cand = space_.best_split(region(n), n->context.data());
@@ -460,7 +475,6 @@ class kd_tree {
           vb.child[v].store(kids[v], std::memory_order_relaxed);  // b not yet shared
         }
         for (std::size_t i = 0; i < LeafSize; ++i) append(kids[space_.volume(axis, rp_of(i))], n, i, rp_of(i));
-        b->replaced = retire(n);
         return b;
       }
       // Median split: the lower half of the coordinates left, the upper half right.
@@ -482,7 +496,6 @@ class kd_tree {
         const std::uint32_t i = order[r].second;
         append(kids[r < half ? 0 : 1], n, i, rp_of(i));
       }
-      b->replaced = retire(n);
       return b;
     } catch (...) {
       for (auto it = made.rbegin(); it != made.rend(); ++it)
@@ -490,10 +503,6 @@ class kd_tree {
       throw;
     }
   }
-  /// What a replacement keeps of the node it replaces: the node itself where readers may still be
-  /// inside it (concurrent), else nothing (the caller frees it once the replacement is published).
-  static node* retire(node* n) noexcept { return traits::concurrent_readers ? n : nullptr; }
-
   /// Appends value i of leaf `from` to the unshared leaf `to`.
   void append(node* to, const node* from, std::size_t i, const scalar* rp) const {
     leaf_body& leaf = as_leaf(to);
@@ -645,10 +654,6 @@ class kd_tree {
   void stats_of(const node* n, std::size_t depth, tree_stats& s) const {
     if (!n) return;
     s.depth = std::max(s.depth, depth);
-    for (const node* r = n->replaced; r; r = r->replaced) {
-      ++s.retired_leaves;
-      s.bytes += layout_.leaf_bytes;
-    }
     if (n->kind == node_kind::leaf) {
       ++s.leaves;
       s.values += live_count(n);
@@ -700,6 +705,10 @@ class kd_tree {
     path.pop_back();
   }
 
+  static void free_retired(void* p, const void* tree) {
+    static_cast<const kd_tree*>(tree)->free_node(static_cast<node*>(p));
+  }
+
   Space space_;
   [[no_unique_address]] KeyOf key_of_;
   layout_t layout_;
@@ -707,6 +716,9 @@ class kd_tree {
   child_ptr root_;  // [child.read]/[branch.publish], as a branch's child slot
   alignas(detail::cache_line) cell<std::size_t> size_{0};  // [size.count]
   mutable typename traits::structure_lock structure_lock_;
+  // Frees replaced leaves once no reader can hold them (concurrent only; a no-op otherwise).
+  mutable std::conditional_t<traits::concurrent_readers, detail::reclaimer, detail::no_reclaimer> reclaimer_;
+  using read_guard = typename decltype(reclaimer_)::guard;
 };
 
 }  // namespace cknn

@@ -1,0 +1,156 @@
+#pragma once
+// cknn/detail/reclaim.hpp -- safe reclamation of replaced nodes while readers stay wait-free.
+//
+// A split replaces a leaf that concurrent readers (queries, and inserts waiting on its lock) may
+// still be inside, so the leaf cannot be freed at once. `reclaimer` frees it once every operation
+// that could have reached it has finished, with a two-phase reader count (the idea of classic
+// user-space RCU, made non-blocking for the reclaiming side):
+//   - A reader enters by reading the phase, incrementing its slot's counter for that phase and
+//     issuing a seq_cst fence; it leaves by decrementing the same counter. Three atomic operations
+//     and a fence, no loop: readers stay wait-free. Threads spread over `slot_count` cache-line
+//     slots, so readers on different cores do not share counters.
+//   - Retired nodes collect in `current_`. A reclaim attempt (a try-lock, never a wait) fences,
+//     and if no reader is still counted in the phase *before* the current one, frees `previous_`,
+//     moves `current_` to `previous_`, and flips the phase. A node is thus freed at the second
+//     successful attempt after its retirement. docs/concurrency.md gives the proof.
+// Attempts are made every `batch` retirements, so their cost (reading every slot) is amortised
+// and at most about 2 * batch nodes wait for reclamation at any time.
+//
+// Thread contract: enter/leave/retire from any thread; `drain` only when no operation runs.
+//
+//   reclaimer<node*> r;
+//   { auto g = r.guard(); /* read nodes */ }
+//   r.retire(old, [](node* n) { free(n); });
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <mutex>
+#include <vector>
+
+#include "sync.hpp"
+
+namespace cknn::detail {
+
+class reclaimer {
+ public:
+  static constexpr std::size_t slot_count = 64;
+  static constexpr std::size_t batch = 64;
+
+  reclaimer() = default;
+  reclaimer(const reclaimer&) = delete;
+  reclaimer& operator=(const reclaimer&) = delete;
+
+  /// An operation's membership in the current phase; leaving happens in the destructor.
+  class guard {
+   public:
+    explicit guard(reclaimer& r) noexcept : counter_(r.enter()) {}
+    guard(const guard&) = delete;
+    guard& operator=(const guard&) = delete;
+    ~guard() {
+      // [reader.leave] release: every read of nodes above happens before a reclaimer that sees
+      // this decrement frees them; pairs with the acquire loads in [reclaim.check].
+      counter_->fetch_sub(1, std::memory_order_release);
+    }
+
+   private:
+    std::atomic<std::uint32_t>* counter_;
+  };
+
+  /// Queues p for freeing with free_fn(p, context) once no reader can hold it; may free older
+  /// retired pointers now. Called after p was unlinked (its replacement published).
+  void retire(void* p, void (*free_fn)(void*, const void*), const void* context) {
+    // [retire.fence] seq_cst: the unlink of p is sequenced before this fence, so a reader whose
+    // [reader.fence] follows it in the total order cannot reach p, and one whose fence precedes it
+    // is counted where every later [reclaim.check] sees it (docs/concurrency.md).
+    std::atomic_thread_fence(std::memory_order_seq_cst);
+    std::vector<item> to_free;
+    {
+      std::lock_guard lock(retired_lock_);
+      current_.push_back({p, free_fn, context});
+      if (++since_attempt_ < batch) return;
+      since_attempt_ = 0;
+      try_advance(to_free);
+    }
+    for (const item& i : to_free) i.free_fn(i.p, i.context);  // outside the lock
+  }
+
+  /// Frees everything retired. Only when no operation runs (destruction, clear).
+  void drain() {
+    for (auto* list : {&previous_, &current_}) {
+      for (const item& i : *list) i.free_fn(i.p, i.context);
+      list->clear();
+    }
+  }
+
+  /// Retired pointers not yet freed.
+  std::size_t pending() const {
+    std::lock_guard lock(retired_lock_);
+    return previous_.size() + current_.size();
+  }
+
+ private:
+  struct item {
+    void* p;
+    void (*free_fn)(void*, const void*);
+    const void* context;
+  };
+  struct alignas(cache_line) slot {
+    std::array<std::atomic<std::uint32_t>, 2> readers{};  // readers inside, per phase
+  };
+
+  std::atomic<std::uint32_t>* enter() noexcept {
+    // [phase.read] acquire: pairs with [phase.flip]; a reader that sees the new phase also sees
+    // every unlink made before the flip, so it cannot reach the nodes retired before it.
+    const std::uint32_t phase = phase_.load(std::memory_order_acquire);
+    std::atomic<std::uint32_t>* c = &slots_[my_slot()].readers[phase & 1];
+    // relaxed: ordered before this reader's node loads by the fence below.
+    c->fetch_add(1, std::memory_order_relaxed);
+    // [reader.fence] seq_cst: either this fence precedes a reclaimer's [reclaim.fence] in the
+    // single total order -- then that reclaimer's counter loads see the increment above -- or it
+    // follows it, and then every node load below sees the unlinks made before that fence.
+    std::atomic_thread_fence(std::memory_order_seq_cst);
+    return c;
+  }
+
+  /// Under retired_lock_. If the phase before the current one has drained, frees `previous_`,
+  /// ages `current_` and flips the phase.
+  void try_advance(std::vector<item>& to_free) {
+    // [reclaim.fence] seq_cst: see [reader.fence]; every node in current_ was unlinked before.
+    std::atomic_thread_fence(std::memory_order_seq_cst);
+    const std::uint32_t phase = phase_.load(std::memory_order_relaxed);  // only flipped here
+    for (const slot& s : slots_)
+      // [reclaim.check] acquire: pairs with [reader.leave]; a zero means those readers are done.
+      if (s.readers[(phase + 1) & 1].load(std::memory_order_acquire) != 0) return;
+    to_free.swap(previous_);
+    previous_.swap(current_);
+    // [phase.flip] release: pairs with [phase.read].
+    phase_.store(phase + 1, std::memory_order_release);
+  }
+
+  static std::size_t my_slot() noexcept {
+    static std::atomic<std::size_t> next{0};
+    // relaxed: only spreads threads over slots; any assignment is correct.
+    thread_local const std::size_t mine = next.fetch_add(1, std::memory_order_relaxed) % slot_count;
+    return mine;
+  }
+
+  std::array<slot, slot_count> slots_{};
+  alignas(cache_line) std::atomic<std::uint32_t> phase_{0};  // [phase.read]/[phase.flip]
+  mutable spin_lock retired_lock_;
+  std::size_t since_attempt_ = 0;  // guarded by retired_lock_
+  std::vector<item> current_;      // guarded by retired_lock_: retired since the last flip
+  std::vector<item> previous_;     // guarded by retired_lock_: retired before the last flip
+};
+
+/// The reclaimer of the locked and single_thread policies: replaced nodes are freed at once, so
+/// there is nothing to track.
+struct no_reclaimer {
+  struct guard {
+    explicit guard(no_reclaimer&) noexcept {}
+  };
+  static constexpr void drain() noexcept {}
+  static constexpr std::size_t pending() noexcept { return 0; }
+};
+
+}  // namespace cknn::detail
