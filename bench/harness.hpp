@@ -44,7 +44,8 @@ struct options {
   std::uint64_t seed = 20260612;
   std::size_t repeats = 3;         // for sizes below big_size
   std::size_t big_size = 1000000;  // sizes >= this run once
-  std::size_t planner_max = 100000;  // the planner-like loop stops at this size
+  std::size_t planner_max = 100000;  // the planner-like loop stops at this size, runs it once
+  std::size_t linear_planner_max = 10000;  // cknn-linear's planner loop is O(n^2)
   std::size_t query_pool = 10000;  // distinct query keys per static workload
   std::size_t samples = 32;        // oracle queries checked per run
   double budget_ms = 100;          // per op and repeat, per thread
@@ -324,7 +325,8 @@ void run_planner(run_context& ctx, const std::string& name, locking l, const W& 
   std::size_t checked = 0, errors = 0;
   double bytes = 0;
   shape_info shape;
-  for (std::size_t rep = 0; rep < opt.repeats_for(n); ++rep) {
+  const std::size_t repeats = n >= opt.planner_max ? 1 : opt.repeats_for(n);
+  for (std::size_t rep = 0; rep < repeats; ++rep) {
     const double heap0 = heap_in_use();
     auto s = std::make_unique<A>(w, n);
     phase p = run_threads(threads, n, std::numeric_limits<double>::infinity(), [&](std::size_t i) {

@@ -124,7 +124,7 @@ void write_summary(const std::string& path, const environment& env, const option
     out << "\n";
   }
   out << "Times are medians of " << opt.repeats << " repeats (1 at n >= " << opt.big_size
-      << ") in time per operation per calling thread, lock waits included; the ratio in brackets is that "
+      << ", and for the planner-like loop at n >= " << opt.planner_max << ") in time per operation per calling thread, lock waits included; the ratio in brackets is that "
          "time over cknn-concurrent's in the same workload, size and thread count (above 1: cknn-concurrent "
          "is faster).\n\n";
 

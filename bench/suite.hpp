@@ -23,7 +23,6 @@ void run_se3(const options& opt, results& res);
 struct caps {
   static constexpr std::size_t linear_static = 1000000;
   static constexpr std::size_t ompl_linear_static = 100000;
-  static constexpr std::size_t linear_planner = 10000;
   static constexpr std::size_t ompl_linear_planner = 1000;
 };
 
@@ -34,18 +33,21 @@ void maybe_run(run_context& ctx, const std::string& name, locking l, const W& w,
                std::size_t max_n = std::numeric_limits<std::size_t>::max()) {
   if (!ctx.opt.wants(name) || n > max_n) return;
   if (!A::thread_safe && threads > 1) return;
-  std::fprintf(stderr, "  %-20s %-8s n=%-8zu threads=%zu\n", name.c_str(), ctx.workload.c_str(), n, threads);
+  const auto t0 = clock_type::now();
+  bool ran = false;
   if constexpr (A::inserts) {
-    if (planner) return run_planner<A>(ctx, name, l, w, o, n, threads);
+    if (planner) run_planner<A>(ctx, name, l, w, o, n, threads), ran = true;
   }
-  run_static<A>(ctx, name, l, w, o, n, threads);
+  if (!ran) run_static<A>(ctx, name, l, w, o, n, threads);
+  std::fprintf(stderr, "  %-20s %-8s n=%-8zu threads=%zu  %7.2f s\n", name.c_str(), ctx.workload.c_str(), n,
+               threads, ns_since(t0) * 1e-9);
 }
 
 /// Structures that every workload has (cknn, the lock-free baseline, OMPL). The rwlocked cknn
 /// tree runs only with several threads: with one it is cknn-single_thread plus a free lock.
 template <class W>
 void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, std::size_t threads, bool planner) {
-  const std::size_t lin = planner ? caps::linear_planner : caps::linear_static;
+  const std::size_t lin = planner ? ctx.opt.linear_planner_max : caps::linear_static;
   const std::size_t olin = planner ? caps::ompl_linear_planner : caps::ompl_linear_static;
   maybe_run<cknn_tree<W, cknn::concurrent>>(ctx, "cknn-concurrent", locking::concurrent, w, o, n, threads, planner);
   maybe_run<cknn_tree<W, cknn::locked>>(ctx, "cknn-locked", locking::library_lock, w, o, n, threads, planner);
