@@ -13,6 +13,7 @@ cknn_test(spaces_test spaces_test.cpp)
 cknn_test(kd_tree_test kd_tree_test.cpp)
 cknn_test(bad_input_test bad_input_test.cpp)
 cknn_test(concurrency_test concurrency_test.cpp)
+cknn_test(stress_test stress_test.cpp)
 
 # A consumer built against an installed copy: proves install(EXPORT) + find_package(cknn) work.
 add_test(NAME install_consumer
