@@ -336,10 +336,8 @@ class kd_tree {
       const std::uint32_t m = as_leaf(n).size.load(std::memory_order_relaxed);  // not shared now
       for (std::uint32_t i = 0; i < m; ++i) values(n)[i].~T();
     }
-    const std::size_t bytes = n->kind == node_kind::leaf     ? layout_.leaf_bytes
-                              : n->kind == node_kind::branch ? layout_.branch_bytes
-                                                             : layout_.volume_bytes;
-    ::operator delete(static_cast<void*>(n), bytes, std::align_val_t{layout_t::align});
+    // Unsized: clang does not declare sized deallocation unless -fsized-deallocation is given.
+    ::operator delete(static_cast<void*>(n), std::align_val_t{layout_t::align});
   }
   void free_subtree(node* n) const noexcept {
     if (!n) return;
@@ -615,7 +613,7 @@ class kd_tree {
       case node_kind::volume: {
         const volume_body& vb = as_volume(n);
         std::array<std::pair<scalar, const node*>, 4> kids;
-        for (int v = 0; v < 4; ++v) {
+        for (std::size_t v = 0; v < 4; ++v) {
           const node* c = vb.child[v].load(std::memory_order_acquire);  // [child.read]
           kids[v] = {bound(c, q), c};
         }
@@ -644,9 +642,9 @@ class kd_tree {
   std::array<const node*, 4> children(const node* n) const noexcept {
     std::array<const node*, 4> out{};
     if (n->kind == node_kind::branch)
-      for (int c = 0; c < 2; ++c) out[c] = as_branch(n).child[c].load(std::memory_order_acquire);
+      for (std::size_t c = 0; c < 2; ++c) out[c] = as_branch(n).child[c].load(std::memory_order_acquire);
     else if (n->kind == node_kind::volume)
-      for (int c = 0; c < 4; ++c) out[c] = as_volume(n).child[c].load(std::memory_order_acquire);
+      for (std::size_t c = 0; c < 4; ++c) out[c] = as_volume(n).child[c].load(std::memory_order_acquire);
     return out;
   }
 
