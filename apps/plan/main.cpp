@@ -46,6 +46,7 @@ const char* usage_text =
     "  --resolution F             motion-check step, fraction of the extent (default 0.01)\n"
     "  --goal-bias P              probability of sampling the goal (default 0.05)\n"
     "  --r-nearest                rewire within OMPL's shrinking ball instead of k-nearest\n"
+    "  --no-certify               link edges that pass the sampled check only (OMPL's semantics)\n"
     "  --no-plot                  do not draw the pictures\n"
     "  --quiet                    no progress lines\n";
 
@@ -85,6 +86,7 @@ arguments parse(int argc, char** argv) {
     }
     if (flag == "--r-nearest") { a.options.r_nearest = true; continue; }
     if (flag == "--no-plot") { a.plot = false; continue; }
+    if (flag == "--no-certify") { a.options.certify_edges = false; continue; }
     if (flag == "--quiet") { a.quiet = true; continue; }
     if (i + 1 >= argc) throw usage_error("unknown option or missing value: '" + flag + "'");
     const std::string value = argv[++i];
@@ -191,7 +193,9 @@ void write_outputs(const arguments& a, const scene& s, const prrt_star& planner,
      << "  \"tree_nodes\": " << r.nodes << ",\n"
      << "  \"rewires\": " << r.rewires << ",\n"
      << "  \"cost_updates\": " << r.cost_updates << ",\n"
+     << "  \"certified_edges\": " << (a.options.certify_edges ? "true" : "false") << ",\n"
      << "  \"state_checks\": " << r.state_checks << ",\n"
+     << "  \"distance_queries\": " << r.distance_queries << ",\n"
      << "  \"per_iteration_us\": {\"nn\": " << json_number(double(sp.nn_ns) / it * 1e-3)
      << ", \"lock_wait\": " << json_number(double(sp.lock_wait_ns) / it * 1e-3)
      << ", \"collision\": " << json_number(double(sp.collision_ns) / it * 1e-3)
@@ -218,7 +222,7 @@ void plot(const fs::path& out) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   arguments a;
   try {
     a = parse(argc, argv);
@@ -264,6 +268,7 @@ int main(int argc, char** argv) {
     std::cerr << "cknn-plan: " << e.what() << "\n";
     return 2;
   }
+  for (const char* png : {"convergence.png", "scene.png"}) fs::remove(a.out / png, ec);  // no stale pictures
   if (a.plot) plot(a.out);
 
   const double it = r.split.iterations ? double(r.split.iterations) : 1.0;
@@ -279,4 +284,13 @@ int main(int argc, char** argv) {
             << (r.solved ? ", path.txt" : "") << ", stats.json, tree.csv, environment.csv"
             << (fs::exists(a.out / "convergence.png") ? ", convergence.png, scene.png" : "") << ")\n";
   return r.solved ? 0 : 1;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {  // e.g. std::bad_alloc: report, never crash
+    std::cerr << "cknn-plan: error: " << e.what() << "\n";
+    return 2;
+  }
 }

@@ -2,6 +2,7 @@
 #include "cknn/planner/collision.hpp"
 
 #include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/distance.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,8 +14,12 @@
 namespace cknn::planner {
 
 double distance(const metric_weights& w, const pose& a, const pose& b) {
-  const double dot = std::min(1.0, std::abs(a.orientation.coeffs().dot(b.orientation.coeffs())));
-  return w.position * (a.position - b.position).norm() + w.rotation * std::acos(dot);
+  // acos|a.b| in the stable form 2 asin(|a - s b| / 2), s = sign(a.b) (acos loses half the digits
+  // near 0).
+  const Eigen::Vector4d qa = a.orientation.coeffs(), qb = b.orientation.coeffs();
+  const double s = qa.dot(qb) < 0 ? -1.0 : 1.0;
+  const double angle = 2 * std::asin(std::min(1.0, (qa - s * qb).norm() / 2));
+  return w.position * (a.position - b.position).norm() + w.rotation * angle;
 }
 
 pose interpolate(const pose& a, const pose& b, double t) {
@@ -25,6 +30,13 @@ pose interpolate(const pose& a, const pose& b, double t) {
 }
 
 namespace {
+
+void place(fcl::CollisionObjectd& o, const pose& p) {
+  fcl::Transform3d tf = fcl::Transform3d::Identity();
+  tf.linear() = p.orientation.toRotationMatrix();
+  tf.translation() = p.position;
+  o.setTransform(tf);
+}
 
 std::shared_ptr<fcl::CollisionGeometryd> make_model(const mesh& m, const char* what) {
   if (m.triangles.empty())
@@ -56,6 +68,8 @@ collision_checker::collision_checker(const scene& s, metric_weights w, double re
                                 std::to_string(resolution_fraction) + " is not in (0, 1]");
   extent_ = w.position * s.bounds.diagonal().norm() + w.rotation * std::numbers::pi / 2;
   resolution_ = resolution_fraction * extent_;
+  min_clearance_ = 1e-3 * s.bounds.diagonal().norm();
+  for (const auto& v : s.robot.vertices) robot_radius_ = std::max(robot_radius_, v.norm());
   robot_model_ = make_model(s.robot, "robot");
   environment_model_ = make_model(s.environment, "environment");
   environment_ = std::make_unique<fcl::CollisionObjectd>(environment_model_);
@@ -65,14 +79,51 @@ collision_checker::collision_checker(const scene& s, metric_weights w, double re
 bool collision_checker::valid(context& ctx, const pose& p) const {
   if (!bounds_.contains(p.position)) return false;
   ++ctx.state_checks_;
-  fcl::Transform3d tf = fcl::Transform3d::Identity();
-  tf.linear() = p.orientation.toRotationMatrix();
-  tf.translation() = p.position;
-  ctx.robot_->setTransform(tf);
+  place(*ctx.robot_, p);
   fcl::CollisionRequestd request;  // first contact only
   fcl::CollisionResultd result;
   fcl::collide(ctx.robot_.get(), environment_.get(), request, result);
   return !result.isCollision();
+}
+
+double collision_checker::clearance(context& ctx, const pose& p) const {
+  ++ctx.distance_queries_;
+  place(*ctx.robot_, p);
+  // An approximate query prunes far more: FCL's result d then satisfies d <= (1 + rel_err) * true
+  // distance, so d / (1 + rel_err) is a lower bound, which is all certification needs.
+  constexpr double rel_err = 0.25;
+  fcl::DistanceRequestd request;
+  request.rel_err = rel_err;
+  fcl::DistanceResultd result;
+  fcl::distance(ctx.robot_.get(), environment_.get(), request, result);
+  return std::max(0.0, result.min_distance / (1 + rel_err));
+}
+
+bool collision_checker::motion_certified(context& ctx, const pose& a, const pose& b, double clearance_a,
+                                         double clearance_b) const {
+  if (!bounds_.contains(a.position) || !bounds_.contains(b.position)) return false;  // convex: the rest is in
+  if (clearance_a < min_clearance_ || clearance_b < min_clearance_) return false;
+  const Eigen::Vector4d qa = a.orientation.coeffs(), qb = b.orientation.coeffs();
+  const double s = qa.dot(qb) < 0 ? -1.0 : 1.0;
+  const double angle = 4 * std::asin(std::min(1.0, (qa - s * qb).norm() / 2));  // full rotation angle
+  const double sweep = (b.position - a.position).norm() + robot_radius_ * angle;
+  struct piece {
+    double t0, c0, t1, c1;
+  };
+  std::vector<piece> todo{{0.0, clearance_a, 1.0, clearance_b}};
+  while (!todo.empty()) {
+    const piece p = todo.back();
+    todo.pop_back();
+    // No robot point moves more than (t1 - t0) * sweep over the piece, and every point starts at
+    // least c0 (ends at least c1) away: if c0 + c1 covers that, no contact fits in between.
+    if (p.c0 + p.c1 >= (p.t1 - p.t0) * sweep) continue;
+    const double tm = (p.t0 + p.t1) / 2;
+    const double cm = clearance(ctx, interpolate(a, b, tm));
+    if (cm < min_clearance_) return false;
+    todo.push_back({p.t0, p.c0, tm, cm});
+    todo.push_back({tm, cm, p.t1, p.c1});
+  }
+  return true;
 }
 
 bool collision_checker::motion_valid(context& ctx, const pose& a, const pose& b, double step) const {

@@ -93,7 +93,7 @@ prrt_star::prrt_star(const scene& s, prrt_options options)
     throw std::invalid_argument("the start state of scene '" + scene_.name + "' is in collision or out of bounds");
   if (!checker_.valid(ctx, scene_.goal))
     throw std::invalid_argument("the goal state of scene '" + scene_.name + "' is in collision or out of bounds");
-  root_ = &root_arena_.emplace_back(scene_.start, false);
+  root_ = &root_arena_.emplace_back(scene_.start, false, checker_.clearance(ctx, scene_.start));
   root_->current.store(&root_links_.emplace_back(link{nullptr, 0.0}), std::memory_order_relaxed);  // not shared yet
   std::int64_t wait = 0;
   nn_->insert(root_, wait);  // publishes the root (the structure's insert releases)
@@ -233,14 +233,24 @@ void prrt_star::run_worker(worker& w) {
     }
     split.nn_ns += ns_since(t) - wait, split.lock_wait_ns += wait;
 
-    node* x = &w.nodes.emplace_back(x_new, goal_sample && reaches);  // unpublished until linked
+    t = clock_type::now();
+    const double x_clearance = options_.certify_edges ? checker_.clearance(w.ctx, x_new) : 0.0;
+    split.collision_ns += ns_since(t);
+    if (options_.certify_edges && x_clearance < checker_.min_clearance()) {
+      finish();
+      continue;
+    }
+    node* x = &w.nodes.emplace_back(x_new, goal_sample && reaches, x_clearance);  // unpublished until linked
+    // The motion from the nearest node is known to pass the sampled check; certification (when
+    // on) is still to do: state 2.
+    const int known = options_.certify_edges ? 2 : 1;
     w.candidates.clear();
     bool duplicate = false, has_nearest = false;
     for (const nn_neighbor& nb : w.near) {
       const double d = edge_length(nb.value, x);
       duplicate = duplicate || d < min_edge;
       has_nearest = has_nearest || nb.value == nearest;
-      w.candidates.push_back({nb.value, d, nb.value->cost() + d, nb.value == nearest ? 1 : -1});
+      w.candidates.push_back({nb.value, d, nb.value->cost() + d, nb.value == nearest ? known : -1});
     }
     if (duplicate) {  // the state is already in the tree
       w.nodes.pop_back();
@@ -249,23 +259,36 @@ void prrt_star::run_worker(worker& w) {
     }
     if (!has_nearest) {
       const double d = edge_length(nearest, x);
-      w.candidates.push_back({nearest, d, nearest->cost() + d, 1});
+      w.candidates.push_back({nearest, d, nearest->cost() + d, known});
     }
     std::sort(w.candidates.begin(), w.candidates.end(),
               [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
 
-    // The cheapest parent with a valid motion (the nearest node always has one).
-    candidate* parent = nullptr;
-    for (candidate& c : w.candidates) {
-      if (c.valid < 0) {
+    // The cheapest parent with a valid motion.
+    // Whether the edge between c and x may be linked: the sampled check at the planning
+    // resolution, then (certify_edges) the continuous one. c.valid: -1 unchecked, 0 no, 1 yes,
+    // 2 sampled check passed, certification pending.
+    auto linkable = [&](candidate& c, const node* from, const node* to) {
+      if (c.valid < 0 || c.valid == 2) {
         t = clock_type::now();
-        c.valid = checker_.motion_valid(w.ctx, c.n->state, x_new) ? 1 : 0;
+        bool ok = c.valid == 2 || checker_.motion_valid(w.ctx, from->state, to->state);
+        if (ok && options_.certify_edges)
+          ok = checker_.motion_certified(w.ctx, from->state, to->state, from->clearance, to->clearance);
+        c.valid = ok ? 1 : 0;
         split.collision_ns += ns_since(t);
       }
-      if (c.valid == 1) {
+      return c.valid == 1;
+    };
+    candidate* parent = nullptr;
+    for (candidate& c : w.candidates)
+      if (linkable(c, c.n, x)) {
         parent = &c;
         break;
       }
+    if (!parent) {  // only when certification rejected every candidate, the nearest included
+      w.nodes.pop_back();
+      finish();
+      continue;
     }
     const double pc = parent->n->cost();
     const double cost = pc + parent->d;
@@ -297,12 +320,7 @@ void prrt_star::run_worker(worker& w) {
     // Rewire: neighbours that get cheaper through x.
     for (candidate& c : w.candidates) {
       if (c.n == parent->n || !(x->cost() + c.d < c.n->cost())) continue;
-      if (c.valid < 0) {
-        t = clock_type::now();
-        c.valid = checker_.motion_valid(w.ctx, x_new, c.n->state) ? 1 : 0;
-        split.collision_ns += ns_since(t);
-      }
-      if (c.valid == 1 && try_rewire(w, c.n, x, c.d)) ++w.rewires;
+      if (linkable(c, x, c.n) && try_rewire(w, c.n, x, c.d)) ++w.rewires;
     }
     finish();
   }
@@ -384,6 +402,7 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
     result.rewires += w->rewires;
     result.cost_updates += w->cost_updates;
     result.state_checks += w->ctx.state_checks();
+    result.distance_queries += w->ctx.distance_queries();
   }
   result.nodes += 1;  // the root
   result.best_cost = best_goal_cost();

@@ -143,8 +143,6 @@ scene load_scene(const std::filesystem::path& cfg) {
   const ini_reader ini(cfg, read_ini_section(cfg, "problem"));
   scene s;
   s.name = cfg.stem().string();
-  s.robot = load_mesh(cfg.parent_path() / ini.text("robot"));
-  s.environment = load_mesh(cfg.parent_path() / ini.text("world"));
   s.start = ini.read_pose("start");
   s.goal = ini.read_pose("goal");
   const Eigen::Vector3d lo{ini.number("volume.min.x"), ini.number("volume.min.y"), ini.number("volume.min.z")};
@@ -156,6 +154,8 @@ scene load_scene(const std::filesystem::path& cfg) {
     if (!s.bounds.contains(p->position))
       throw scene_error(cfg.string() + ": [problem] " + (p == &s.start ? "start" : "goal") +
                         " position lies outside the volume");
+  s.robot = load_mesh(cfg.parent_path() / ini.text("robot"));
+  s.environment = load_mesh(cfg.parent_path() / ini.text("world"));
   // OMPL.app's robot reference point: the mean of all its vertices.
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const auto& v : s.robot.vertices) sum += v;

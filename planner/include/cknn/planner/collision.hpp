@@ -32,7 +32,7 @@ struct metric_weights {
   double rotation = 100.0;
 };
 
-/// The planner's SE(3) distance (same formula as cknn::se3 with these weights).
+/// The planner's SE(3) distance, cknn::se3's formula with these weights.
 double distance(const metric_weights& w, const pose& a, const pose& b);
 /// The pose a fraction t in [0, 1] of the way from a to b: lerp of position, slerp of rotation.
 pose interpolate(const pose& a, const pose& b, double t);
@@ -43,12 +43,14 @@ class collision_checker {
   class context {
    public:
     std::uint64_t state_checks() const noexcept { return state_checks_; }
+    std::uint64_t distance_queries() const noexcept { return distance_queries_; }
 
    private:
     friend class collision_checker;
     explicit context(std::shared_ptr<fcl::CollisionGeometryd> robot);
     std::unique_ptr<fcl::CollisionObjectd> robot_;
     std::uint64_t state_checks_ = 0;
+    std::uint64_t distance_queries_ = 0;
   };
 
   /// resolution_fraction: the motion-check step as a fraction of the metric's extent.
@@ -67,6 +69,28 @@ class collision_checker {
   /// The same at a given step length (in metric units), e.g. finer to re-verify a path.
   bool motion_valid(context& ctx, const pose& a, const pose& b, double step) const;
 
+  /// A lower bound on the distance between the robot at p and the environment, at least 0.8 of it
+  /// (an approximate FCL distance query; 0 when touching).
+  double clearance(context& ctx, const pose& p) const;
+  /// Whether the whole continuous motion from a to b keeps at least min_clearance() from the
+  /// environment, by conservative advancement: with clearance c at a pose, no robot point can
+  /// touch anything within the next c / S of the motion parameter, where S = |p_b - p_a| +
+  /// robot_radius * (rotation angle between a and b) bounds how far any robot point travels along
+  /// the lerp/slerp path (per unit of t). Unlike motion_valid, no contact between samples can be
+  /// missed.
+  bool motion_certified(context& ctx, const pose& a, const pose& b) const {
+    return motion_certified(ctx, a, b, clearance(ctx, a), clearance(ctx, b));
+  }
+  /// The same with the clearances of a and b already known. It bisects: the piece [t0, t1] is
+  /// certified when c(t0) + c(t1) >= (t1 - t0) S, else its midpoint is measured (and must keep
+  /// min_clearance) and both halves are tried.
+  bool motion_certified(context& ctx, const pose& a, const pose& b, double clearance_a, double clearance_b) const;
+  /// Motions closer than this to the environment are rejected by motion_certified (1e-3 of the
+  /// bounds' diagonal).
+  double min_clearance() const noexcept { return min_clearance_; }
+  /// Largest distance from the robot's reference point to one of its vertices.
+  double robot_radius() const noexcept { return robot_radius_; }
+
   double resolution() const noexcept { return resolution_; }
   double extent() const noexcept { return extent_; }
   const metric_weights& weights() const noexcept { return weights_; }
@@ -75,7 +99,7 @@ class collision_checker {
  private:
   metric_weights weights_;
   Eigen::AlignedBox3d bounds_;
-  double extent_, resolution_;
+  double extent_, resolution_, min_clearance_, robot_radius_ = 0;
   std::shared_ptr<fcl::CollisionGeometryd> robot_model_;
   std::shared_ptr<fcl::CollisionGeometryd> environment_model_;
   std::unique_ptr<fcl::CollisionObjectd> environment_;  // identity pose; read only

@@ -5,7 +5,8 @@
 // sample (uniform position in the bounds x uniform rotation; the goal with probability goal_bias),
 // find the nearest node, steer towards the sample by at most `range`, check the motion, find the
 // k nearest (k = ceil(k_rrt ln(n + 1)), OMPL's rule) or the r-nearest ball, choose the cheapest
-// parent whose motion is valid, link the new node, insert it into the structure, and rewire the
+// parent whose motion is valid (sampled at the resolution, then certified continuous by
+// conservative advancement unless certify_edges is off), link the new node, insert it into the structure, and rewire the
 // neighbours that get cheaper through it. Parents and costs change by CAS on immutable link
 // records (tree.hpp), so the tree never has a cycle; a cost decrease is pushed down the subtree by
 // whoever made it, so that once the run is quiescent every node's cost equals the cost summed
@@ -46,6 +47,10 @@ struct prrt_options {
   double goal_bias = 0.05;
   double rewire_factor = 1.1;        ///< OMPL's default
   bool r_nearest = false;            ///< r-nearest ball instead of k-nearest
+  /// Link an edge only if the whole continuous motion is certified collision-free
+  /// (collision_checker::motion_certified) besides passing the sampled check. Off: OMPL's
+  /// semantics, where a contact between two samples can go unseen.
+  bool certify_edges = true;
   double report_period = 0.1;        ///< seconds between convergence rows
 };
 
@@ -81,7 +86,7 @@ struct prrt_result {
   std::vector<pose> path;           ///< start .. goal; empty when unsolved
   std::vector<convergence_row> convergence;
   time_split split;
-  std::uint64_t samples = 0, nodes = 0, rewires = 0, cost_updates = 0, state_checks = 0;
+  std::uint64_t samples = 0, nodes = 0, rewires = 0, cost_updates = 0, state_checks = 0, distance_queries = 0;
   std::size_t threads = 0;
 };
 

@@ -14,7 +14,7 @@
 // cost can only have fallen since). Costs therefore strictly fall along every parent chain, so the
 // parent pointers never form a cycle, at any instant.
 //
-// Thread contract: `key`, `state` and `goal` are immutable once the node is published; `link` and
+// Thread contract: `state`, `goal` and `clearance` are immutable once the node is published; `link` and
 // `children` are the atomics described at their declarations. Nodes live in per-thread arenas of
 // the planner and are freed with it.
 #include <Eigen/Geometry>
@@ -42,10 +42,11 @@ struct child_entry {
 using se3_key = std::tuple<Eigen::Vector3d, Eigen::Quaterniond>;
 
 struct node {
-  node(const pose& s, bool is_goal) : state(s), goal(is_goal) {}
+  node(const pose& s, bool is_goal, double c = 0) : state(s), goal(is_goal), clearance(c) {}
 
-  pose state;  ///< immutable
-  bool goal;   ///< immutable: the state is the goal state
+  pose state;        ///< immutable
+  bool goal;         ///< immutable: the state is the goal state
+  double clearance;  ///< immutable: distance to the environment (0 when not measured)
 
   // [link.sc] seq_cst loads, stores and CASes: the current link. A CAS replaces it only by a link of
   // strictly lower cost (invariant COST). seq_cst, not acq_rel, because the quiescent-consistency

@@ -1,0 +1,128 @@
+// PRRT*: returned paths re-verified at a finer resolution; no cycles and exact cost consistency
+// after multi-threaded runs with every nearest-neighbour structure; bad options rejected.
+#include <gtest/gtest.h>
+
+#include <cknn/planner/prrt_star.hpp>
+#include <cknn/planner/scene.hpp>
+#include <filesystem>
+#include <string>
+
+namespace fs = std::filesystem;
+using namespace cknn::planner;
+
+namespace {
+
+/// Checks a returned path: it starts at the start, ends at the goal, every motion is valid at a
+/// quarter of the planning resolution, and its length is the reported best cost.
+void verify_path(const prrt_star& planner, const scene& s, const prrt_result& r) {
+  ASSERT_TRUE(r.solved);
+  ASSERT_GE(r.path.size(), 2u);
+  const collision_checker& checker = planner.checker();
+  const metric_weights& w = checker.weights();
+  EXPECT_EQ(distance(w, r.path.front(), s.start), 0.0);
+  EXPECT_LT(distance(w, r.path.back(), s.goal), 1e-9);
+  auto ctx = checker.make_context();
+  EXPECT_TRUE(checker.valid(ctx, r.path.front()));
+  double length = 0;
+  for (std::size_t i = 1; i < r.path.size(); ++i) {
+    EXPECT_TRUE(checker.motion_valid(ctx, r.path[i - 1], r.path[i], checker.resolution() / 4))
+        << "segment " << i << " of " << r.path.size() - 1;
+    length += distance(w, r.path[i - 1], r.path[i]);
+  }
+  EXPECT_NEAR(length, r.best_cost, 1e-6 * r.best_cost);
+}
+
+prrt_options quick(const std::string& nn, std::size_t threads, double seconds, std::uint64_t seed) {
+  prrt_options o;
+  o.nn = nn;
+  o.threads = threads;
+  o.time_limit = seconds;
+  o.seed = seed;
+  return o;
+}
+
+}  // namespace
+
+TEST(prrt_star, solves_the_builtin_office_with_a_path_that_reverifies) {
+  const scene s = builtin_scene();
+  prrt_star planner{s, quick("cknn", 2, 15, 1)};
+  const prrt_result r = planner.solve();
+  ASSERT_TRUE(r.solved) << "seed 1, " << r.samples << " samples";
+  verify_path(planner, s, r);
+  EXPECT_EQ(planner.check_tree(), "");
+  EXPECT_GT(r.rewires, 0u);
+  // The convergence record: times and samples never fall, the best cost never rises.
+  for (std::size_t i = 1; i < r.convergence.size(); ++i) {
+    EXPECT_GE(r.convergence[i].time, r.convergence[i - 1].time);
+    EXPECT_GE(r.convergence[i].samples, r.convergence[i - 1].samples);
+    EXPECT_LE(r.convergence[i].best_cost, r.convergence[i - 1].best_cost);
+  }
+  EXPECT_EQ(r.convergence.back().best_cost, r.best_cost);
+  EXPECT_GE(r.first_solution_time, 0.0);
+  EXPECT_LE(r.first_solution_time, r.elapsed);
+}
+
+/// Every structure, more threads than cores (so threads interleave mid-operation): the tree is a
+/// tree with exact costs, and its size is what the structure holds.
+class prrt_star_with : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(prrt_star_with, leaves_an_acyclic_tree_with_consistent_costs) {
+  const scene s = builtin_scene();
+  prrt_options o = quick(GetParam(), 4, 30, 7);
+  o.max_samples = 16000;
+  prrt_star planner{s, o};
+  const prrt_result r = planner.solve();
+  EXPECT_EQ(planner.check_tree(), "") << "nn " << GetParam() << ", seed 7";
+  EXPECT_EQ(planner.nodes().size(), r.nodes);
+  EXPECT_EQ(r.convergence.back().tree_size, r.nodes);
+  EXPECT_EQ(r.samples, o.max_samples);
+  EXPECT_GT(r.rewires, 0u);
+  if (r.solved) verify_path(planner, s, r);
+}
+
+INSTANTIATE_TEST_SUITE_P(all_structures, prrt_star_with, ::testing::ValuesIn(nn_index_names()),
+                         [](const auto& param_info) {
+                           std::string n = param_info.param;
+                           for (char& c : n)
+                             if (c == '-') c = '_';
+                           return n;
+                         });
+
+TEST(prrt_star, r_nearest_rewiring_keeps_the_tree_consistent) {
+  const scene s = builtin_scene();
+  prrt_options o = quick("cknn", 3, 30, 3);
+  o.r_nearest = true;
+  o.max_samples = 16000;
+  prrt_star planner{s, o};
+  const prrt_result r = planner.solve();
+  EXPECT_EQ(planner.check_tree(), "");
+  EXPECT_EQ(planner.nodes().size(), r.nodes);
+}
+
+TEST(prrt_star, solves_cubicles_with_a_path_that_reverifies) {
+  const fs::path dir = CKNN_OMPLAPP_DIR;
+  if (!fs::exists(dir / "cubicles.cfg")) GTEST_SKIP() << "no " << dir.string();
+  const scene s = load_scene(dir / "cubicles.cfg");
+  prrt_star planner{s, quick("cknn", 2, 10, 2)};
+  const prrt_result r = planner.solve();
+  ASSERT_TRUE(r.solved) << "seed 2";
+  verify_path(planner, s, r);
+  EXPECT_EQ(planner.check_tree(), "");
+}
+
+TEST(prrt_star, rejects_bad_options_and_invalid_starts) {
+  const scene s = builtin_scene();
+  EXPECT_THROW((prrt_star{s, quick("kd-forest", 1, 1, 1)}), std::invalid_argument);
+  EXPECT_THROW((prrt_star{s, quick("cknn", 1, 0, 1)}), std::invalid_argument);
+  prrt_options bad_range = quick("cknn", 1, 1, 1);
+  bad_range.range_fraction = 0;
+  EXPECT_THROW((prrt_star{s, bad_range}), std::invalid_argument);
+  scene blocked = s;
+  blocked.start.position = {40, 5, 6};  // inside a wall
+  try {
+    prrt_star planner{blocked, quick("cknn", 1, 1, 1)};
+    ADD_FAILURE() << "a start in collision was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("start"), std::string::npos) << e.what();
+  }
+}
