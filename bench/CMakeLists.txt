@@ -1,7 +1,10 @@
 # cknn-bench: the paper's comparisons against real peers (see docs/benchmarks.md).
-# Peers come from Debian: OMPL (libompl-dev), nanoflann (libnanoflann-dev).
+# Peers come from Debian: OMPL (libompl-dev), nanoflann (libnanoflann-dev), FLANN (libflann-dev,
+# used header-only; its serialisation code needs liblz4).
 find_package(ompl CONFIG REQUIRED)
 find_package(nanoflann CONFIG REQUIRED)
+find_path(CKNN_BENCH_FLANN_INCLUDE flann/flann.hpp REQUIRED)
+find_library(CKNN_BENCH_LZ4 lz4 REQUIRED)
 
 # A benchmark is only meaningful optimised: without a build type, build this target as Release.
 if(NOT CMAKE_CONFIGURATION_TYPES AND NOT CMAKE_BUILD_TYPE)
@@ -24,8 +27,11 @@ list(GET OMPL_LIBRARIES 0 cknn_bench_ompl_library)
 add_executable(cknn-bench main.cpp report.cpp bench_r3.cpp bench_so3.cpp bench_se3.cpp)
 target_include_directories(cknn-bench PRIVATE ${PROJECT_SOURCE_DIR}/baselines)
 target_include_directories(cknn-bench SYSTEM PRIVATE ${cknn_bench_ompl_includes})
+if(NOT CKNN_BENCH_FLANN_INCLUDE MATCHES "^/usr/include/?$")
+  target_include_directories(cknn-bench SYSTEM PRIVATE ${CKNN_BENCH_FLANN_INCLUDE})
+endif()
 target_link_libraries(cknn-bench PRIVATE cknn::cknn cknn_warnings nanoflann::nanoflann
-  ${cknn_bench_ompl_library})
+  ${cknn_bench_ompl_library} ${CKNN_BENCH_LZ4})
 target_compile_options(cknn-bench PRIVATE ${cknn_bench_default_opt})
 target_compile_definitions(cknn-bench PRIVATE
   CKNN_BENCH_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"
