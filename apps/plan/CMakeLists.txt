@@ -20,5 +20,9 @@ if(CKNN_BUILD_TESTS)
   cli_test(cli_bad_number 2 "--time expects a number, got 'soon'" --time soon --out ${out})
   cli_test(cli_unknown_option 2 "unknown option '--fast'" --fast 1 --out ${out})
   cli_test(cli_unknown_structure 2 "unknown nearest-neighbour structure 'kdforest'" --nn kdforest --out ${out})
-  cli_test(cli_plans_the_builtin_scene 0 "outputs in" --threads 2 --time 12 --seed 1 --no-plot --quiet --out ${out})
+  cli_test(cli_plans_the_builtin_scene 0 "outputs in" --threads 2 --time 20 --seed 1 --no-plot --quiet --out ${out})
 endif()
+
+# OMPL's own RRT* on the same problem and checker, for scripts/compare_ompl.sh.
+add_executable(cknn-plan-ompl ompl_rrtstar.cpp)
+target_link_libraries(cknn-plan-ompl PRIVATE cknn::planner cknn_ompl cknn_warnings)
