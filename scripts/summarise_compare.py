@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""Summarises scripts/compare_ompl.sh's runs: per scene and planner, the median (over seeds) time
+to first solution and best cost at each checkpoint; unsolved runs count as infinite.
+
+Usage: summarise_compare.py [--plot] OUT CHECKPOINT...
+With --plot (needs matplotlib, e.g. /usr/bin/python3), writes OUT/convergence.png instead."""
+import csv
+import json
+import math
+import os
+import statistics
+import sys
+
+
+def best_at(rows, t):
+    best = math.inf
+    for time, cost in rows:
+        if time <= t:
+            best = min(best, cost)
+    return best
+
+
+def load_run(run_dir):
+    with open(os.path.join(run_dir, "stats.json")) as f:
+        stats = json.load(f)
+    rows = []
+    with open(os.path.join(run_dir, "convergence.csv"), newline="") as f:
+        for r in csv.DictReader(f):
+            if r["best_cost"] not in ("inf", ""):
+                rows.append((float(r["time"]), float(r["best_cost"])))
+    first = stats.get("first_solution_s")
+    return (math.inf if first is None else float(first)), rows
+
+
+def fmt(v, digits=1):
+    return "none" if math.isinf(v) else f"{v:.{digits}f}"
+
+
+def main():
+    args = sys.argv[1:]
+    plot = args and args[0] == "--plot"
+    if plot:
+        args = args[1:]
+    if len(args) < 2:
+        sys.exit(__doc__)
+    out, checkpoints = args[0], [float(c) for c in args[1:]]
+    table = []
+    curves = {}
+    for scene in sorted(os.listdir(out)):
+        sdir = os.path.join(out, scene)
+        if not os.path.isdir(sdir):
+            continue
+        for planner in sorted(os.listdir(sdir)):
+            pdir = os.path.join(sdir, planner)
+            runs = [load_run(os.path.join(pdir, s)) for s in sorted(os.listdir(pdir))
+                    if os.path.exists(os.path.join(pdir, s, "stats.json"))]
+            if not runs:
+                continue
+            firsts = [r[0] for r in runs]
+            at = [statistics.median([best_at(r[1], c) for r in runs]) for c in checkpoints]
+            solved = sum(1 for f in firsts if not math.isinf(f))
+            table.append((scene, planner, len(runs), solved, statistics.median(firsts), at))
+            grid = [checkpoints[-1] * i / 100 for i in range(1, 101)]
+            curves[(scene, planner)] = (grid, [statistics.median([best_at(r[1], g) for r in runs]) for g in grid])
+    if plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        scenes = sorted({k[0] for k in curves})
+        fig, axes = plt.subplots(1, len(scenes), figsize=(6 * len(scenes), 4), squeeze=False)
+        for ax, scene in zip(axes[0], scenes):
+            for (s, planner), (grid, med) in sorted(curves.items()):
+                if s == scene:
+                    ax.plot(grid, [m if not math.isinf(m) else math.nan for m in med], label=planner)
+            ax.set_title(f"{scene}: median best cost")
+            ax.set_xlabel("wall time (s)")
+            ax.set_ylabel("path cost")
+            ax.legend()
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "convergence.png"), dpi=120)
+        return
+    head = "| scene | planner | runs | solved | median first solution (s) | " + " | ".join(
+        f"median best cost at {c:g} s" for c in checkpoints) + " |"
+    print(head)
+    print("|" + "---|" * (5 + len(checkpoints)))
+    for scene, planner, n, solved, first, at in table:
+        print(f"| {scene} | {planner} | {n} | {solved} | {fmt(first, 2)} | " + " | ".join(fmt(a) for a in at) + " |")
+
+
+if __name__ == "__main__":
+    main()
