@@ -7,7 +7,9 @@
 // plan_in_child and seeded), and both searches are exact, so they normally grow the same tree: the
 // program says whether the final cost and the number of states agree.
 //
-//   cknn-ompl-example [--iterations N] [--seed S]     (defaults: 5000, 42)
+//   cknn-ompl-example [--iterations N] [--seed S] [--repeats R]   (defaults: 5000, 42, 1)
+// With R > 1 both runs are repeated R times, in alternating order, and iterations per second are
+// summarised as min / median / max, by wall-clock and by CPU time.
 #include <cknn/ompl.hpp>
 
 #include <ompl/base/PlannerTerminationCondition.h>
@@ -23,6 +25,7 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -30,9 +33,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <memory>
 #include <numbers>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -97,7 +102,8 @@ struct run_result {
   bool solved = false;
   unsigned iterations = 0;
   unsigned states = 0;
-  double seconds = 0;
+  double seconds = 0;      // wall-clock time of solve()
+  double cpu_seconds = 0;  // the process's CPU time in solve(): less disturbed on a busy machine
   double cost = 0;
 };
 
@@ -133,14 +139,17 @@ run_result plan(bool with_cknn, unsigned iterations, std::uint32_t seed) {
   planner->setProblemDefinition(pdef);
 
   ob::IterationTerminationCondition budget(iterations);
+  const std::clock_t c0 = std::clock();
   const auto t0 = std::chrono::steady_clock::now();
   const ob::PlannerStatus status = planner->solve(budget);
   const auto t1 = std::chrono::steady_clock::now();
+  const std::clock_t c1 = std::clock();
 
   run_result r;
   r.solved = status == ob::PlannerStatus::EXACT_SOLUTION;
   r.iterations = planner->numIterations();
   r.seconds = std::chrono::duration<double>(t1 - t0).count();
+  r.cpu_seconds = static_cast<double>(c1 - c0) / CLOCKS_PER_SEC;
   r.cost = planner->bestCost().value();
   ob::PlannerData data(si);
   planner->getPlannerData(data);
@@ -171,40 +180,56 @@ bool plan_in_child(bool with_cknn, unsigned iterations, unsigned seed, run_resul
   return received && WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
+/// "min / median / max" of values.
+std::string spread(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  char text[96];
+  std::snprintf(text, sizeof text, "%.0f / %.0f / %.0f", v.front(), v[v.size() / 2], v.back());
+  return text;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  unsigned iterations = 5000, seed = 42;
+  unsigned iterations = 5000, seed = 42, repeats = 1;
   for (int i = 1; i + 1 < argc; i += 2) {
     const unsigned long v = std::strtoul(argv[i + 1], nullptr, 10);
     if (std::strcmp(argv[i], "--iterations") == 0) iterations = static_cast<unsigned>(v);
     else if (std::strcmp(argv[i], "--seed") == 0) seed = static_cast<unsigned>(v);
+    else if (std::strcmp(argv[i], "--repeats") == 0) repeats = std::max(1u, static_cast<unsigned>(v));
     else {
-      std::fprintf(stderr, "usage: %s [--iterations N] [--seed S]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--iterations N] [--seed S] [--repeats R]\n", argv[0]);
       return 2;
     }
   }
   ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
-  std::printf("RRT* on SE(3), rod through a window: %u iterations, seed %u\n", iterations, seed);
+  std::printf("RRT* on SE(3), rod through a window: %u iterations, seed %u, %u repeat(s)\n", iterations,
+              seed, repeats);
 
-  run_result results[2];
   const char* names[2] = {"cknn::ompl::se3_nearest_neighbors", "OMPL default (GNAT)"};
-  bool ok = true;
-  for (int k = 0; k < 2; ++k) {
-    if (!plan_in_child(k == 0, iterations, seed, results[k])) {
-      std::printf("%-34s  the run failed\n", names[k]);
-      ok = false;
-      continue;
+  std::vector<double> wall_rate[2], cpu_rate[2];
+  bool ok = true, same_trees = true;
+  for (unsigned rep = 0; rep < repeats; ++rep) {
+    run_result results[2];
+    for (int j = 0; j < 2; ++j) {
+      const int k = (j + static_cast<int>(rep)) % 2;  // alternate which goes first
+      if (!plan_in_child(k == 0, iterations, seed, results[k])) {
+        std::printf("%-34s  the run failed\n", names[k]);
+        return 1;
+      }
+      const run_result& r = results[k];
+      std::printf("%-34s  %s  %u iterations, %u states, cost %.4f; %.3f s wall = %.0f it/s, %.3f s CPU = %.0f it/s\n",
+                  names[k], r.solved ? "solved  " : "UNSOLVED", r.iterations, r.states, r.cost, r.seconds,
+                  r.iterations / r.seconds, r.cpu_seconds, r.iterations / r.cpu_seconds);
+      wall_rate[k].push_back(r.iterations / r.seconds);
+      cpu_rate[k].push_back(r.iterations / r.cpu_seconds);
+      ok = ok && r.solved;
     }
-    const run_result& r = results[k];
-    std::printf("%-34s  %s  %u iterations in %.3f s = %.0f iterations/s, %u states, cost %.4f\n",
-                names[k], r.solved ? "solved  " : "UNSOLVED", r.iterations, r.seconds,
-                r.iterations / r.seconds, r.states, r.cost);
-    ok = ok && r.solved;
+    same_trees = same_trees && results[0].states == results[1].states && results[0].cost == results[1].cost;
   }
-  if (ok)
-    std::printf("same tree (states and cost): %s; cknn/default speed: %.2f\n",
-                results[0].states == results[1].states && results[0].cost == results[1].cost ? "yes" : "no",
-                (results[0].iterations / results[0].seconds) / (results[1].iterations / results[1].seconds));
+  std::printf("iterations/s, min / median / max over %u repeat(s):\n", repeats);
+  for (int k = 0; k < 2; ++k)
+    std::printf("%-34s  wall %s  CPU %s\n", names[k], spread(wall_rate[k]).c_str(), spread(cpu_rate[k]).c_str());
+  std::printf("same tree (states and cost) in every repeat: %s\n", same_trees ? "yes" : "no");
   return ok ? 0 : 1;
 }

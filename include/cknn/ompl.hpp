@@ -23,7 +23,8 @@
 //   space->setSubspaceWeight(1, 100.0); planner->setNearestNeighbors<my_nn>();
 // A mismatch is caught: the first `metric_checks` calls of `nearest` after `setDistanceFunction`
 // compare the adapter's distance with the planner's distance function and throw ompl::Exception
-// when they differ.
+// when they differ (out of the planner's solve, which in OMPL 1.5 does not free the motion it was
+// building: a misconfiguration to fix, not to recover from).
 //
 // Thread contract: none, like OMPL's GNATNoThreadSafety: one call at a time, const queries
 // included (they reuse a scratch buffer). OMPL planners call their structure from one thread;
