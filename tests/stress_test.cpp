@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <chrono>
 #include <cstdlib>
 #include <latch>
@@ -45,6 +46,7 @@ struct stress {
   const std::size_t threads;
   const std::size_t per_thread;
   const std::uint64_t seed;
+  const bool sorted;
 
   std::vector<key> keys;  // keys[t * per_thread + i]: thread t's i-th insert, made up front
   std::vector<typename Space::scalar> flats;  // their stored forms, for fast brute force
@@ -60,13 +62,22 @@ struct stress {
     }
   }
 
-  stress(Space s, std::size_t t, std::size_t total, std::uint64_t sd)
+  /// sorted: the keys lie on a line and all threads together insert them in increasing order
+  /// (the adversarial order that makes the tree rebuild subtrees while others insert and query).
+  stress(Space s, std::size_t t, std::size_t total, std::uint64_t sd, bool sorted_line = false)
       : space(std::move(s)), threads(t), per_thread(std::max<std::size_t>(1, total / t)), seed(sd),
-        started(t), done(t) {
+        sorted(sorted_line), started(t), done(t) {
     rng_t rng(seed);
     keys.reserve(threads * per_thread);
     for (std::size_t i = 0; i < threads * per_thread; ++i)
       keys.push_back(gen<Space>::key(space, rng, i % 7 == 0 ? shape::duplicates : shape::uniform));
+    if constexpr (std::is_same_v<key, Eigen::Vector3d>) {
+      if (sorted_line)  // thread t's i-th key is the (i * threads + t)-th point along the line
+        for (std::size_t i = 0; i < keys.size(); ++i) {
+          const double x = double((i % per_thread) * threads + i / per_thread) / double(keys.size());
+          keys[i] = Eigen::Vector3d(x, 2 * x, -x);
+        }
+    }
     flats.resize(keys.size() * space.dimension());
     for (std::size_t i = 0; i < keys.size(); ++i) space.encode(keys[i], flats.data() + i * space.dimension());
   }
@@ -179,19 +190,27 @@ struct stress {
     ASSERT_EQ(ids.size(), want.size()) << "lost or duplicated values";
     EXPECT_TRUE(ids == want) << "the stored ids differ from the inserted ones";
     EXPECT_NO_THROW(tree.verify());
+    const cknn::tree_stats st = tree.stats();
+    std::printf("%zu threads: depth %zu, %zu rebuilds, %zu inserts waited for a leaf lock\n", threads,
+                st.depth, st.rebuilds, st.lock_waits);
+    if (sorted) {
+      EXPECT_GT(st.rebuilds, 0u) << "sorted input must have rebuilt subtrees concurrently";
+    }
+    EXPECT_LE(st.depth, 2 * std::size_t(std::bit_width(expected / 8 + 1)) + 12) << "depth must stay logarithmic";
   }
 };
 
 template <class Space>
-void run(Space s, std::size_t threads, double inserts, std::uint64_t seed) {
+void run(Space s, std::size_t threads, double inserts, std::uint64_t seed, bool sorted = false) {
   const auto total = static_cast<std::size_t>(inserts * env_or("CKNN_STRESS_SCALE", 1.0));
-  stress<Space>(std::move(s), threads, std::max<std::size_t>(total, threads), seed).run();
+  stress<Space>(std::move(s), threads, std::max<std::size_t>(total, threads), seed, sorted).run();
 }
 
-// 1.2 million inserts in all at scale 1.
+// 1.3 million inserts in all at scale 1.
 TEST(stress, l2_two_threads) { run(cknn::l2<3>{}, 2, 200'000, 1); }
 TEST(stress, l2_eight_threads) { run(cknn::l2<3>{}, 8, 200'000, 2); }
 TEST(stress, l2_sixty_four_threads) { run(cknn::l2<3>{}, 64, 100'000, 3); }
+TEST(stress, l2_sorted_line_eight_threads_rebuilds) { run(cknn::l2<3>{}, 8, 100'000, 9, true); }
 TEST(stress, so3_two_threads) { run(cknn::so3<>{}, 2, 150'000, 4); }
 TEST(stress, so3_sixteen_threads) { run(cknn::so3<>{}, 16, 150'000, 5); }
 TEST(stress, se3_two_threads) { run(paper_se3(), 2, 200'000, 6); }

@@ -30,6 +30,7 @@
 //   auto best = tree.nearest({p2, q2});  // std::optional<neighbor<...>>
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
@@ -73,6 +74,8 @@ struct tree_stats {
   std::size_t depth = 0;           ///< longest root-to-leaf path, in nodes
   std::size_t bytes = 0;           ///< node memory, retired leaves included
   double mean_leaf_fill = 0;       ///< values per reachable leaf / LeafSize
+  std::size_t lock_waits = 0;      ///< inserts that found their leaf locked at least once (Lemma 4)
+  std::size_t rebuilds = 0;        ///< subtrees rebuilt because inserts landed too deep
 };
 
 template <class T, class Space, class KeyOf = std::identity, class Policy = concurrent,
@@ -122,9 +125,11 @@ class kd_tree {
     space_.to_region_point(flat.data(), rp.data());
     std::lock_guard guard(structure_lock_);
     const read_guard reading(reclaimer_);  // the insert reads nodes a split may replace
-    insert_encoded(value, flat.data(), rp.data());
+    std::vector<child_ptr*>& path = path_buffer();
+    insert_encoded(value, flat.data(), rp.data(), path);
     // [size.count] relaxed: a statistic; nothing is published through it.
-    size_.fetch_add(1, std::memory_order_relaxed);
+    const std::size_t n = size_.fetch_add(1, std::memory_order_relaxed) + 1;
+    if (path.size() > depth_limit(n)) rebalance(path);  // sorted or adversarial input
   }
 
   /// Number of values whose insert has completed.
@@ -219,6 +224,8 @@ class kd_tree {
     tree_stats s;
     stats_of(root_.load(std::memory_order_acquire), 1, s);
     s.retired_leaves = reclaimer_.pending();
+    s.lock_waits = lock_waits_.load(std::memory_order_relaxed);  // [stats.count]
+    s.rebuilds = rebuilds_.load(std::memory_order_relaxed);
     s.bytes += s.retired_leaves * layout_.leaf_bytes;
     if (s.leaves) s.mean_leaf_fill = double(s.values) / double(s.leaves * LeafSize);
     return s;
@@ -269,6 +276,9 @@ class kd_tree {
     // [erase.mark]/[erase.read]: erased[i] turns true once (under the lock, so never during a
     // split's copy) and never back; queries skip erased slots. Splits drop erased values.
     std::array<cell<bool>, LeafSize> erased;
+    // [leaf.replaced]: set (release) by a rebuild after it published the subtree that replaces
+    // this leaf's whole subtree; a writer that cannot lock the leaf then restarts from the root.
+    cell<bool> replaced;
   };
 
   static constexpr std::size_t align_up(std::size_t n, std::size_t a) { return (n + a - 1) / a * a; }
@@ -359,11 +369,15 @@ class kd_tree {
   }
 
   // ---- insert (Algorithms 1-3) -----------------------------------------------------------------
-  void insert_encoded(const T& value, const scalar* flat, const scalar* rp) {
+  /// Algorithm 1. Leaves in `path` the slots from the root to the leaf that took the value.
+  void insert_encoded(const T& value, const scalar* flat, const scalar* rp, std::vector<child_ptr*>& path) {
     child_ptr* slot = &root_;
+    path.clear();
+    bool waited = false;
     for (;;) {
       // [child.read] acquire: pairs with [branch.publish]; a branch read here is fully built.
       node* n = slot->load(std::memory_order_acquire);
+      path.push_back(slot);
       if (n->kind == node_kind::branch) {
         // [region.grow] before the value is published below, so that any reader that sees the
         // value sees every region on its path containing it (pruning stays a lower bound).
@@ -378,10 +392,17 @@ class kd_tree {
         continue;
       }
       leaf_body& leaf = as_leaf(n);
+      path.pop_back();  // pushed again when the slot is re-read
       if (!leaf.lock.try_lock()) {  // [lock.acquire]
-        detail::cpu_relax();        // held by another insert, or replaced: re-read the slot
+        // [stats.count] relaxed: a statistic, counted once per waiting insert.
+        if (!waited) waited = true, lock_waits_.fetch_add(1, std::memory_order_relaxed);
+        // [leaf.replaced] acquire: pairs with the rebuild's release; the new subtree is then
+        // reachable from the root, while this leaf's slot inside the old one never changes.
+        if (leaf.replaced.load(std::memory_order_acquire)) slot = &root_, path.clear();
+        detail::cpu_relax();  // held by another insert, or replaced by a split: re-read the slot
         continue;
       }
+      path.push_back(slot);
       // relaxed: guarded by the leaf lock; only the holder writes size.
       const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);
       if (m < LeafSize) {
@@ -409,6 +430,7 @@ class kd_tree {
       // [branch.publish] release: the new subtree (nodes, regions, copied values) is complete
       // before any reader or inserter can load it; pairs with [child.read].
       slot->store(replacement, std::memory_order_release);  // LINEARIZES the split (case 2)
+      path.pop_back();
       // The old leaf stays locked forever: waiters re-read the slot and follow the new branch.
       // Readers may still be inside it, so under concurrent it is retired, freed once they left.
       if constexpr (traits::concurrent_readers)
@@ -511,6 +533,187 @@ class kd_tree {
     leaf.size.store(m + 1, std::memory_order_relaxed);  // published by [branch.publish]
   }
 
+  // ---- rebalancing (sorted and other adversarial insert orders) --------------------------------
+  // Median splits of full leaves keep a tree balanced for random insert orders, but keys that
+  // arrive sorted all go to the last leaf, so every split adds a level: the depth grows linearly.
+  // An insert that lands deeper than depth_limit(n) rebuilds, scapegoat-style, the lowest ancestor
+  // subtree that is itself too deep for its size and whose rebuilt height brings the leaf within
+  // the limit. Rebuilding locks every leaf of the subtree (waiting only for inserts that hold one),
+  // builds a balanced copy, publishes it with one release store ([rebuild.publish]) and retires
+  // the old nodes; queries never wait and read the old or the new subtree, which hold the same
+  // values. One rebuild at a time (try-lock; a deep insert that finds one running skips).
+
+  static std::vector<child_ptr*>& path_buffer() {
+    thread_local std::vector<child_ptr*> path;  // reused: no allocation per insert
+    return path;
+  }
+  static std::size_t log2_ceil(std::size_t x) noexcept { return static_cast<std::size_t>(std::bit_width(x)); }
+  /// Depth (slots from the root) an insert may reach before it triggers a rebuild.
+  static std::size_t depth_limit(std::size_t n) noexcept { return 2 * log2_ceil(n / LeafSize + 1) + 6; }
+  /// Values that a rebuilt leaf receives: room is left for later inserts.
+  static constexpr std::size_t rebuilt_fill = std::max<std::size_t>(1, LeafSize * 3 / 4);
+
+  /// Live values below n (a heuristic while inserts run).
+  std::size_t count_below(const node* n) const noexcept {
+    if (n->kind == node_kind::leaf) return live_count(n);
+    std::size_t total = 0;
+    for (const node* c : children(n))
+      if (c) total += count_below(c);
+    return total;
+  }
+  /// The child slots of a branch or volume node.
+  std::array<child_ptr*, 4> child_slots(const node* n) const noexcept {
+    std::array<child_ptr*, 4> out{};
+    if (n->kind == node_kind::branch)
+      for (std::size_t c = 0; c < 2; ++c) out[c] = &as_branch(n).child[c];
+    else if (n->kind == node_kind::volume)
+      for (std::size_t c = 0; c < 4; ++c) out[c] = &as_volume(n).child[c];
+    return out;
+  }
+
+  void rebalance(const std::vector<child_ptr*>& path) {
+    std::unique_lock one_rebuild(rebuild_lock_, std::try_to_lock);
+    if (!one_rebuild.owns_lock()) return;
+    // The path is still linked iff each slot lies in the node its predecessor holds (only rebuilds
+    // replace branches, and they are serialised by rebuild_lock_). The nodes are not freed: this
+    // insert's read guard is still held.
+    std::vector<const node*> nodes(path.size());
+    for (std::size_t i = 0; i < path.size(); ++i) {
+      nodes[i] = path[i]->load(std::memory_order_acquire);  // [child.read]
+      if (i + 1 < path.size()) {
+        const auto slots = child_slots(nodes[i]);
+        if (std::find(slots.begin(), slots.end(), path[i + 1]) == slots.end()) return;
+      }
+    }
+    const std::size_t limit = depth_limit(size());
+    std::size_t total = count_below(nodes.back());
+    for (std::size_t i = path.size() - 1; i-- > 0;) {
+      for (child_ptr* c : child_slots(nodes[i]))
+        if (c && c != path[i + 1]) total += count_below(c->load(std::memory_order_acquire));
+      const std::size_t height = path.size() - 1 - i;
+      const std::size_t balanced = log2_ceil(total / rebuilt_fill + 1) + 1;
+      if (height > 2 * balanced && i + balanced <= limit) {
+        rebuild(*path[i], nodes[i]->context);
+        return;
+      }
+    }
+  }
+
+  /// Replaces the subtree in slot by a balanced one holding the same live values.
+  void rebuild(child_ptr& slot, const context_t& ctx) {
+    std::vector<node*> old_leaves, old_branches;
+    lock_leaves(slot, old_leaves, old_branches);
+    // Every leaf is locked: no insert or erase can change the values below slot now.
+    std::vector<const node*> from;
+    std::vector<std::uint32_t> index;
+    for (node* leaf : old_leaves) {
+      const std::uint32_t m = as_leaf(leaf).size.load(std::memory_order_relaxed);  // guarded by its lock
+      for (std::uint32_t i = 0; i < m; ++i)
+        if (!erased(leaf, i)) from.push_back(leaf), index.push_back(i);
+    }
+    node* fresh = nullptr;
+    std::vector<node*> made;
+    try {
+      std::vector<scalar> rps(from.size() * layout_.rp);
+      for (std::size_t e = 0; e < from.size(); ++e)
+        space_.to_region_point(key(from[e], index[e]), rps.data() + e * layout_.rp);
+      std::vector<std::uint32_t> order(from.size());
+      for (std::uint32_t e = 0; e < order.size(); ++e) order[e] = e;
+      const build_input in{from, index, rps};
+      fresh = build(in, order.data(), order.data() + order.size(), ctx, made);
+    } catch (...) {  // out of memory or a throwing copy: keep the old subtree, which is intact
+      for (node* n : made)
+        if (n) free_node(n);  // null: reserved, allocation failed
+      for (node* leaf : old_leaves) as_leaf(leaf).lock.unlock();
+      return;
+    }
+    // [rebuild.publish] release: the balanced subtree is complete; pairs with [child.read]. It
+    // holds exactly the old subtree's live values, so no insert or erase linearizes here.
+    slot.store(fresh, std::memory_order_release);
+    rebuilds_.fetch_add(1, std::memory_order_relaxed);  // [stats.count]
+    for (node* leaf : old_leaves) {
+      // [leaf.replaced] release: a writer that acquires true restarts from the root and then
+      // loads the new subtree (the store above is sequenced before this one).
+      as_leaf(leaf).replaced.store(true, std::memory_order_release);
+    }
+    for (auto* list : {&old_leaves, &old_branches})
+      for (node* n : *list) {
+        if constexpr (traits::concurrent_readers) reclaimer_.retire(n, &free_retired, this);
+        else free_node(n);
+      }
+  }
+
+  /// Locks every leaf below slot, following splits that publish while it walks.
+  void lock_leaves(child_ptr& slot, std::vector<node*>& leaves, std::vector<node*>& branches) {
+    for (;;) {
+      node* n = slot.load(std::memory_order_acquire);  // [child.read]
+      if (n->kind != node_kind::leaf) {
+        branches.push_back(n);
+        for (child_ptr* c : child_slots(n))
+          if (c) lock_leaves(*c, leaves, branches);
+        return;
+      }
+      if (as_leaf(n).lock.try_lock()) {  // [lock.acquire]; a leaf this finds locked forever has
+        leaves.push_back(n);             // been split, and the slot shows the new branch
+        return;
+      }
+      detail::cpu_relax();
+    }
+  }
+
+  struct build_input {
+    const std::vector<const node*>& leaf;      // entry e: slot index[e] of leaf[e]
+    const std::vector<std::uint32_t>& index;
+    const std::vector<scalar>& rps;            // entry e's region point at e * layout_.rp
+  };
+  /// A balanced subtree over entries [b, e) in context ctx; every node made is added to `made`.
+  node* build(const build_input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx,
+              std::vector<node*>& made) const {
+    const std::size_t m = static_cast<std::size_t>(e - b);
+    auto rp = [&](std::uint32_t entry) { return in.rps.data() + std::size_t{entry} * layout_.rp; };
+    if (m <= rebuilt_fill) {
+      made.push_back(nullptr);
+      node* leaf = made.back() = make_leaf(ctx);
+      for (std::uint32_t* it = b; it != e; ++it) append(leaf, in.leaf[*it], in.index[*it], rp(*it));
+      return leaf;
+    }
+    made.push_back(nullptr);
+    const auto cells = std::make_unique<cell<scalar>[]>(layout_.region_cells);
+    context_t scratch = ctx;
+    space_.region_clear(cells.get(), scratch.data());
+    for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(cells.get(), ctx.data(), rp(*it));
+    const std::size_t axis = space_.best_split(cells.get(), ctx.data()).axis;
+    node* n;
+    if (space_.kind_of(axis) == split_kind::volume) {
+      n = made.back() = make_node(node_kind::volume, layout_.volume_bytes, ctx);
+      volume_body& vb = *::new (&as_volume(n)) volume_body{};
+      vb.axis = static_cast<std::uint32_t>(axis);
+      std::uint32_t* cut = b;
+      for (int v = 0; v < 4; ++v) {
+        std::uint32_t* next = std::partition(cut, e, [&](std::uint32_t x) { return space_.volume(axis, rp(x)) == v; });
+        context_t child_ctx = ctx;
+        space_.enter_volume(child_ctx.data(), axis, v);
+        vb.child[static_cast<std::size_t>(v)].store(build(in, cut, next, child_ctx, made), std::memory_order_relaxed);
+        cut = next;  // not shared until [rebuild.publish]
+      }
+    } else {
+      std::uint32_t* mid = b + m / 2;
+      auto coord = [&](std::uint32_t x) { return space_.coordinate(axis, rp(x)); };
+      std::nth_element(b, mid, e, [&](std::uint32_t x, std::uint32_t y) { return coord(x) < coord(y); });
+      const scalar hi = coord(*mid);
+      scalar lo = coord(*b);
+      for (std::uint32_t* it = b; it != mid; ++it) lo = std::max(lo, coord(*it));
+      n = made.back() = make_node(node_kind::branch, layout_.branch_bytes, ctx);
+      branch_body& bb = *::new (&as_branch(n)) branch_body{};
+      bb.axis = static_cast<std::uint32_t>(axis);
+      bb.split = std::clamp(lo + (hi - lo) / 2, lo, hi);
+      bb.child[0].store(build(in, b, mid, ctx, made), std::memory_order_relaxed);  // not shared yet
+      bb.child[1].store(build(in, mid, e, ctx, made), std::memory_order_relaxed);
+    }
+    for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(region(n), ctx.data(), rp(*it));
+    return n;
+  }
+
   // ---- erase -----------------------------------------------------------------------------------
   static bool same_value(const T& a, const T& b) {
     if constexpr (detail::comparable<T>::value) return a == b;
@@ -544,7 +747,9 @@ class kd_tree {
     // Lock the leaf so that no split copies it while a slot is marked. A replaced leaf stays
     // locked forever; the slot then no longer holds it, and the caller descends again.
     while (!leaf.lock.try_lock()) {  // [lock.acquire]
-      if (slot.load(std::memory_order_acquire) != n) return erase_result::retry;  // [child.read]
+      if (slot.load(std::memory_order_acquire) != n ||     // [child.read]: split
+          leaf.replaced.load(std::memory_order_acquire))  // [leaf.replaced]: rebuilt
+        return erase_result::retry;
       detail::cpu_relax();
     }
     m = leaf.size.load(std::memory_order_relaxed);  // guarded by the lock
@@ -714,6 +919,8 @@ class kd_tree {
   child_ptr root_;  // [child.read]/[branch.publish], as a branch's child slot
   alignas(detail::cache_line) cell<std::size_t> size_{0};  // [size.count]
   mutable typename traits::structure_lock structure_lock_;
+  detail::spin_lock rebuild_lock_;  // one rebuild at a time (see rebalance)
+  cell<std::size_t> lock_waits_{0}, rebuilds_{0};  // [stats.count]: statistics for stats()
   // Frees replaced leaves once no reader can hold them (concurrent only; a no-op otherwise).
   mutable std::conditional_t<traits::concurrent_readers, detail::reclaimer, detail::no_reclaimer> reclaimer_;
   using read_guard = typename decltype(reclaimer_)::guard;
