@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
   if (opt.quick) {
     opt.sizes = {1000, 10000};
     opt.repeats = 2, opt.query_pool = 1000, opt.samples = 16, opt.budget_ms = 10;
-    opt.linear_planner_max = 1000;
+    opt.linear_planner_max = 1000, opt.planner_max = 10000;
   } else {
     opt.sizes = {1000, 10000, 100000, 1000000};
   }
