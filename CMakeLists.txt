@@ -59,6 +59,7 @@ if(CKNN_BUILD_PLANNER)
 endif()
 if(CKNN_BUILD_BENCH)
   add_subdirectory(bench)
+  add_subdirectory(bench/concurrency)
 endif()
 # OMPL adapter (include/cknn/ompl.hpp): its tests and example need OMPL (Debian: libompl-dev).
 find_package(ompl QUIET)
