@@ -245,7 +245,7 @@ class lockfree_kd_tree {
     try {
       n = ::new (mem) node(value);
     } catch (...) {
-      ::operator delete(mem, node_bytes_, std::align_val_t{alignof(node)});
+      ::operator delete(mem, std::align_val_t{alignof(node)});
       throw;
     }
     std::copy(flat, flat + dim_, key(n));
@@ -293,7 +293,7 @@ class lockfree_kd_tree {
       for (auto& c : n->child)
         if (node* m = c.load(std::memory_order_relaxed)) todo.push_back(m);  // not shared any more
       n->~node();
-      ::operator delete(static_cast<void*>(n), node_bytes_, std::align_val_t{alignof(node)});
+      ::operator delete(static_cast<void*>(n), std::align_val_t{alignof(node)});
     }
   }
 
