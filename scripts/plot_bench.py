@@ -67,7 +67,8 @@ def main():
     for workload, wrows in by_workload.items():
         ops = [(op, title) for op, title in OPS if any(r["op"] == op for r in wrows)]
         threads = sorted({int(r["threads"]) for r in wrows})
-        fig, axes = plt.subplots(len(threads), len(ops), figsize=(4.2 * len(ops), 3.6 * len(threads)),
+        width = max(4.2 * len(ops), 8.0)
+        fig, axes = plt.subplots(len(threads), len(ops), figsize=(width, 3.6 * len(threads) + 0.8),
                                  squeeze=False)
         for ti, t in enumerate(threads):
             for oi, (op, title) in enumerate(ops):
@@ -97,10 +98,10 @@ def main():
             for h, lab in zip(*ax.get_legend_handles_labels()):
                 handles.setdefault(lab, h)
         fig.legend(list(handles.values()), list(handles.keys()), loc="lower center",
-                   ncol=min(6, len(handles)), fontsize=8, frameon=False)
-        fig.suptitle(TITLES.get(workload, workload) + " (solid: concurrent, dotted: locked; "
-                     "shaded: waiting for the lock)", fontsize=10)
-        fig.tight_layout(rect=(0, 0.06, 1, 0.96))
+                   ncol=max(1, min(len(handles), int(width // 1.7))), fontsize=8, frameon=False)
+        fig.suptitle(TITLES.get(workload, workload) + "\nsolid: concurrent, dotted: locked, dashed: single "
+                     "thread, dash-dot: static; shaded: waiting for the lock", fontsize=9)
+        fig.tight_layout(rect=(0, 0.1, 1, 0.94))
         fig.savefig(f"{out_dir}/{workload}.png", dpi=110)
         plt.close(fig)
 
