@@ -3,8 +3,10 @@
 //
 // A kd-tree whose leaves batch up to LeafSize values and split at the median of the axis of
 // largest weighted extent when full; SO(3) axes split first into four volumes, then by planes
-// through the origin. Every node keeps the tight region of the keys below it, grown by inserts, and
-// queries prune a node when the region's lower bound cannot beat the results so far.
+// through the origin. Every subtree has the tight region of the keys below it, grown by inserts
+// and kept in the *link* that points to it (so a query bounds both children of a branch from the
+// branch itself, one cache line, without touching them), and queries prune a subtree when the
+// region's lower bound cannot beat the results so far.
 //
 // Thread contract (Policy = concurrent, the default):
 //   - insert, nearest, within, for_each, size and empty may all overlap, from any threads.
@@ -102,17 +104,15 @@ class kd_tree {
 
   /// Throws: whatever Space's and KeyOf's copy constructors throw; std::bad_alloc.
   explicit kd_tree(Space space = {}, KeyOf key_of = {})
-      : space_(std::move(space)),
-        key_of_(std::move(key_of)),
-        layout_(space_),
-        root_context_(root_context(space_)) {
-    root_.store(make_leaf(root_context_), std::memory_order_relaxed);  // before any sharing
+      : space_(std::move(space)), key_of_(std::move(key_of)), layout_(space_) {
+    root_ = make_root_link();  // before any sharing
   }
   kd_tree(const kd_tree&) = delete;
   kd_tree& operator=(const kd_tree&) = delete;
   ~kd_tree() {
     reclaimer_.drain();
-    free_subtree(root_.load(std::memory_order_relaxed));
+    free_subtree(root_->child.load(std::memory_order_relaxed));
+    free_link_block(root_);
   }
 
   /// Inserts a copy of value. Thread-safe under concurrent and locked.
@@ -125,7 +125,7 @@ class kd_tree {
     space_.to_region_point(flat.data(), rp.data());
     std::lock_guard guard(structure_lock_);
     const read_guard reading(reclaimer_);  // the insert reads nodes a split may replace
-    std::vector<child_ptr*>& path = path_buffer();
+    std::vector<link*>& path = path_buffer();
     insert_encoded(value, flat.data(), rp.data(), path);
     // [size.count] relaxed: a statistic; nothing is published through it.
     const std::size_t n = size_.fetch_add(1, std::memory_order_relaxed) + 1;
@@ -193,7 +193,7 @@ class kd_tree {
     std::lock_guard guard(structure_lock_);
     const read_guard reading(reclaimer_);
     for (;;) {
-      const erase_result r = erase_below(root_, q.data(), value);
+      const erase_result r = erase_below(*root_, q.data(), value);
       if (r == erase_result::retry) continue;  // a leaf on the way was replaced: descend again
       if (r == erase_result::absent) return false;
       size_.fetch_sub(1, std::memory_order_relaxed);  // [size.count]
@@ -207,22 +207,23 @@ class kd_tree {
   void for_each(F&& f) const {
     std::shared_lock guard(structure_lock_);
     const read_guard reading(reclaimer_);
-    walk(root_.load(std::memory_order_acquire), f);  // [child.read]
+    walk(root_->child.load(std::memory_order_acquire), f);  // [child.read]
   }
 
   /// Removes every value. Never thread-safe. Throws: std::bad_alloc (the tree is then empty).
   void clear() {
-    node* old = root_.load(std::memory_order_relaxed);
-    root_.store(make_leaf(root_context_), std::memory_order_relaxed);  // not shared: no order needed
+    link* fresh = make_root_link();
     reclaimer_.drain();
-    free_subtree(old);
+    free_subtree(root_->child.load(std::memory_order_relaxed));  // not shared: no order needed
+    free_link_block(root_);
+    root_ = fresh;
     size_.store(0, std::memory_order_relaxed);
   }
 
   /// Shape and memory of the tree. Not to be called beside inserts.
   tree_stats stats() const {
     tree_stats s;
-    stats_of(root_.load(std::memory_order_acquire), 1, s);
+    stats_of(root_->child.load(std::memory_order_acquire), 1, s);
     s.retired_leaves = reclaimer_.pending();
     s.lock_waits = lock_waits_.load(std::memory_order_relaxed);  // [stats.count]
     s.rebuilds = rebuilds_.load(std::memory_order_relaxed);
@@ -236,37 +237,41 @@ class kd_tree {
   /// within capacity and the values number size(). Not to be called beside inserts.
   /// Throws: std::logic_error describing the first violation.
   void verify() const {
-    std::vector<const node*> path;
+    std::vector<const link*> path;
     std::size_t count = 0;
-    verify_node(root_.load(std::memory_order_acquire), path, count);
+    verify_below(root_, path, count);
     if (count != size())
       throw std::logic_error("cknn::kd_tree::verify: " + std::to_string(count) +
                              " values reachable, size() is " + std::to_string(size()));
   }
 
  private:
-  // ---- nodes ---------------------------------------------------------------------------------
-  // A node is one allocation: header | region cells | body | (leaves: keys | values). The layout
-  // depends on the space's run-time sizes, so offsets live in `layout`, computed once.
+  // ---- nodes and links -------------------------------------------------------------------------
+  // A *link* is where a subtree hangs: its child pointer, the SO(3) context of its region and the
+  // region's cells. The root link is a block of its own; a branch holds two links, a volume node
+  // four, in one allocation with the branch: header | body | links. A leaf is header | body |
+  // keys | values. Sizes depend on the space's run-time dimensions, so offsets live in `layout_`.
   enum class node_kind : std::uint8_t { leaf, branch, volume };
   static constexpr std::size_t context_bytes = std::max<std::size_t>(1, Space::context_size);
+  using context_t = std::array<std::int8_t, context_bytes>;
 
   struct node {
-    node_kind kind;                                   // immutable
-    std::array<std::int8_t, std::max<std::size_t>(1, Space::context_size)> context;  // immutable:
-                                                      // SO(3) volumes this region lies in
+    node_kind kind;  // immutable
   };
   using child_ptr = cell<node*>;
+  struct link {
+    // [child.read]/[branch.publish]: replaced (leaf -> branch, or subtree -> rebuilt subtree) by a
+    // release store and read with acquire, so a reader that sees a node sees it fully built.
+    child_ptr child;
+    context_t context;  // immutable: the SO(3) volumes the region below lies in
+    // followed by the region's cells ([region.grow] / [region.read])
+  };
   struct branch_body {
-    // [child.read]/[branch.publish]: a child is replaced (leaf -> branch) by a release store and
-    // read with acquire, so a reader that sees the new branch sees it fully built.
-    child_ptr child[2];
-    scalar split;        // immutable: child[0] keys have coordinate <= split, child[1] >= split
+    scalar split;        // immutable: link 0's keys have coordinate <= split, link 1's >= split
     std::uint32_t axis;  // immutable
   };
   struct volume_body {
-    child_ptr child[4];  // as in branch_body; child v holds the keys of SO(3) volume v
-    std::uint32_t axis;  // immutable
+    std::uint32_t axis;  // immutable; link v holds the keys of SO(3) volume v
   };
   struct leaf_body {
     typename traits::leaf_lock lock;  // held by the inserting thread; forever once replaced
@@ -285,29 +290,36 @@ class kd_tree {
 
   struct layout_t {
     std::size_t dim, rp, region_cells;
-    std::size_t region_off, body_off, keys_off, values_off, leaf_bytes, branch_bytes, volume_bytes;
-    static constexpr std::size_t align = std::max({alignof(node), alignof(cell<scalar>),
-                                                   alignof(branch_body), alignof(volume_body),
-                                                   alignof(leaf_body), alignof(T), alignof(scalar)});
+    std::size_t link_region_off, link_bytes, body_off, links_off, keys_off, values_off;
+    std::size_t leaf_bytes, branch_bytes, volume_bytes;
+    static constexpr std::size_t align =
+        std::max({alignof(node), alignof(link), alignof(cell<scalar>), alignof(branch_body),
+                  alignof(volume_body), alignof(leaf_body), alignof(T), alignof(scalar)});
     explicit layout_t(const Space& s)
         : dim(s.dimension()), rp(s.region_point_size()), region_cells(s.region_size()) {
-      region_off = align_up(sizeof(node), alignof(cell<scalar>));
-      const std::size_t region_end = region_off + region_cells * sizeof(cell<scalar>);
-      body_off = align_up(region_end, std::max({alignof(branch_body), alignof(volume_body),
-                                                alignof(leaf_body)}));
+      link_region_off = align_up(sizeof(link), alignof(cell<scalar>));
+      link_bytes = align_up(link_region_off + region_cells * sizeof(cell<scalar>), alignof(link));
+      body_off = align_up(sizeof(node), std::max({alignof(branch_body), alignof(volume_body), alignof(leaf_body)}));
+      links_off = align_up(body_off + std::max(sizeof(branch_body), sizeof(volume_body)), alignof(link));
       keys_off = align_up(body_off + sizeof(leaf_body), alignof(scalar));
       values_off = align_up(keys_off + LeafSize * dim * sizeof(scalar), alignof(T));
       leaf_bytes = align_up(values_off + LeafSize * sizeof(T), align);
-      branch_bytes = align_up(body_off + sizeof(branch_body), align);
-      volume_bytes = align_up(body_off + sizeof(volume_body), align);
+      branch_bytes = align_up(links_off + 2 * link_bytes, align);
+      volume_bytes = align_up(links_off + 4 * link_bytes, align);
     }
   };
 
   template <class X>
-  static X* at(const node* n, std::size_t off) noexcept {
-    return std::launder(reinterpret_cast<X*>(reinterpret_cast<char*>(const_cast<node*>(n)) + off));
+  static X* at(const void* p, std::size_t off) noexcept {
+    return std::launder(reinterpret_cast<X*>(static_cast<char*>(const_cast<void*>(p)) + off));
   }
-  cell<scalar>* region(const node* n) const noexcept { return at<cell<scalar>>(n, layout_.region_off); }
+  cell<scalar>* region(const link* l) const noexcept { return at<cell<scalar>>(l, layout_.link_region_off); }
+  link* link_of(const node* n, std::size_t i) const noexcept {
+    return at<link>(n, layout_.links_off + i * layout_.link_bytes);
+  }
+  static std::size_t arity(const node* n) noexcept {
+    return n->kind == node_kind::branch ? 2 : n->kind == node_kind::volume ? 4 : 0;
+  }
   branch_body& as_branch(const node* n) const noexcept { return *at<branch_body>(n, layout_.body_off); }
   volume_body& as_volume(const node* n) const noexcept { return *at<volume_body>(n, layout_.body_off); }
   leaf_body& as_leaf(const node* n) const noexcept { return *at<leaf_body>(n, layout_.body_off); }
@@ -315,29 +327,62 @@ class kd_tree {
   T* values(const node* n) const noexcept { return at<T>(n, layout_.values_off); }
   scalar* key(const node* leaf, std::size_t i) const noexcept { return keys(leaf) + i * layout_.dim; }
 
-  using context_t = std::array<std::int8_t, context_bytes>;
+  static void* allocate(std::size_t bytes) { return ::operator new(bytes, std::align_val_t{layout_t::align}); }
+  // Unsized: clang does not declare sized deallocation unless -fsized-deallocation is given.
+  static void deallocate(void* p) noexcept { ::operator delete(p, std::align_val_t{layout_t::align}); }
 
-  /// The context of a region that lies in no SO(3) volume: what region_clear writes.
-  static context_t root_context(const Space& s) {
-    const auto cells = std::make_unique<cell<scalar>[]>(s.region_size());
-    context_t ctx{};
-    s.region_clear(cells.get(), ctx.data());
-    return ctx;
-  }
-
-  /// A node of the given kind with an empty region in context ctx; the caller constructs its body.
-  node* make_node(node_kind kind, std::size_t bytes, const context_t& ctx) const {
-    void* mem = ::operator new(bytes, std::align_val_t{layout_t::align});
-    node* n = ::new (mem) node{kind, ctx};
-    cell<scalar>* r = region(n);
+  /// Constructs an unshared link at mem: child, context, empty region.
+  link* make_link(void* mem, const context_t& ctx, node* child) const noexcept {
+    link* l = ::new (mem) link{};
+    l->context = ctx;
+    l->child.store(child, std::memory_order_relaxed);  // not shared yet
+    cell<scalar>* r = region(l);
     for (std::size_t i = 0; i < layout_.region_cells; ++i) ::new (r + i) cell<scalar>();
-    context_t discarded = ctx;  // region_clear also resets a context; n keeps the one it was given
+    context_t discarded = ctx;  // region_clear also resets a context; the link keeps its own
     space_.region_clear(r, discarded.data());
+    return l;
+  }
+  /// The root link over an empty leaf, in no SO(3) volume (the context region_clear writes).
+  link* make_root_link() const {
+    void* mem = allocate(layout_.link_bytes);
+    context_t ctx{};
+    {
+      const auto cells = std::make_unique<cell<scalar>[]>(layout_.region_cells);
+      space_.region_clear(cells.get(), ctx.data());
+    }
+    node* leaf = nullptr;
+    try {
+      leaf = make_leaf();
+    } catch (...) {
+      deallocate(mem);
+      throw;
+    }
+    return make_link(mem, ctx, leaf);
+  }
+  static void free_link_block(link* l) noexcept { deallocate(l); }
+
+  node* make_leaf() const {
+    node* n = ::new (allocate(layout_.leaf_bytes)) node{node_kind::leaf};
+    ::new (&as_leaf(n)) leaf_body{};
     return n;
   }
-  node* make_leaf(const context_t& ctx) const {
-    node* n = make_node(node_kind::leaf, layout_.leaf_bytes, ctx);
-    ::new (&as_leaf(n)) leaf_body{};
+  /// A binary branch whose two links lie in context ctx and hold no children yet.
+  node* make_branch(std::size_t axis, scalar split_value, const context_t& ctx) const {
+    node* n = ::new (allocate(layout_.branch_bytes)) node{node_kind::branch};
+    ::new (&as_branch(n)) branch_body{split_value, static_cast<std::uint32_t>(axis)};
+    for (std::size_t c = 0; c < 2; ++c)
+      make_link(at<char>(n, layout_.links_off + c * layout_.link_bytes), ctx, nullptr);
+    return n;
+  }
+  /// A volume node splitting SO(3) axis `axis`; link v lies in ctx with volume v entered.
+  node* make_volume(std::size_t axis, const context_t& ctx) const {
+    node* n = ::new (allocate(layout_.volume_bytes)) node{node_kind::volume};
+    ::new (&as_volume(n)) volume_body{static_cast<std::uint32_t>(axis)};
+    for (std::size_t v = 0; v < 4; ++v) {
+      context_t inner = ctx;
+      space_.enter_volume(inner.data(), axis, static_cast<int>(v));
+      make_link(at<char>(n, layout_.links_off + v * layout_.link_bytes), inner, nullptr);
+    }
     return n;
   }
 
@@ -346,63 +391,55 @@ class kd_tree {
       const std::uint32_t m = as_leaf(n).size.load(std::memory_order_relaxed);  // not shared now
       for (std::uint32_t i = 0; i < m; ++i) values(n)[i].~T();
     }
-    // Unsized: clang does not declare sized deallocation unless -fsized-deallocation is given.
-    ::operator delete(static_cast<void*>(n), std::align_val_t{layout_t::align});
+    deallocate(n);
   }
   void free_subtree(node* n) const noexcept {
     if (!n) return;
-    if (n->kind == node_kind::branch) {
-      for (auto& c : as_branch(n).child) free_subtree(c.load(std::memory_order_relaxed));
-    } else if (n->kind == node_kind::volume) {
-      for (auto& c : as_volume(n).child) free_subtree(c.load(std::memory_order_relaxed));
-    }
+    for (std::size_t c = 0; c < arity(n); ++c) free_subtree(link_of(n, c)->child.load(std::memory_order_relaxed));
     free_node(n);
   }
-
-  /// Copies a region's cells (the new branch takes over the leaf's region).
-  void copy_region(const node* from, node* to) const noexcept {
-    const cell<scalar>* a = region(from);
-    cell<scalar>* b = region(to);
-    for (std::size_t i = 0; i < layout_.region_cells; ++i)
-      b[i].store(a[i].load(std::memory_order_relaxed), std::memory_order_relaxed);  // guarded by
-      // the leaf lock: only its holder grows the leaf's region; `to` is not yet shared.
+  static void free_retired(void* p, const void* tree) {
+    static_cast<const kd_tree*>(tree)->free_node(static_cast<node*>(p));
+  }
+  void retire(node* n) {
+    if constexpr (traits::concurrent_readers) reclaimer_.retire(n, &free_retired, this);
+    else free_node(n);
   }
 
+  /// [region.grow]: grows link l's region to hold region point rp. Relaxed CAS-min/max (see
+  /// detail/sync.hpp); made visible by the [leaf.publish] or [branch.publish] that follows.
+  void grow(link& l, const scalar* rp) const noexcept { space_.region_grow(region(&l), l.context.data(), rp); }
+
   // ---- insert (Algorithms 1-3) -----------------------------------------------------------------
-  /// Algorithm 1. Leaves in `path` the slots from the root to the leaf that took the value.
-  void insert_encoded(const T& value, const scalar* flat, const scalar* rp, std::vector<child_ptr*>& path) {
-    child_ptr* slot = &root_;
+  /// Algorithm 1. Leaves in `path` the links from the root to the leaf that took the value.
+  void insert_encoded(const T& value, const scalar* flat, const scalar* rp, std::vector<link*>& path) {
+    link* at_link = root_;
     path.clear();
     bool waited = false;
+    // [region.grow] on every link of the path before the value is published below, so that any
+    // reader that sees the value sees every region above it containing it.
+    grow(*at_link, rp);
     for (;;) {
-      // [child.read] acquire: pairs with [branch.publish]; a branch read here is fully built.
-      node* n = slot->load(std::memory_order_acquire);
-      path.push_back(slot);
-      if (n->kind == node_kind::branch) {
-        // [region.grow] before the value is published below, so that any reader that sees the
-        // value sees every region on its path containing it (pruning stays a lower bound).
-        space_.region_grow(region(n), n->context.data(), rp);
-        slot = &as_branch(n).child[follow(as_branch(n), rp)];
-        continue;
-      }
-      if (n->kind == node_kind::volume) {
-        space_.region_grow(region(n), n->context.data(), rp);  // [region.grow]
-        volume_body& vb = as_volume(n);
-        slot = &vb.child[space_.volume(vb.axis, rp)];
+      // [child.read] acquire: pairs with [branch.publish]; a node read here is fully built.
+      node* n = at_link->child.load(std::memory_order_acquire);
+      if (n->kind != node_kind::leaf) {
+        path.push_back(at_link);
+        const std::size_t c = n->kind == node_kind::branch ? follow(as_branch(n), rp)
+                                                           : static_cast<std::size_t>(space_.volume(as_volume(n).axis, rp));
+        at_link = link_of(n, c);
+        grow(*at_link, rp);  // [region.grow]
         continue;
       }
       leaf_body& leaf = as_leaf(n);
-      path.pop_back();  // pushed again when the slot is re-read
       if (!leaf.lock.try_lock()) {  // [lock.acquire]
         // [stats.count] relaxed: a statistic, counted once per waiting insert.
         if (!waited) waited = true, lock_waits_.fetch_add(1, std::memory_order_relaxed);
         // [leaf.replaced] acquire: pairs with the rebuild's release; the new subtree is then
-        // reachable from the root, while this leaf's slot inside the old one never changes.
-        if (leaf.replaced.load(std::memory_order_acquire)) slot = &root_, path.clear();
-        detail::cpu_relax();  // held by another insert, or replaced by a split: re-read the slot
+        // reachable from the root, while this leaf's link inside the old one never changes.
+        if (leaf.replaced.load(std::memory_order_acquire)) at_link = root_, path.clear();
+        detail::cpu_relax();  // held by another insert, or replaced by a split: re-read the link
         continue;
       }
-      path.push_back(slot);
       // relaxed: guarded by the leaf lock; only the holder writes size.
       const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);
       if (m < LeafSize) {
@@ -413,30 +450,26 @@ class kd_tree {
           throw;
         }
         std::copy(flat, flat + layout_.dim, key(n, m));
-        space_.region_grow(region(n), n->context.data(), rp);  // [region.grow], guarded by lock
         // [leaf.publish] release: makes values(n)[m], its key and the regions grown above visible
         // to any reader that acquires size >= m + 1; pairs with [leaf.read].
         leaf.size.store(m + 1, std::memory_order_release);  // LINEARIZES insert (case 1)
         leaf.lock.unlock();  // [lock.release]
+        path.push_back(at_link);
         return;
       }
       node* replacement;
       try {
-        replacement = split(n);  // a branch, or a compacted leaf if values were erased
+        replacement = split(n, *at_link);  // a branch, or a compacted leaf if values were erased
       } catch (...) {
         leaf.lock.unlock();
         throw;
       }
-      // [branch.publish] release: the new subtree (nodes, regions, copied values) is complete
-      // before any reader or inserter can load it; pairs with [child.read].
-      slot->store(replacement, std::memory_order_release);  // LINEARIZES the split (case 2)
-      path.pop_back();
-      // The old leaf stays locked forever: waiters re-read the slot and follow the new branch.
+      // [branch.publish] release: the new subtree (nodes, links, regions, copied values) is
+      // complete before any reader or inserter can load it; pairs with [child.read].
+      at_link->child.store(replacement, std::memory_order_release);  // LINEARIZES the split (case 2)
+      // The old leaf stays locked forever: waiters re-read the link and follow the new branch.
       // Readers may still be inside it, so under concurrent it is retired, freed once they left.
-      if constexpr (traits::concurrent_readers)
-        reclaimer_.retire(n, &free_retired, this);
-      else
-        free_node(n);
+      retire(n);
       // loop: the next iteration loads the replacement and descends into it
     }
   }
@@ -455,11 +488,12 @@ class kd_tree {
     return static_cast<std::size_t>(state >> 63);
   }
 
-  /// Builds the node that replaces full leaf n (Algorithm 3): a branch or volume node over two or
-  /// four new leaves or, when some of n's values were erased, one compacted leaf. n is locked, so
-  /// its values, erase marks and region do not change; nothing built here is shared until the
-  /// caller publishes it.
-  node* split(node* n) const {
+  /// Builds the node that replaces full leaf n hanging at link `at_link` (Algorithm 3): a branch
+  /// or volume node over two or four new leaves or, when some of n's values were erased, one
+  /// compacted leaf. The link keeps its region, which already holds every key below. n is locked,
+  /// so its values and erase marks do not change; nothing built here is shared until the caller
+  /// publishes it.
+  node* split(node* n, link& at_link) const {
     std::array<std::uint32_t, LeafSize> live;
     std::size_t m = 0;
     for (std::uint32_t i = 0; i < LeafSize; ++i)
@@ -468,33 +502,28 @@ class kd_tree {
     auto rp_of = [&](std::size_t i) { return rps.data() + i * layout_.rp; };
     for (std::size_t r = 0; r < m; ++r) space_.to_region_point(key(n, live[r]), rp_of(live[r]));
 
-    std::vector<node*> made;  // freed if a copy or an allocation throws
-    auto leaf_in = [&](const context_t& ctx) {
-      made.push_back(nullptr);  // reserve first, so that push_back cannot throw after make_leaf
-      return made.back() = make_leaf(ctx);
-    };
-    try {
-      if (m < LeafSize) {  // compaction: drop the erased values, keep the rest in one leaf
-        node* fresh = leaf_in(n->context);
-        for (std::size_t r = 0; r < m; ++r) append(fresh, n, live[r], rp_of(live[r]));
-        return fresh;
+    if (m < LeafSize) {  // compaction: drop the erased values, keep the rest in one leaf
+      node* fresh = make_leaf();
+      try {
+        for (std::size_t r = 0; r < m; ++r) append(fresh, nullptr, n, live[r]);
+      } catch (...) {
+        free_node(fresh);
+        throw;
       }
-      const split_candidate<scalar> cand = space_.best_split(region(n), n->context.data());
-      const std::size_t axis = cand.axis;
+      return fresh;
+    }
+    // relaxed loads inside best_split: the region may grow concurrently (waiting inserts grew it
+    // before they waited); any snapshot only steers the choice of axis.
+    const std::size_t axis = space_.best_split(region(&at_link), at_link.context.data()).axis;
+    node* b = nullptr;
+    try {
       if (space_.kind_of(axis) == split_kind::volume) {
-        made.push_back(nullptr);
-        node* b = made.back() = make_node(node_kind::volume, layout_.volume_bytes, n->context);
-        volume_body& vb = *::new (&as_volume(b)) volume_body{};
-        vb.axis = static_cast<std::uint32_t>(axis);
-        copy_region(n, b);
-        node* kids[4];
-        for (int v = 0; v < 4; ++v) {
-          context_t ctx = n->context;
-          space_.enter_volume(ctx.data(), axis, v);
-          kids[v] = leaf_in(ctx);
-          vb.child[v].store(kids[v], std::memory_order_relaxed);  // b not yet shared
+        b = make_volume(axis, at_link.context);
+        for (std::size_t v = 0; v < 4; ++v) link_of(b, v)->child.store(make_leaf(), std::memory_order_relaxed);
+        for (std::size_t i = 0; i < LeafSize; ++i) {
+          link* l = link_of(b, static_cast<std::size_t>(space_.volume(axis, rp_of(i))));
+          append(l->child.load(std::memory_order_relaxed), l, n, i, rp_of(i));  // b not yet shared
         }
-        for (std::size_t i = 0; i < LeafSize; ++i) append(kids[space_.volume(axis, rp_of(i))], n, i, rp_of(i));
         return b;
       }
       // Median split: the lower half of the coordinates left, the upper half right.
@@ -504,32 +533,27 @@ class kd_tree {
       std::nth_element(order.begin(), order.begin() + half, order.end());
       const scalar hi = order[half].first;
       const scalar lo = std::max_element(order.begin(), order.begin() + half)->first;
-      made.push_back(nullptr);
-      node* b = made.back() = make_node(node_kind::branch, layout_.branch_bytes, n->context);
-      branch_body& bb = *::new (&as_branch(b)) branch_body{};
-      bb.axis = static_cast<std::uint32_t>(axis);
-      bb.split = std::clamp(lo + (hi - lo) / 2, lo, hi);  // midway, never outside [lo, hi]
-      copy_region(n, b);
-      node* kids[2] = {leaf_in(n->context), leaf_in(n->context)};
-      for (int c = 0; c < 2; ++c) bb.child[c].store(kids[c], std::memory_order_relaxed);  // not shared
+      b = make_branch(axis, std::clamp(lo + (hi - lo) / 2, lo, hi), at_link.context);  // midway,
+      for (std::size_t c = 0; c < 2; ++c)                                             // in [lo, hi]
+        link_of(b, c)->child.store(make_leaf(), std::memory_order_relaxed);  // b not yet shared
       for (std::size_t r = 0; r < LeafSize; ++r) {
-        const std::uint32_t i = order[r].second;
-        append(kids[r < half ? 0 : 1], n, i, rp_of(i));
+        link* l = link_of(b, r < half ? 0 : 1);
+        append(l->child.load(std::memory_order_relaxed), l, n, order[r].second, rp_of(order[r].second));
       }
       return b;
     } catch (...) {
-      for (auto it = made.rbegin(); it != made.rend(); ++it)
-        if (*it) free_node(*it);
+      if (b) free_subtree(b);
       throw;
     }
   }
-  /// Appends value i of leaf `from` to the unshared leaf `to`.
-  void append(node* to, const node* from, std::size_t i, const scalar* rp) const {
+  /// Appends value i of leaf `from` to the unshared leaf `to`, growing the unshared link `into`
+  /// (if any) with region point rp.
+  void append(node* to, link* into, const node* from, std::size_t i, const scalar* rp = nullptr) const {
     leaf_body& leaf = as_leaf(to);
     const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // `to` is not shared yet
     ::new (values(to) + m) T(values(from)[i]);
     std::copy(key(from, i), key(from, i) + layout_.dim, key(to, m));
-    space_.region_grow(region(to), to->context.data(), rp);
+    if (into) grow(*into, rp);
     leaf.size.store(m + 1, std::memory_order_relaxed);  // published by [branch.publish]
   }
 
@@ -543,12 +567,12 @@ class kd_tree {
   // the old nodes; queries never wait and read the old or the new subtree, which hold the same
   // values. One rebuild at a time (try-lock; a deep insert that finds one running skips).
 
-  static std::vector<child_ptr*>& path_buffer() {
-    thread_local std::vector<child_ptr*> path;  // reused: no allocation per insert
+  static std::vector<link*>& path_buffer() {
+    thread_local std::vector<link*> path;  // reused: no allocation per insert
     return path;
   }
   static std::size_t log2_ceil(std::size_t x) noexcept { return static_cast<std::size_t>(std::bit_width(x)); }
-  /// Depth (slots from the root) an insert may reach before it triggers a rebuild.
+  /// Depth (links from the root) an insert may reach before it triggers a rebuild.
   static std::size_t depth_limit(std::size_t n) noexcept { return 2 * log2_ceil(n / LeafSize + 1) + 6; }
   /// Values that a rebuilt leaf receives: room is left for later inserts.
   static constexpr std::size_t rebuilt_fill = std::max<std::size_t>(1, LeafSize * 3 / 4);
@@ -557,79 +581,71 @@ class kd_tree {
   std::size_t count_below(const node* n) const noexcept {
     if (n->kind == node_kind::leaf) return live_count(n);
     std::size_t total = 0;
-    for (const node* c : children(n))
-      if (c) total += count_below(c);
+    for (std::size_t c = 0; c < arity(n); ++c)
+      total += count_below(link_of(n, c)->child.load(std::memory_order_acquire));  // [child.read]
     return total;
   }
-  /// The child slots of a branch or volume node.
-  std::array<child_ptr*, 4> child_slots(const node* n) const noexcept {
-    std::array<child_ptr*, 4> out{};
-    if (n->kind == node_kind::branch)
-      for (std::size_t c = 0; c < 2; ++c) out[c] = &as_branch(n).child[c];
-    else if (n->kind == node_kind::volume)
-      for (std::size_t c = 0; c < 4; ++c) out[c] = &as_volume(n).child[c];
-    return out;
-  }
 
-  void rebalance(const std::vector<child_ptr*>& path) {
+  void rebalance(const std::vector<link*>& path) {
     std::unique_lock one_rebuild(rebuild_lock_, std::try_to_lock);
     if (!one_rebuild.owns_lock()) return;
-    // The path is still linked iff each slot lies in the node its predecessor holds (only rebuilds
+    // The path is still linked iff each link lies in the node its predecessor holds (only rebuilds
     // replace branches, and they are serialised by rebuild_lock_). The nodes are not freed: this
     // insert's read guard is still held.
+    if (path.empty() || path.front() != root_) return;
     std::vector<const node*> nodes(path.size());
     for (std::size_t i = 0; i < path.size(); ++i) {
-      nodes[i] = path[i]->load(std::memory_order_acquire);  // [child.read]
+      nodes[i] = path[i]->child.load(std::memory_order_acquire);  // [child.read]
       if (i + 1 < path.size()) {
-        const auto slots = child_slots(nodes[i]);
-        if (std::find(slots.begin(), slots.end(), path[i + 1]) == slots.end()) return;
+        bool linked = false;
+        for (std::size_t c = 0; c < arity(nodes[i]); ++c) linked = linked || link_of(nodes[i], c) == path[i + 1];
+        if (!linked) return;
       }
     }
     const std::size_t limit = depth_limit(size());
     std::size_t total = count_below(nodes.back());
     for (std::size_t i = path.size() - 1; i-- > 0;) {
-      for (child_ptr* c : child_slots(nodes[i]))
-        if (c && c != path[i + 1]) total += count_below(c->load(std::memory_order_acquire));
+      for (std::size_t c = 0; c < arity(nodes[i]); ++c)
+        if (link_of(nodes[i], c) != path[i + 1])
+          total += count_below(link_of(nodes[i], c)->child.load(std::memory_order_acquire));
       const std::size_t height = path.size() - 1 - i;
       const std::size_t balanced = log2_ceil(total / rebuilt_fill + 1) + 1;
       if (height > 2 * balanced && i + balanced <= limit) {
-        rebuild(*path[i], nodes[i]->context);
+        rebuild(*path[i]);
         return;
       }
     }
   }
 
-  /// Replaces the subtree in slot by a balanced one holding the same live values.
-  void rebuild(child_ptr& slot, const context_t& ctx) {
+  /// Replaces the subtree below link l by a balanced one holding the same live values.
+  void rebuild(link& l) {
     std::vector<node*> old_leaves, old_branches;
-    lock_leaves(slot, old_leaves, old_branches);
-    // Every leaf is locked: no insert or erase can change the values below slot now.
+    lock_leaves(l, old_leaves, old_branches);
+    // Every leaf is locked: no insert or erase can change the values below l now.
     std::vector<const node*> from;
     std::vector<std::uint32_t> index;
-    for (node* leaf : old_leaves) {
-      const std::uint32_t m = as_leaf(leaf).size.load(std::memory_order_relaxed);  // guarded by its lock
-      for (std::uint32_t i = 0; i < m; ++i)
-        if (!erased(leaf, i)) from.push_back(leaf), index.push_back(i);
-    }
     node* fresh = nullptr;
-    std::vector<node*> made;
     try {
+      for (node* leaf : old_leaves) {
+        const std::uint32_t m = as_leaf(leaf).size.load(std::memory_order_relaxed);  // guarded by its lock
+        for (std::uint32_t i = 0; i < m; ++i)
+          if (!erased(leaf, i)) from.push_back(leaf), index.push_back(i);
+      }
       std::vector<scalar> rps(from.size() * layout_.rp);
       for (std::size_t e = 0; e < from.size(); ++e)
         space_.to_region_point(key(from[e], index[e]), rps.data() + e * layout_.rp);
       std::vector<std::uint32_t> order(from.size());
       for (std::uint32_t e = 0; e < order.size(); ++e) order[e] = e;
       const build_input in{from, index, rps};
-      fresh = build(in, order.data(), order.data() + order.size(), ctx, made);
+      // l's region already holds every key below it: the new subtree's root does not grow it.
+      fresh = build(in, order.data(), order.data() + order.size(), l.context, nullptr);
     } catch (...) {  // out of memory or a throwing copy: keep the old subtree, which is intact
-      for (node* n : made)
-        if (n) free_node(n);  // null: reserved, allocation failed
       for (node* leaf : old_leaves) as_leaf(leaf).lock.unlock();
       return;
     }
     // [rebuild.publish] release: the balanced subtree is complete; pairs with [child.read]. It
     // holds exactly the old subtree's live values, so no insert or erase linearizes here.
-    slot.store(fresh, std::memory_order_release);
+    l.child.store(fresh, std::memory_order_release);
     rebuilds_.fetch_add(1, std::memory_order_relaxed);  // [stats.count]
     for (node* leaf : old_leaves) {
       // [leaf.replaced] release: a writer that acquires true restarts from the root and then
@@ -637,24 +653,20 @@ class kd_tree {
       as_leaf(leaf).replaced.store(true, std::memory_order_release);
     }
     for (auto* list : {&old_leaves, &old_branches})
-      for (node* n : *list) {
-        if constexpr (traits::concurrent_readers) reclaimer_.retire(n, &free_retired, this);
-        else free_node(n);
-      }
+      for (node* n : *list) retire(n);
   }
 
-  /// Locks every leaf below slot, following splits that publish while it walks.
-  void lock_leaves(child_ptr& slot, std::vector<node*>& leaves, std::vector<node*>& branches) {
+  /// Locks every leaf below link l, following splits that publish while it walks.
+  void lock_leaves(link& l, std::vector<node*>& leaves, std::vector<node*>& branches) {
     for (;;) {
-      node* n = slot.load(std::memory_order_acquire);  // [child.read]
+      node* n = l.child.load(std::memory_order_acquire);  // [child.read]
       if (n->kind != node_kind::leaf) {
         branches.push_back(n);
-        for (child_ptr* c : child_slots(n))
-          if (c) lock_leaves(*c, leaves, branches);
+        for (std::size_t c = 0; c < arity(n); ++c) lock_leaves(*link_of(n, c), leaves, branches);
         return;
       }
       if (as_leaf(n).lock.try_lock()) {  // [lock.acquire]; a leaf this finds locked forever has
-        leaves.push_back(n);             // been split, and the slot shows the new branch
+        leaves.push_back(n);             // been split, and the link shows the new branch
         return;
       }
       detail::cpu_relax();
@@ -662,56 +674,63 @@ class kd_tree {
   }
 
   struct build_input {
-    const std::vector<const node*>& leaf;      // entry e: slot index[e] of leaf[e]
+    const std::vector<const node*>& leaf;  // entry e: slot index[e] of leaf[e]
     const std::vector<std::uint32_t>& index;
-    const std::vector<scalar>& rps;            // entry e's region point at e * layout_.rp
+    const std::vector<scalar>& rps;  // entry e's region point at e * layout_.rp
   };
-  /// A balanced subtree over entries [b, e) in context ctx; every node made is added to `made`.
-  node* build(const build_input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx,
-              std::vector<node*>& made) const {
+  /// A balanced subtree over entries [b, e) whose link lies in context ctx; grows `into` (if any)
+  /// with the entries. Frees what it made if anything throws.
+  node* build(const build_input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx, link* into) const {
     const std::size_t m = static_cast<std::size_t>(e - b);
     auto rp = [&](std::uint32_t entry) { return in.rps.data() + std::size_t{entry} * layout_.rp; };
+    if (into)
+      for (std::uint32_t* it = b; it != e; ++it) grow(*into, rp(*it));
     if (m <= rebuilt_fill) {
-      made.push_back(nullptr);
-      node* leaf = made.back() = make_leaf(ctx);
-      for (std::uint32_t* it = b; it != e; ++it) append(leaf, in.leaf[*it], in.index[*it], rp(*it));
+      node* leaf = make_leaf();
+      try {
+        for (std::uint32_t* it = b; it != e; ++it) append(leaf, nullptr, in.leaf[*it], in.index[*it]);
+      } catch (...) {
+        free_node(leaf);
+        throw;
+      }
       return leaf;
     }
-    made.push_back(nullptr);
-    const auto cells = std::make_unique<cell<scalar>[]>(layout_.region_cells);
-    context_t scratch = ctx;
-    space_.region_clear(cells.get(), scratch.data());
-    for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(cells.get(), ctx.data(), rp(*it));
-    const std::size_t axis = space_.best_split(cells.get(), ctx.data()).axis;
-    node* n;
-    if (space_.kind_of(axis) == split_kind::volume) {
-      n = made.back() = make_node(node_kind::volume, layout_.volume_bytes, ctx);
-      volume_body& vb = *::new (&as_volume(n)) volume_body{};
-      vb.axis = static_cast<std::uint32_t>(axis);
-      std::uint32_t* cut = b;
-      for (int v = 0; v < 4; ++v) {
-        std::uint32_t* next = std::partition(cut, e, [&](std::uint32_t x) { return space_.volume(axis, rp(x)) == v; });
-        context_t child_ctx = ctx;
-        space_.enter_volume(child_ctx.data(), axis, v);
-        vb.child[static_cast<std::size_t>(v)].store(build(in, cut, next, child_ctx, made), std::memory_order_relaxed);
-        cut = next;  // not shared until [rebuild.publish]
+    std::size_t axis;
+    {
+      const auto cells = std::make_unique<cell<scalar>[]>(layout_.region_cells);
+      context_t scratch = ctx;
+      space_.region_clear(cells.get(), scratch.data());
+      for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(cells.get(), ctx.data(), rp(*it));
+      axis = space_.best_split(cells.get(), ctx.data()).axis;
+    }
+    node* n = nullptr;
+    try {
+      if (space_.kind_of(axis) == split_kind::volume) {
+        n = make_volume(axis, ctx);
+        std::uint32_t* cut = b;
+        for (std::size_t v = 0; v < 4; ++v) {
+          std::uint32_t* next = std::partition(
+              cut, e, [&](std::uint32_t x) { return static_cast<std::size_t>(space_.volume(axis, rp(x))) == v; });
+          link* l = link_of(n, v);
+          l->child.store(build(in, cut, next, l->context, l), std::memory_order_relaxed);  // unshared
+          cut = next;
+        }
+        return n;
       }
-    } else {
       std::uint32_t* mid = b + m / 2;
       auto coord = [&](std::uint32_t x) { return space_.coordinate(axis, rp(x)); };
       std::nth_element(b, mid, e, [&](std::uint32_t x, std::uint32_t y) { return coord(x) < coord(y); });
       const scalar hi = coord(*mid);
       scalar lo = coord(*b);
       for (std::uint32_t* it = b; it != mid; ++it) lo = std::max(lo, coord(*it));
-      n = made.back() = make_node(node_kind::branch, layout_.branch_bytes, ctx);
-      branch_body& bb = *::new (&as_branch(n)) branch_body{};
-      bb.axis = static_cast<std::uint32_t>(axis);
-      bb.split = std::clamp(lo + (hi - lo) / 2, lo, hi);
-      bb.child[0].store(build(in, b, mid, ctx, made), std::memory_order_relaxed);  // not shared yet
-      bb.child[1].store(build(in, mid, e, ctx, made), std::memory_order_relaxed);
+      n = make_branch(axis, std::clamp(lo + (hi - lo) / 2, lo, hi), ctx);
+      link_of(n, 0)->child.store(build(in, b, mid, ctx, link_of(n, 0)), std::memory_order_relaxed);  // unshared
+      link_of(n, 1)->child.store(build(in, mid, e, ctx, link_of(n, 1)), std::memory_order_relaxed);
+      return n;
+    } catch (...) {
+      if (n) free_subtree(n);  // children stored so far; unset links hold null
+      throw;
     }
-    for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(region(n), ctx.data(), rp(*it));
-    return n;
   }
 
   // ---- erase -----------------------------------------------------------------------------------
@@ -721,16 +740,14 @@ class kd_tree {
   }
   enum class erase_result { erased, absent, retry };
 
-  /// Erases one live slot equal to (q, value) below the node in slot. Visits only nodes whose
-  /// region may hold q (bound 0).
-  erase_result erase_below(child_ptr& slot, const scalar* q, const T& value) {
-    node* n = slot.load(std::memory_order_acquire);  // [child.read]
-    if (!(bound(n, q) <= 0)) return erase_result::absent;
-    if (n->kind == node_kind::branch || n->kind == node_kind::volume) {
-      const int count = n->kind == node_kind::branch ? 2 : 4;
-      for (int c = 0; c < count; ++c) {
-        child_ptr& child = n->kind == node_kind::branch ? as_branch(n).child[c] : as_volume(n).child[c];
-        const erase_result r = erase_below(child, q, value);
+  /// Erases one live slot equal to (q, value) below link l. Visits only subtrees whose region
+  /// may hold q (bound 0).
+  erase_result erase_below(link& l, const scalar* q, const T& value) {
+    if (!(bound(l, q) <= 0)) return erase_result::absent;
+    node* n = l.child.load(std::memory_order_acquire);  // [child.read]
+    if (n->kind != node_kind::leaf) {
+      for (std::size_t c = 0; c < arity(n); ++c) {
+        const erase_result r = erase_below(*link_of(n, c), q, value);
         if (r != erase_result::absent) return r;
       }
       return erase_result::absent;
@@ -745,10 +762,10 @@ class kd_tree {
     std::uint32_t m = leaf.size.load(std::memory_order_acquire);  // [leaf.read]
     if (match(m) == m) return erase_result::absent;
     // Lock the leaf so that no split copies it while a slot is marked. A replaced leaf stays
-    // locked forever; the slot then no longer holds it, and the caller descends again.
+    // locked forever; the link then no longer holds it, and the caller descends again.
     while (!leaf.lock.try_lock()) {  // [lock.acquire]
-      if (slot.load(std::memory_order_acquire) != n ||     // [child.read]: split
-          leaf.replaced.load(std::memory_order_acquire))  // [leaf.replaced]: rebuilt
+      if (l.child.load(std::memory_order_acquire) != n ||  // [child.read]: split
+          leaf.replaced.load(std::memory_order_acquire))   // [leaf.replaced]: rebuilt
         return erase_result::retry;
       detail::cpu_relax();
     }
@@ -777,19 +794,17 @@ class kd_tree {
     return live;
   }
 
-  scalar bound(const node* n, const scalar* q) const noexcept {
+  scalar bound(const link& l, const scalar* q) const noexcept {
     // [region.read] relaxed: a region only grows, and every growth that a value's insert made is
     // ordered before that value's [leaf.publish]. So for every value this query can have
     // synchronised with, the region read here already contains it; values it has not synchronised
     // with are concurrent inserts, which the query may or may not see.
-    return space_.region_rbound(region(n), n->context.data(), q);
+    return space_.region_rbound(region(&l), l.context.data(), q);
   }
 
   template <class Set>
   void search(const scalar* q, Set& set) const {
-    const node* root = root_.load(std::memory_order_acquire);  // [child.read]
-    const scalar b = bound(root, q);
-    if (set.admits(b)) visit(root, q, set);
+    if (set.admits(bound(*root_, q))) visit(root_->child.load(std::memory_order_acquire), q, set);  // [child.read]
   }
 
   template <class Set>
@@ -805,27 +820,23 @@ class kd_tree {
         return;
       }
       case node_kind::branch: {
-        const branch_body& bb = as_branch(n);
-        // [child.read] acquire: pairs with [branch.publish].
-        const node* c0 = bb.child[0].load(std::memory_order_acquire);
-        const node* c1 = bb.child[1].load(std::memory_order_acquire);
-        scalar b0 = bound(c0, q), b1 = bound(c1, q);
-        if (b1 < b0) std::swap(c0, c1), std::swap(b0, b1);  // nearer child first
-        if (set.admits(b0)) visit(c0, q, set);
-        if (set.admits(b1)) visit(c1, q, set);  // re-checked: the first child may have tightened
+        // Both children are bounded from the links inside this node; a child is only touched
+        // when it is visited.
+        const link* l0 = link_of(n, 0);
+        const link* l1 = link_of(n, 1);
+        scalar b0 = bound(*l0, q), b1 = bound(*l1, q);
+        if (b1 < b0) std::swap(l0, l1), std::swap(b0, b1);  // nearer child first
+        if (set.admits(b0)) visit(l0->child.load(std::memory_order_acquire), q, set);  // [child.read]
+        // re-checked: the first child may have tightened the results
+        if (set.admits(b1)) visit(l1->child.load(std::memory_order_acquire), q, set);  // [child.read]
         return;
       }
       case node_kind::volume: {
-        const volume_body& vb = as_volume(n);
-        std::array<std::pair<scalar, const node*>, 4> kids;
-        for (std::size_t v = 0; v < 4; ++v) {
-          const node* c = vb.child[v].load(std::memory_order_acquire);  // [child.read]
-          kids[v] = {bound(c, q), c};
-        }
-        std::sort(kids.begin(), kids.end(),
-                  [](const auto& a, const auto& b) { return a.first < b.first; });
-        for (const auto& [b, c] : kids)
-          if (set.admits(b)) visit(c, q, set);
+        std::array<std::pair<scalar, const link*>, 4> kids;
+        for (std::size_t v = 0; v < 4; ++v) kids[v] = {bound(*link_of(n, v), q), link_of(n, v)};
+        std::sort(kids.begin(), kids.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        for (const auto& [b, l] : kids)
+          if (set.admits(b)) visit(l->child.load(std::memory_order_acquire), q, set);  // [child.read]
         return;
       }
     }
@@ -839,23 +850,11 @@ class kd_tree {
         if (!erased(n, i)) f(std::as_const(values(n)[i]));
       return;
     }
-    for (const node* c : children(n))
-      if (c) walk(c, f);
-  }
-
-  /// The children of a branch or volume node ([child.read] acquire loads); null-padded.
-  std::array<const node*, 4> children(const node* n) const noexcept {
-    std::array<const node*, 4> out{};
-    if (n->kind == node_kind::branch)
-      for (std::size_t c = 0; c < 2; ++c) out[c] = as_branch(n).child[c].load(std::memory_order_acquire);
-    else if (n->kind == node_kind::volume)
-      for (std::size_t c = 0; c < 4; ++c) out[c] = as_volume(n).child[c].load(std::memory_order_acquire);
-    return out;
+    for (std::size_t c = 0; c < arity(n); ++c) walk(link_of(n, c)->child.load(std::memory_order_acquire), f);
   }
 
   // ---- introspection ---------------------------------------------------------------------------
   void stats_of(const node* n, std::size_t depth, tree_stats& s) const {
-    if (!n) return;
     s.depth = std::max(s.depth, depth);
     if (n->kind == node_kind::leaf) {
       ++s.leaves;
@@ -865,14 +864,16 @@ class kd_tree {
     }
     ++s.branches;
     s.bytes += n->kind == node_kind::branch ? layout_.branch_bytes : layout_.volume_bytes;
-    for (const node* c : children(n)) stats_of(c, depth + 1, s);
+    for (std::size_t c = 0; c < arity(n); ++c)
+      stats_of(link_of(n, c)->child.load(std::memory_order_acquire), depth + 1, s);
   }
 
   [[noreturn]] static void fail(const std::string& what) {
     throw std::logic_error("cknn::kd_tree::verify: " + what);
   }
-  void verify_node(const node* n, std::vector<const node*>& path, std::size_t& count) const {
-    path.push_back(n);
+  void verify_below(const link* l, std::vector<const link*>& path, std::size_t& count) const {
+    path.push_back(l);
+    const node* n = l->child.load(std::memory_order_acquire);
     if (n->kind == node_kind::leaf) {
       const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);
       if (m > LeafSize) fail("leaf holds " + std::to_string(m) + " values, more than LeafSize");
@@ -881,42 +882,32 @@ class kd_tree {
         if (erased(n, i)) continue;
         space_.to_region_point(key(n, i), rp.data());
         for (std::size_t d = 0; d < path.size(); ++d) {
-          const node* a = path[d];
+          const link* a = path[d];
           if (!space_.region_contains(region(a), a->context.data(), rp.data()))
             fail("a key lies outside the region of its ancestor at depth " + std::to_string(d));
           if (d + 1 == path.size()) break;
-          const node* below = path[d + 1];
-          if (a->kind == node_kind::branch) {
-            const branch_body& bb = as_branch(a);
-            const scalar c = space_.coordinate(bb.axis, rp.data());
-            const bool left = bb.child[0].load(std::memory_order_acquire) == below;
-            if (left ? !(c <= bb.split) : !(c >= bb.split))
+          const node* above = a->child.load(std::memory_order_acquire);
+          const bool first = link_of(above, 0) == path[d + 1];
+          if (above->kind == node_kind::branch) {
+            const scalar c = space_.coordinate(as_branch(above).axis, rp.data());
+            if (first ? !(c <= as_branch(above).split) : !(c >= as_branch(above).split))
               fail("a key lies on the wrong side of the split at depth " + std::to_string(d));
-          } else if (a->kind == node_kind::volume) {
-            const volume_body& vb = as_volume(a);
-            const int v = space_.volume(vb.axis, rp.data());
-            if (vb.child[v].load(std::memory_order_acquire) != below)
-              fail("a key lies below the wrong SO(3) volume at depth " + std::to_string(d));
+          } else if (link_of(above, static_cast<std::size_t>(space_.volume(as_volume(above).axis, rp.data()))) != path[d + 1]) {
+            fail("a key lies below the wrong SO(3) volume at depth " + std::to_string(d));
           }
         }
       }
       count += live_count(n);
     } else {
-      for (const node* c : children(n))
-        if (c) verify_node(c, path, count);
+      for (std::size_t c = 0; c < arity(n); ++c) verify_below(link_of(n, c), path, count);
     }
     path.pop_back();
-  }
-
-  static void free_retired(void* p, const void* tree) {
-    static_cast<const kd_tree*>(tree)->free_node(static_cast<node*>(p));
   }
 
   Space space_;
   [[no_unique_address]] KeyOf key_of_;
   layout_t layout_;
-  context_t root_context_;
-  child_ptr root_;  // [child.read]/[branch.publish], as a branch's child slot
+  link* root_;  // the root link (owned); its child is the root node
   alignas(detail::cache_line) cell<std::size_t> size_{0};  // [size.count]
   mutable typename traits::structure_lock structure_lock_;
   detail::spin_lock rebuild_lock_;  // one rebuild at a time (see rebalance)
