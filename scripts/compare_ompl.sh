@@ -41,7 +41,7 @@ for scene in $SCENES; do
       dir=$OUT/$scene/cknn_t$t/seed$seed
       echo "== $scene cknn $t thread(s) seed $seed"
       "$plan" --scene "$SCENARIOS/$scene.cfg" --threads "$t" --time "$TIME" --seed "$seed" --nn cknn \
-        --no-certify --no-plot --quiet --out "$dir" | tail -2 | head -1 || true
+        --no-certify --no-plot --quiet --out "$dir" | sed -n 2p || true
     done
     dir=$OUT/$scene/ompl_rrtstar/seed$seed
     echo "== $scene OMPL RRT* seed $seed"

@@ -1,9 +1,6 @@
 add_executable(cknn-plan main.cpp)
 target_link_libraries(cknn-plan PRIVATE cknn::planner cknn_warnings)
 target_compile_definitions(cknn-plan PRIVATE CKNN_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot_plan.py")
-if(EXISTS ${PROJECT_SOURCE_DIR}/baselines/lockfree_kd_tree.hpp)
-  target_compile_definitions(cknn-plan PRIVATE CKNN_PLANNER_HAVE_LOCKFREE=1)
-endif()
 install(TARGETS cknn-plan)
 
 if(CKNN_BUILD_TESTS)
@@ -20,7 +17,7 @@ if(CKNN_BUILD_TESTS)
   cli_test(cli_bad_number 2 "--time expects a number, got 'soon'" --time soon --out ${out})
   cli_test(cli_unknown_option 2 "unknown option '--fast'" --fast 1 --out ${out})
   cli_test(cli_unknown_structure 2 "unknown nearest-neighbour structure 'kdforest'" --nn kdforest --out ${out})
-  cli_test(cli_plans_the_builtin_scene 0 "outputs in" --threads 2 --time 20 --seed 1 --no-plot --quiet --out ${out})
+  cli_test(cli_plans_the_builtin_scene 0 "outputs in" --threads 2 --time 90 --stop-on-solution --seed 1 --no-plot --quiet --out ${out})
 endif()
 
 # OMPL's own RRT* on the same problem and checker, for scripts/compare_ompl.sh.

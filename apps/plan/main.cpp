@@ -47,6 +47,7 @@ const char* usage_text =
     "  --goal-bias P              probability of sampling the goal (default 0.05)\n"
     "  --r-nearest                rewire within OMPL's shrinking ball instead of k-nearest\n"
     "  --no-certify               link edges that pass the sampled check only (OMPL's semantics)\n"
+    "  --stop-on-solution         stop at the first solution instead of optimising until --time\n"
     "  --no-plot                  do not draw the pictures\n"
     "  --quiet                    no progress lines\n";
 
@@ -87,6 +88,7 @@ arguments parse(int argc, char** argv) {
     if (flag == "--r-nearest") { a.options.r_nearest = true; continue; }
     if (flag == "--no-plot") { a.plot = false; continue; }
     if (flag == "--no-certify") { a.options.certify_edges = false; continue; }
+    if (flag == "--stop-on-solution") { a.options.stop_on_solution = true; continue; }
     if (flag == "--quiet") { a.quiet = true; continue; }
     if (i + 1 >= argc) throw usage_error("unknown option or missing value: '" + flag + "'");
     const std::string value = argv[++i];

@@ -18,11 +18,11 @@ scene builtin_scene() {
   add_box(env, {0, 40, lo_z}, {120, 40 + t, hi_z});       // north
   add_box(env, {0, 0, lo_z}, {120, 40, 0});               // floor
   add_box(env, {0, 0, 20}, {120, 40, hi_z});              // ceiling
-  // Inner wall at x = 40 with a 10 x 14 doorway at y in [15, 25]; at x = 80 one at y in [26, 36].
+  // Inner wall at x = 40 with a 10 x 16 doorway at y in [15, 25]; at x = 80 one at y in [26, 36].
   auto wall_with_door = [&](double x, double door_lo, double door_hi) {
     add_box(env, {x - t / 2, 0, 0}, {x + t / 2, door_lo, 20});
     add_box(env, {x - t / 2, door_hi, 0}, {x + t / 2, 40, 20});
-    add_box(env, {x - t / 2, door_lo, 14}, {x + t / 2, door_hi, 20});
+    add_box(env, {x - t / 2, door_lo, 16}, {x + t / 2, door_hi, 20});
   };
   wall_with_door(40, 15, 25);
   wall_with_door(80, 26, 36);

@@ -5,12 +5,14 @@
 
 #include <ompl/datastructures/NearestNeighborsGNAT.h>
 
+#include <atomic>
 #include <chrono>
 #include <cknn/cknn.hpp>
 #include <mutex>
 #include <optional>
 #include <shared_mutex>
 #include <stdexcept>
+#include <type_traits>
 
 
 namespace cknn::planner {
@@ -27,9 +29,13 @@ std::int64_t now_ns() {
       .count();
 }
 
-/// A single-threaded structure behind a reader/writer lock; lock waits are timed.
-template <class Tree>
+/// A single-threaded structure behind a reader/writer lock; lock waits are timed. SharedQueries:
+/// queries take the lock shared (they may overlap); otherwise every call takes it exclusively.
+template <class Tree, bool SharedQueries = true>
 class rw_locked_index final : public nn_index {
+  using query_lock = std::conditional_t<SharedQueries, std::shared_lock<std::shared_mutex>,
+                                        std::unique_lock<std::shared_mutex>>;
+
  public:
   explicit rw_locked_index(metric_weights w) : tree_(make_space(w), node_key{}) {}
   void insert(node* n, std::int64_t& wait) override {
@@ -37,39 +43,41 @@ class rw_locked_index final : public nn_index {
     std::unique_lock guard(mutex_);
     wait += now_ns() - t0;
     tree_.insert(n);
+    // [size.count] relaxed: a statistic for k = ceil(k_rrt ln n) and progress; publishes nothing.
+    size_.fetch_add(1, std::memory_order_relaxed);
   }
   nn_neighbor nearest(const se3_key& key, std::int64_t& wait) const override {
     const std::int64_t t0 = now_ns();
-    std::shared_lock guard(mutex_);
+    query_lock guard(mutex_);
     wait += now_ns() - t0;
     return *tree_.nearest(key);
   }
   void nearest_k(const se3_key& key, std::size_t k, std::vector<nn_neighbor>& out,
                  std::int64_t& wait) const override {
     const std::int64_t t0 = now_ns();
-    std::shared_lock guard(mutex_);
+    query_lock guard(mutex_);
     wait += now_ns() - t0;
     tree_.nearest(key, k, out);
   }
   void nearest_r(const se3_key& key, double radius, std::vector<nn_neighbor>& out,
                  std::int64_t& wait) const override {
     const std::int64_t t0 = now_ns();
-    std::shared_lock guard(mutex_);
+    query_lock guard(mutex_);
     wait += now_ns() - t0;
     tree_.within(key, radius, out);
   }
-  std::size_t size() const override {
-    std::shared_lock guard(mutex_);
-    return tree_.size();
-  }
+  /// Lock-free, so that reading n for k does not queue behind inserts.
+  std::size_t size() const override { return size_.load(std::memory_order_relaxed); }  // [size.count]
 
  private:
   mutable std::shared_mutex mutex_;
   Tree tree_;  // guarded by mutex_
+  std::atomic<std::size_t> size_{0};  // [size.count] completed inserts
 };
 
-/// OMPL's GNAT with the interface of a cknn structure. Not thread-safe by itself: concurrent
-/// const queries are safe (GNAT keeps no query state in the object), inserts are not.
+/// OMPL's GNAT with the interface of a cknn structure. Not thread-safe at all: even its const
+/// queries write a member (`mutable offset_`, advanced by every nearestK), so they may not share
+/// a lock either (ThreadSanitizer reports the race).
 class gnat_tree {
  public:
   gnat_tree(space_t space, node_key key) : space_(std::move(space)) {
@@ -122,7 +130,7 @@ std::unique_ptr<nn_index> make_nn_index(const std::string& name, metric_weights 
     return std::make_unique<
         rw_locked_index<cknn::kd_tree<node*, space_t, node_key, cknn::single_thread>>>(w);
   if (name == "linear") return std::make_unique<direct_index<cknn::linear<node*, space_t, node_key>>>(w);
-  if (name == "gnat") return std::make_unique<rw_locked_index<gnat_tree>>(w);
+  if (name == "gnat") return std::make_unique<rw_locked_index<gnat_tree, false>>(w);
 #ifdef CKNN_PLANNER_HAVE_LOCKFREE
   if (name == "lockfree") return make_lockfree_index(w);
 #endif

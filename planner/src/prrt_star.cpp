@@ -375,7 +375,8 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
     const double elapsed = double(ns_since(start_time_)) * 1e-9;
     bool all_done = true;
     for (const auto& w : workers_) all_done = all_done && w->done.load(std::memory_order_relaxed);  // [worker.done]
-    if (elapsed >= options_.time_limit || all_done) break;
+    const bool solved = first_solution_ns_.load(std::memory_order_relaxed) >= 0;  // [first.solution]
+    if (elapsed >= options_.time_limit || all_done || (options_.stop_on_solution && solved)) break;
     if (elapsed >= next_row) {
       result.convergence.push_back(row(elapsed));
       next_row += options_.report_period;

@@ -124,7 +124,7 @@ void flatten(const aiScene* s, const aiNode* node, const aiMatrix4x4& parent, me
 
 mesh load_mesh(const std::filesystem::path& file) {
   if (!std::filesystem::is_regular_file(file))
-    throw scene_error(file.string() + ": mesh file does not exist");
+    throw scene_error(file.string() + ": mesh file does not exist (or is not a regular file)");
   Assimp::Importer importer;
   // The post-processing OMPL.app applies; the default COLLADA up-axis handling stays on.
   const aiScene* s = importer.ReadFile(file.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
@@ -139,7 +139,8 @@ mesh load_mesh(const std::filesystem::path& file) {
 }
 
 scene load_scene(const std::filesystem::path& cfg) {
-  if (!std::filesystem::is_regular_file(cfg)) throw scene_error(cfg.string() + ": problem file does not exist");
+  if (!std::filesystem::is_regular_file(cfg))
+    throw scene_error(cfg.string() + ": problem file does not exist (or is not a regular file)");
   const ini_reader ini(cfg, read_ini_section(cfg, "problem"));
   scene s;
   s.name = cfg.stem().string();

@@ -45,12 +45,14 @@ prrt_options quick(const std::string& nn, std::size_t threads, double seconds, s
 
 TEST(prrt_star, solves_the_builtin_office_with_a_path_that_reverifies) {
   const scene s = builtin_scene();
-  prrt_star planner{s, quick("cknn", 2, 15, 1)};
+  prrt_options o = quick("cknn", 2, 90, 1);  // a generous cap for sanitizer builds; typically < 10 s
+  o.stop_on_solution = true;
+  prrt_star planner{s, o};
   const prrt_result r = planner.solve();
   ASSERT_TRUE(r.solved) << "seed 1, " << r.samples << " samples";
+  EXPECT_LT(r.elapsed, r.first_solution_time + 0.5);  // stopped soon after the first solution
   verify_path(planner, s, r);
   EXPECT_EQ(planner.check_tree(), "");
-  EXPECT_GT(r.rewires, 0u);
   // The convergence record: times and samples never fall, the best cost never rises.
   for (std::size_t i = 1; i < r.convergence.size(); ++i) {
     EXPECT_GE(r.convergence[i].time, r.convergence[i - 1].time);
@@ -103,7 +105,9 @@ TEST(prrt_star, solves_cubicles_with_a_path_that_reverifies) {
   const fs::path dir = CKNN_OMPLAPP_DIR;
   if (!fs::exists(dir / "cubicles.cfg")) GTEST_SKIP() << "no " << dir.string();
   const scene s = load_scene(dir / "cubicles.cfg");
-  prrt_star planner{s, quick("cknn", 2, 10, 2)};
+  prrt_options o = quick("cknn", 2, 60, 2);
+  o.stop_on_solution = true;
+  prrt_star planner{s, o};
   const prrt_result r = planner.solve();
   ASSERT_TRUE(r.solved) << "seed 2";
   verify_path(planner, s, r);

@@ -7,7 +7,8 @@
 //                same arrangement as cknn's `locked` policy, but with the lock held here so that
 //                the time spent waiting for it can be measured
 //   linear       cknn::linear, concurrent policy: brute force, wait-free scans
-//   gnat         OMPL's NearestNeighborsGNAT behind a std::shared_mutex
+//   gnat         OMPL's NearestNeighborsGNAT behind a mutex taken exclusively by every call (its
+//                const queries write a mutable member, so they cannot share a reader lock)
 //   lockfree     the paper's point-per-node lock-free kd-tree (baselines/lockfree_kd_tree.hpp),
 //                when that header was present at build time
 // Every query returns exact distances in the planner's SE(3) metric, nearest first.

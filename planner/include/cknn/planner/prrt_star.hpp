@@ -52,6 +52,7 @@ struct prrt_options {
   /// semantics, where a contact between two samples can go unseen.
   bool certify_edges = true;
   double report_period = 0.1;        ///< seconds between convergence rows
+  bool stop_on_solution = false;     ///< stop at the first solution (within about 10 ms)
 };
 
 /// Totals over all threads, in nanoseconds; iterations counts samples drawn.
