@@ -30,7 +30,7 @@
 // included (they reuse a scratch buffer). OMPL planners call their structure from one thread;
 // parallel planners lock around it. The tree therefore uses the `single_thread` policy: the
 // `concurrent` one would pay an atomic read-modify-write for the leaf lock of every add and
-// remove and keep every leaf replaced by a split until clear(), for readers that never exist here.
+// remove and defer freeing every leaf replaced by a split, for readers that never exist here.
 //
 //   auto planner = std::make_shared<ompl::geometric::RRTstar>(si);
 //   planner->setNearestNeighbors<cknn::ompl::se3_nearest_neighbors>();
