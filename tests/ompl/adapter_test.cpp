@@ -227,6 +227,25 @@ TYPED_TEST(ompl_adapter, random_adds_queries_and_removals_never_touch_removed_st
   for (state s : stored) this->space_->freeState(s);
 }
 
+TYPED_TEST(ompl_adapter, remove_takes_the_element_itself_among_states_at_the_same_place) {
+  const state a = this->owned_state(), b = this->owned_state();
+  this->space_->copyState(b, a);
+  for (int i = 0; i < 20; ++i) this->cknn_.add(this->owned_state());  // enough for the tree to split
+  this->cknn_.add(a);
+  this->cknn_.add(b);
+  this->cknn_.add(a);  // twice
+  std::vector<state> listed;
+  EXPECT_TRUE(this->cknn_.remove(a));
+  EXPECT_TRUE(this->cknn_.remove(b));
+  this->cknn_.list(listed);
+  EXPECT_EQ(std::count(listed.begin(), listed.end(), a), 1);
+  EXPECT_EQ(std::count(listed.begin(), listed.end(), b), 0);
+  EXPECT_FALSE(this->cknn_.remove(b));
+  EXPECT_TRUE(this->cknn_.remove(a));
+  EXPECT_FALSE(this->cknn_.remove(a));
+  EXPECT_EQ(this->cknn_.size(), 20u);
+}
+
 TYPED_TEST(ompl_adapter, negative_or_nan_radius_finds_nothing) {
   const state q = this->owned_state();
   this->cknn_.add(q);
