@@ -3,6 +3,9 @@
 // every build; erase interleaved with inserts and queries.
 #include "test_support.hpp"
 
+#include <algorithm>
+#include <bit>
+
 namespace {
 
 using namespace cknn_test;
@@ -191,6 +194,48 @@ TEST(kd_tree, a_million_identical_keys_keep_depth_logarithmic) {
   tree.nearest(Eigen::Vector3d(1, 2, 4), 16, out);
   ASSERT_EQ(out.size(), 16u);
   EXPECT_EQ(out.back().distance, 1.0);
+}
+
+/// Keys inserted in sorted order (on a line, and sorted by one coordinate) make the tree rebuild
+/// subtrees; depth stays logarithmic, the invariants hold and answers equal brute force.
+template <class Policy>
+void check_sorted(std::vector<Eigen::Vector3d> keys) {
+  cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>, std::identity, Policy> tree;
+  cknn::linear<Eigen::Vector3d, cknn::l2<3>, std::identity, cknn::single_thread> oracle;
+  for (const auto& k : keys) tree.insert(k), oracle.insert(k);
+  const cknn::tree_stats st = tree.stats();
+  EXPECT_GT(st.rebuilds, 0u);
+  EXPECT_LE(st.depth, 2 * std::size_t(std::bit_width(keys.size() / 8 + 1)) + 8);
+  EXPECT_GE(st.mean_leaf_fill, 0.4) << "rebuilt leaves must not be mostly empty";
+  ASSERT_NO_THROW(tree.verify());
+  std::vector<cknn::neighbor<Eigen::Vector3d, double>> got, want;
+  rng_t rng(8);
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3d q = i % 2 ? keys[rng() % keys.size()] : gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform);
+    tree.nearest(q, 10, got);
+    oracle.nearest(q, 10, want);
+    ASSERT_TRUE(same_results(cknn::l2<3>{}, q, got, want)) << "query " << i;
+  }
+}
+
+TEST(kd_tree, sorted_keys_on_a_line_keep_depth_logarithmic) {
+  std::vector<Eigen::Vector3d> keys;
+  for (int i = 0; i < 100'000; ++i) keys.emplace_back(i * 1e-3, 2e-3 * i, -1e-3 * i);
+  check_sorted<cknn::concurrent>(keys);
+  check_sorted<cknn::single_thread>(keys);
+  std::reverse(keys.begin(), keys.end());
+  check_sorted<cknn::locked>(keys);
+}
+
+TEST(kd_tree, keys_sorted_by_one_coordinate_keep_depth_logarithmic) {
+  rng_t rng(9);
+  std::vector<Eigen::Vector3d> keys;
+  for (int i = 0; i < 100'000; ++i) keys.push_back(gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform));
+  std::sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) { return a.x() < b.x(); });
+  cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>> tree;
+  for (const auto& k : keys) tree.insert(k);
+  EXPECT_LE(tree.stats().depth, 2 * std::size_t(std::bit_width(keys.size() / 8 + 1)) + 8);
+  ASSERT_NO_THROW(tree.verify());
 }
 
 TEST(kd_tree, identical_se3_keys_with_both_quaternion_signs) {
