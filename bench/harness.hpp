@@ -284,8 +284,10 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
     }
     auto time_queries = [&](auto&& op) {
       const double w0 = double(s->lock_wait_ns());
-      thread_local std::vector<hit> out;
-      phase p = run_threads(threads, w.queries, budget, [&](std::size_t i) { op(w.query(i), out); });
+      phase p = run_threads(threads, w.queries, budget, [&](std::size_t i) {
+        thread_local std::vector<hit> out;  // one per worker thread, its capacity reused
+        op(w.query(i), out);
+      });
       p.wait_ns = double(s->lock_wait_ns()) - w0;
       return p;
     };

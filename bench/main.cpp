@@ -2,7 +2,7 @@
 //
 //   cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes 1000,10000] [--workloads r3,so3,se3,planner]
 //              [--structures cknn-concurrent,ompl-gnat] [--repeats N] [--budget-ms MS] [--samples N]
-//              [--seed N] [--no-plots]
+//              [--seed N] [--planner-max N] [--no-plots]
 //
 // Runs every structure on identical keys and queries, checks every structure's answers against
 // brute force on a sample of queries, and writes DIR/results.csv, DIR/summary.md and (with Debian's
@@ -42,7 +42,7 @@ std::vector<std::size_t> split_sizes(const std::string& s) {
   std::fprintf(stderr,
                "cknn-bench: %s\nusage: cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes N,...] "
                "[--workloads r3,so3,se3,planner] [--structures NAME,...] [--repeats N] [--budget-ms MS] "
-               "[--samples N] [--seed N] [--no-plots]\n",
+               "[--samples N] [--seed N] [--planner-max N] [--no-plots]\n",
                why.c_str());
   std::exit(2);
 }
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
   options opt;
   std::string command = "cknn-bench";
   std::vector<std::size_t> extra_threads, sizes;
-  std::size_t repeats = 0, samples = 0;
+  std::size_t repeats = 0, samples = 0, planner_max = 0;
   double budget = 0;
   bool plots = true;
   try {
@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
       else if (a == "--budget-ms") budget = std::stod(value());
       else if (a == "--samples") samples = std::stoul(value());
       else if (a == "--seed") opt.seed = std::stoull(value());
+      else if (a == "--planner-max") planner_max = std::stoul(value());
       else if (a == "--no-plots") plots = false;
       else usage("unknown argument " + a);
     }
@@ -94,6 +95,7 @@ int main(int argc, char** argv) {
   if (repeats) opt.repeats = repeats;
   if (samples) opt.samples = samples;
   if (budget > 0) opt.budget_ms = budget;
+  if (planner_max) opt.planner_max = planner_max;
   std::set<std::size_t> threads{1, 2};
   for (std::size_t t : extra_threads)
     if (t > 0) threads.insert(t);
