@@ -266,3 +266,76 @@ TEST(kd_tree, results_reuse_the_output_capacity) {
 }
 
 }  // namespace
+
+namespace {
+
+/// A value that counts its live copies and can be told to throw on copy.
+struct counted {
+  static inline int live = 0;
+  static inline int copies_until_throw = -1;  // < 0: never
+  int id;
+  Eigen::Vector3d p;
+  counted(int i, Eigen::Vector3d q) : id(i), p(q) { ++live; }
+  counted(const counted& o) : id(o.id), p(o.p) {
+    if (copies_until_throw == 0) throw std::runtime_error("copy refused");
+    if (copies_until_throw > 0) --copies_until_throw;
+    ++live;
+  }
+  counted& operator=(const counted&) = default;
+  ~counted() { --live; }
+  bool operator==(const counted& o) const { return id == o.id; }
+};
+struct key_of_counted {
+  const Eigen::Vector3d& operator()(const counted& c) const { return c.p; }
+};
+
+template <class Policy>
+class value_lifetime : public ::testing::Test {};
+using lifetime_policies = ::testing::Types<cknn::concurrent, cknn::locked, cknn::single_thread>;
+TYPED_TEST_SUITE(value_lifetime, lifetime_policies);
+
+TYPED_TEST(value_lifetime, every_copy_is_destroyed_through_splits_erases_rebuilds_and_clear) {
+  ASSERT_EQ(counted::live, 0);
+  {
+    cknn::kd_tree<counted, cknn::l2<3>, key_of_counted, TypeParam> tree;
+    for (int i = 0; i < 20'000; ++i) tree.insert(counted{i, Eigen::Vector3d(i, 0, 0)});  // sorted: rebuilds
+    for (int i = 0; i < 20'000; i += 3) ASSERT_TRUE(tree.erase(counted{i, Eigen::Vector3d(i, 0, 0)}));
+    for (int i = 0; i < 5'000; ++i) tree.insert(counted{-i - 1, Eigen::Vector3d(0.5 + i, 1, 0)});
+    EXPECT_GT(tree.stats().rebuilds, 0u);
+    ASSERT_NO_THROW(tree.verify());
+    tree.clear();
+    EXPECT_TRUE(tree.empty());
+    for (int i = 0; i < 1'000; ++i) tree.insert(counted{i, Eigen::Vector3d(0, i, 0)});
+  }
+  EXPECT_EQ(counted::live, 0) << "values leaked or destroyed twice";
+}
+
+TYPED_TEST(value_lifetime, a_throwing_copy_leaves_the_tree_intact) {
+  {
+    cknn::kd_tree<counted, cknn::l2<3>, key_of_counted, TypeParam> tree;
+    rng_t rng(4);
+    int next = 0, thrown = 0;
+    for (int round = 0; round < 400; ++round) {
+      const std::size_t before = tree.size();
+      counted::copies_until_throw = static_cast<int>(rng() % 12);  // the throw lands in an append,
+      try {                                                        // a split or a compaction
+        for (int i = 0; i < 12; ++i) tree.insert(counted{next++, gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform)});
+      } catch (const std::runtime_error&) {
+        ++thrown;
+      }
+      counted::copies_until_throw = -1;
+      EXPECT_GE(tree.size(), before);
+      if (round % 40 == 0) {
+        ASSERT_NO_THROW(tree.verify());
+      }
+    }
+    EXPECT_GT(thrown, 0);
+    ASSERT_NO_THROW(tree.verify());
+    std::size_t seen = 0;
+    tree.for_each([&](const counted&) { ++seen; });
+    EXPECT_EQ(seen, tree.size());
+  }
+  EXPECT_EQ(counted::live, 0);
+}
+
+}  // namespace
