@@ -106,6 +106,19 @@ struct cartesian {
     });
     return d;
   }
+  /// rdistance, but it may stop after a component once the partial sum exceeds cap (then it
+  /// returns that partial sum, which also exceeds cap). Components are summed in order, so put
+  /// the cheap ones (R^n) first: se3 skips the rotation's asin for most far candidates.
+  scalar rdistance_capped(const scalar* a, const scalar* b, scalar cap) const noexcept {
+    scalar d = 0;
+    bool over = false;
+    for_each_component([&](auto i, const auto& s) {
+      if (over) return;
+      d += weights_[i] * s.unreduce(s.rdistance(a + flat_[i], b + flat_[i]));
+      over = d > cap;
+    });
+    return d;
+  }
   static scalar reduce(scalar d) noexcept { return d; }
   static scalar unreduce(scalar r) noexcept { return r; }
 

@@ -816,7 +816,7 @@ class kd_tree {
         const scalar* k = keys(n);
         const T* v = values(n);
         for (std::uint32_t i = 0; i < m; ++i, k += layout_.dim)
-          if (!erased(n, i)) set.offer(space_.rdistance(q, k), v[i]);
+          if (!erased(n, i)) set.offer(detail::reduced_distance(space_, q, k, set.cap()), v[i]);
         return;
       }
       case node_kind::branch: {

@@ -159,7 +159,7 @@ class linear {
   }
   template <class Set>
   void scan(const scalar* q, Set& set) const {
-    each([&](const scalar* k, const T& v) { set.offer(space_.rdistance(q, k), v); });
+    each([&](const scalar* k, const T& v) { set.offer(detail::reduced_distance(space_, q, k, set.cap()), v); });
   }
   void release() noexcept {
     const std::size_t n = count_.load(std::memory_order_relaxed);

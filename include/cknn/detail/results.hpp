@@ -4,7 +4,9 @@
 // A result set collects candidates by *reduced* distance (see space.hpp) and decides whether a
 // node whose reduced lower bound is b can still contribute (`admits(b)`). Ties at the cut-off are
 // not searched for: a k-nearest set that is full only takes strictly closer candidates, so that a
-// million identical keys cost no more than one. Radius limits are inclusive (d <= r) and checked on
+// million identical keys cost no more than one. `cap()` is a reduced distance beyond which no
+// candidate can enter the set, so a distance may stop accumulating once it exceeds it (see
+// `reduced_distance` below). Radius limits are inclusive (d <= r) and checked on
 // the true distance, so the reduced comparison only filters.
 // Thread contract: a result set belongs to one query in one thread.
 //
@@ -56,6 +58,17 @@ typename Space::scalar reduced_limit(const Space& s, typename Space::scalar radi
          std::numeric_limits<scalar>::denorm_min();
 }
 
+/// The reduced distance of stored keys a and b, or, if the space can stop early
+/// (`rdistance_capped`, e.g. a cartesian product once its first components exceed the cap), some
+/// value greater than `cap` when the distance is. Either way a result set rejects what exceeds
+/// its cap, and every distance it accepts is exact.
+template <class Space>
+typename Space::scalar reduced_distance(const Space& s, const typename Space::scalar* a,
+                                        const typename Space::scalar* b, typename Space::scalar cap) {
+  if constexpr (requires { s.rdistance_capped(a, b, cap); }) return s.rdistance_capped(a, b, cap);
+  else return s.rdistance(a, b);
+}
+
 /// The single nearest value.
 template <class Space, class T>
 class nearest_one {
@@ -63,6 +76,7 @@ class nearest_one {
 
  public:
   bool admits(scalar bound) const noexcept { return bound < best_; }
+  scalar cap() const noexcept { return best_; }
   void offer(scalar rd, const T& value) {
     if (rd < best_) best_ = rd, value_ = &value;
   }
@@ -91,6 +105,7 @@ class k_nearest {
   bool admits(scalar bound) const noexcept {
     return bound <= limit_ && (out_.size() < k_ || bound < out_.front().distance);
   }
+  scalar cap() const noexcept { return out_.size() < k_ ? limit_ : std::min(limit_, out_.front().distance); }
   void offer(scalar rd, const T& value) {
     if (!(rd <= limit_)) return;
     const bool full = out_.size() >= k_;
@@ -130,6 +145,7 @@ class within_radius {
     out_.clear();
   }
   bool admits(scalar bound) const noexcept { return bound <= limit_; }
+  scalar cap() const noexcept { return limit_; }
   void offer(scalar rd, const T& value) {
     if (!(rd <= limit_)) return;
     const scalar d = space_.unreduce(rd);
