@@ -171,6 +171,46 @@ bool prrt_star::try_rewire(worker& w, node* c, node* p, double d) {
   }
 }
 
+void prrt_star::neighbours(worker& w, const pose& x) {
+  const std::size_t n = nn_->size();
+  std::int64_t wait = 0;
+  const auto t = clock_type::now();
+  if (options_.r_nearest) {
+    const double r = std::min(range_, r_rrt_ * std::pow(std::log(double(n + 1)) / double(n + 1), 1 / se3_dimension));
+    nn_->nearest_r(key_of(x), r, w.near, wait);
+  } else {
+    const auto k = static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(double(n + 1))));
+    nn_->nearest_k(key_of(x), k, w.near, wait);
+  }
+  w.split.nn_ns += ns_since(t) - wait, w.split.lock_wait_ns += wait;
+}
+
+bool prrt_star::reparent(worker& w, node* c) {
+  neighbours(w, c->state);
+  w.candidates.clear();
+  for (const nn_neighbor& nb : w.near) {
+    if (nb.value == c) continue;
+    const double d = edge_length(nb.value, c);
+    w.candidates.push_back({nb.value, d, nb.value->cost() + d, -1});
+  }
+  std::sort(w.candidates.begin(), w.candidates.end(),
+            [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
+  for (const candidate& p : w.candidates) {
+    if (!(p.cost < c->cost())) break;  // sorted: nothing cheaper follows
+    if (p.n == c->parent()) continue;
+    const auto t = clock_type::now();
+    bool ok = checker_.motion_valid(w.ctx, p.n->state, c->state);
+    if (ok && options_.certify_edges)
+      ok = checker_.motion_certified(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
+    w.split.collision_ns += ns_since(t);
+    if (ok && try_rewire(w, c, p.n, p.d)) {  // COST rules out p below c: p would cost more than c
+      ++w.rewires;
+      return true;
+    }
+  }
+  return false;
+}
+
 void prrt_star::run_worker(worker& w) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const Eigen::Vector3d lo = scene_.bounds.min(), side = scene_.bounds.sizes();
@@ -205,7 +245,11 @@ void prrt_star::run_worker(worker& w) {
     const nn_neighbor near = nn_->nearest(key_of(x_rand), wait);
     split.nn_ns += ns_since(t) - wait, split.lock_wait_ns += wait;
     node* nearest = near.value;
-    if (near.distance < min_edge) {  // e.g. the goal, already in the tree
+    if (near.distance < min_edge) {
+      // The sample is already in the tree: the goal, sampled again. OMPL's RRT* would insert it
+      // once more with the cheapest parent among its neighbours; here the existing node gets
+      // that parent instead, so the goal keeps up with neighbours whose costs have fallen.
+      if (goal_sample) reparent(w, nearest);
       finish();
       continue;
     }
@@ -220,18 +264,7 @@ void prrt_star::run_worker(worker& w) {
       continue;
     }
 
-    // Neighbours of the new state.
-    const std::size_t n = nn_->size();
-    wait = 0;
-    t = clock_type::now();
-    if (options_.r_nearest) {
-      const double r = std::min(range_, r_rrt_ * std::pow(std::log(double(n + 1)) / double(n + 1), 1 / se3_dimension));
-      nn_->nearest_r(key_of(x_new), r, w.near, wait);
-    } else {
-      const auto k = static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(double(n + 1))));
-      nn_->nearest_k(key_of(x_new), k, w.near, wait);
-    }
-    split.nn_ns += ns_since(t) - wait, split.lock_wait_ns += wait;
+    neighbours(w, x_new);
 
     t = clock_type::now();
     const double x_clearance = options_.certify_edges ? checker_.clearance(w.ctx, x_new) : 0.0;

@@ -11,7 +11,8 @@
 // records (tree.hpp), so the tree never has a cycle; a cost decrease is pushed down the subtree by
 // whoever made it, so that once the run is quiescent every node's cost equals the cost summed
 // along its parent chain. Goal nodes are nodes whose state is exactly the goal (a goal sample
-// connected within range), as with OMPL's GoalState.
+// connected within range), as with OMPL's GoalState; a goal sample that finds the goal already in
+// the tree gives it the cheapest valid parent among its neighbours (OMPL would insert it again).
 // Thread contract: one solve() at a time; the inspection functions are for after solve() returns.
 //
 //   cknn::planner::prrt_options opt;  opt.threads = 4;  opt.time_limit = 30;
@@ -121,6 +122,8 @@ class prrt_star {
   struct worker;
   void run_worker(worker& w);
   void relax_subtree(worker& w, node* from);
+  void neighbours(worker& w, const pose& x);  // k- or r-nearest of x into w.near, timed
+  bool reparent(worker& w, node* c);          // the cheapest valid parent among c's neighbours
   bool relax_child(worker& w, const node* p, node* c);
   bool try_rewire(worker& w, node* c, node* p, double d);
   const link* new_link(worker& w, const node* parent, double cost);
