@@ -56,7 +56,7 @@ def plot_scene(out):
             ax.plot([p[0] for p in pts], [p[1] for p in pts], color="tab:red", linewidth=2, label="best path")
             ax.plot(*pts[0], "o", color="tab:blue", label="start")
             ax.plot(*pts[-1], "*", color="tab:orange", markersize=12, label="goal")
-            ax.legend(loc="upper right")
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3)
     ax.autoscale()
     ax.set_aspect("equal")
     ax.set_xlabel("x")
