@@ -115,7 +115,7 @@ class minkowski {
       // [region.read] for why a stale (smaller) box is still a valid bound for what the query saw.
       const Scalar lo = c[i].load(std::memory_order_relaxed);
       const Scalar hi = c[dim() + i].load(std::memory_order_relaxed);
-      const Scalar gap = std::max({lo - q[i], q[i] - hi, Scalar(0)});
+      const Scalar gap = std::max(std::max(lo - q[i], q[i] - hi), Scalar(0));
       acc = accumulate(acc, gap);
     }
     return acc;

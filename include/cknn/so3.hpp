@@ -132,10 +132,10 @@ struct so3 {
       if (!(lo <= hi)) return std::numeric_limits<Scalar>::infinity();  // empty
       const Scalar a_lo = (x[j] - lo * x[v]) / std::sqrt(1 + lo * lo);   // x . n(lo)
       const Scalar a_hi = (hi * x[v] - x[j]) / std::sqrt(1 + hi * hi);   // x . -n(hi)
-      sq = std::max({sq, -a_lo, -a_hi});
-      snq = std::max({snq, a_lo, a_hi});
+      sq = std::max(sq, std::max(-a_lo, -a_hi));
+      snq = std::max(snq, std::max(a_lo, a_hi));
     }
-    const Scalar s = std::min({sq, snq, Scalar(1)});
+    const Scalar s = std::min(std::min(sq, snq), Scalar(1));
     // Rounding slack: the bound may be computed a few ulps high; a lower bound must never be.
     return std::max(Scalar(0), std::asin(s) - slack);
   }

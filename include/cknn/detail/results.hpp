@@ -112,20 +112,25 @@ class k_nearest {
     if (full && !(rd < out_.front().distance)) return;
     if (radius_ < std::numeric_limits<scalar>::infinity() && space_.unreduce(rd) > radius_) return;
     if (full) {
-      std::pop_heap(out_.begin(), out_.end(), by_distance);
+      std::pop_heap(out_.begin(), out_.end(), by_distance{});
       out_.back() = entry{value, rd};
     } else {
       out_.push_back(entry{value, rd});
     }
-    std::push_heap(out_.begin(), out_.end(), by_distance);
+    std::push_heap(out_.begin(), out_.end(), by_distance{});
   }
   void finish() {
-    std::sort_heap(out_.begin(), out_.end(), by_distance);
+    std::sort_heap(out_.begin(), out_.end(), by_distance{});
     for (auto& e : out_) e.distance = space_.unreduce(e.distance);
   }
 
  private:
-  static bool by_distance(const entry& a, const entry& b) noexcept { return a.distance < b.distance; }
+  // A function object, not a function pointer: GCC 12 did not inline the pointer into the heap
+  // algorithms, which then took about half of a k-nearest query (found in the OMPL adapter's
+  // profile).
+  struct by_distance {
+    bool operator()(const entry& a, const entry& b) const noexcept { return a.distance < b.distance; }
+  };
   const Space& space_;
   std::size_t k_;
   scalar radius_;
