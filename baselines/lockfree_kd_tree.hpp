@@ -40,6 +40,8 @@
 #include <utility>
 #include <vector>
 
+#include <cknn/detail/results.hpp>
+#include <cknn/detail/sync.hpp>
 #include <cknn/neighbor.hpp>
 #include <cknn/space.hpp>
 
@@ -52,48 +54,11 @@ struct lockfree_stats {
   std::size_t bytes = 0;   ///< node memory
 };
 
-/// n scalars on the stack (heap beyond Inline): per-call scratch that costs no allocation.
-template <class S, std::size_t Inline = 32>
-class scratch {
- public:
-  explicit scratch(std::size_t n) : heap_(n > Inline ? std::make_unique<S[]>(n) : nullptr) {}
-  S* data() noexcept { return heap_ ? heap_.get() : local_; }
-
- private:
-  S local_[Inline];
-  std::unique_ptr<S[]> heap_;
-};
-
-/// One region cell with the interface cknn's space protocol expects from a cell type.
+// cknn's own scratch buffer and atomic cell serve here too: a region cell's lower/raise are
+// relaxed CAS loops that only move outward ([lf.region.grow]), published by [lf.child.publish].
+using cknn::detail::scratch;
 template <class S>
-class region_cell {
- public:
-  region_cell() noexcept = default;
-  region_cell(const region_cell&) = delete;
-  region_cell& operator=(const region_cell&) = delete;
-  S load(std::memory_order order) const noexcept { return v_.load(order); }
-  void store(S v, std::memory_order order) noexcept { v_.store(v, order); }
-  /// v_ = min(v_, v). [lf.region.grow] relaxed: the value only moves outward, and every growth an
-  /// insert makes is sequenced before that insert's [lf.child.publish], which publishes it.
-  void lower(S v) noexcept {
-    S cur = v_.load(std::memory_order_relaxed);
-    while (v < cur &&
-           !v_.compare_exchange_weak(cur, v, std::memory_order_relaxed, std::memory_order_relaxed)) {
-    }
-  }
-  /// v_ = max(v_, v); [lf.region.grow], as lower.
-  void raise(S v) noexcept {
-    S cur = v_.load(std::memory_order_relaxed);
-    while (cur < v &&
-           !v_.compare_exchange_weak(cur, v, std::memory_order_relaxed, std::memory_order_relaxed)) {
-    }
-  }
-
- private:
-  // Invariant: holds a bound at least as wide as every key inserted below its node whose insert
-  // has completed (monotone: lower only decreases it, raise only increases it).
-  std::atomic<S> v_{};
-};
+using region_cell = cknn::detail::cell<S, true>;
 
 template <class T, class Space, class KeyOf = std::identity>
 class lockfree_kd_tree {
