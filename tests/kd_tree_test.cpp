@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <tuple>
 
 namespace {
 
@@ -17,18 +18,26 @@ struct config {
   static constexpr std::size_t leaf_size = LeafSize;
 };
 
+// Every space under one policy per executable (CKNN_TEST_POLICY: 0 concurrent, 1 locked,
+// 2 single_thread; tests/CMakeLists.txt builds all three, in parallel); the non-generic tests and
+// other leaf sizes run in the concurrent one.
+#ifndef CKNN_TEST_POLICY
+#define CKNN_TEST_POLICY 0
+#endif
+using policy_under_test = std::tuple_element_t<CKNN_TEST_POLICY, std::tuple<cknn::concurrent, cknn::locked, cknn::single_thread>>;
+template <class Space, std::size_t LeafSize = 8>
+using with_policy = config<Space, policy_under_test, LeafSize>;
+
 using configs = ::testing::Types<
-    config<cknn::l2<3>, cknn::concurrent>, config<cknn::l2<3>, cknn::locked>,
-    config<cknn::l2<3>, cknn::single_thread>, config<cknn::l1<3>, cknn::concurrent>,
-    config<cknn::linf<3>, cknn::concurrent>, config<cknn::lp<4, 3>, cknn::concurrent>,
-    config<cknn::l2<Eigen::Dynamic>, cknn::concurrent>, config<cknn::l2<3, float>, cknn::concurrent>,
-    config<cknn::so2<>, cknn::concurrent>, config<cknn::so3<>, cknn::concurrent>,
-    config<cknn::so3<>, cknn::locked>, config<cknn::so3<>, cknn::single_thread>,
-    config<cknn::so3<float>, cknn::concurrent>, config<cknn::se2<>, cknn::concurrent>,
-    config<cknn::se3<>, cknn::concurrent>, config<cknn::se3<>, cknn::locked>,
-    config<cknn::se3<>, cknn::single_thread>, config<cknn::se3<float>, cknn::single_thread>,
-    config<cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>, cknn::concurrent>,
-    config<cknn::se3<>, cknn::concurrent, 2>, config<cknn::se3<>, cknn::concurrent, 32>>;
+    with_policy<cknn::l1<3>>, with_policy<cknn::l2<3>>, with_policy<cknn::linf<3>>, with_policy<cknn::lp<4, 3>>,
+    with_policy<cknn::l2<Eigen::Dynamic>>, with_policy<cknn::l2<3, float>>, with_policy<cknn::so2<>>,
+    with_policy<cknn::so3<>>, with_policy<cknn::so3<float>>, with_policy<cknn::se2<>>, with_policy<cknn::se3<>>,
+    with_policy<cknn::se3<float>>, with_policy<cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>>
+#if CKNN_TEST_POLICY == 0
+    ,
+    with_policy<cknn::se3<>, 2>, with_policy<cknn::se3<>, 32>
+#endif
+    >;
 
 template <class C>
 class kd_tree_vs_brute_force : public ::testing::Test {
@@ -159,6 +168,7 @@ TYPED_TEST(kd_tree_vs_brute_force, clear_empties_and_tree_is_reusable) {
   EXPECT_EQ(tree.nearest(k)->distance, 0);
 }
 
+#if CKNN_TEST_POLICY == 0
 // ---- non-generic properties --------------------------------------------------------------------
 
 struct tagged {
@@ -265,8 +275,11 @@ TEST(kd_tree, results_reuse_the_output_capacity) {
   EXPECT_LE(out.size(), 64u);
 }
 
+#endif  // CKNN_TEST_POLICY == 0
+
 }  // namespace
 
+#if CKNN_TEST_POLICY == 0
 namespace {
 
 /// A value that counts its live copies and can be told to throw on copy.
@@ -339,3 +352,4 @@ TYPED_TEST(value_lifetime, a_throwing_copy_leaves_the_tree_intact) {
 }
 
 }  // namespace
+#endif  // CKNN_TEST_POLICY == 0
