@@ -97,8 +97,8 @@ class cknn_adapter {
   const W& w_;
 };
 
-template <class W, class Policy>
-using cknn_tree = cknn_adapter<W, cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>, Policy>,
+template <class W, class Policy, std::size_t LeafSize = 8>
+using cknn_tree = cknn_adapter<W, cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>, Policy, LeafSize>,
                                !std::is_same_v<Policy, cknn::single_thread>>;
 template <class W, class Policy>
 using cknn_linear = cknn_adapter<W, cknn::linear<id_t, typename W::space_type, key_of_id<W>, Policy>,

@@ -146,9 +146,13 @@ void write_summary(const std::string& path, const environment& env, const option
   {
     const auto r = ratio("cknn-concurrent", "nanoflann-static", "r3", "nearest", big, 1);
     target("R^3, 1 thread: nanoflann-static 1-nearest time / cknn-concurrent's >= 1/1.1" + at, r, 1 / 1.1);
+    const auto r32 = ratio("cknn-concurrent-leaf32", "nanoflann-static", "r3", "nearest", big, 1);
+    target("R^3, 1 thread: the same with cknn-concurrent-leaf32 (LeafSize 32)" + at, r32, 1 / 1.1);
   }
   target("R^3, 1 thread: nanoflann-dynamic insert time / cknn-concurrent's >= 3" + at,
          ratio("cknn-concurrent", "nanoflann-dynamic", "r3", "insert", big, 1), 3);
+  target("R^3, 1 thread: the same with cknn-concurrent-leaf32 (LeafSize 32)" + at,
+         ratio("cknn-concurrent-leaf32", "nanoflann-dynamic", "r3", "insert", big, 1), 3);
   target("SE(3), 1 thread: ompl-gnat 16-nearest time / cknn-concurrent's >= 2" + at,
          ratio("cknn-concurrent", "ompl-gnat", "se3", "knn", big, 1), 2);
   {

@@ -52,6 +52,9 @@ void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, st
   maybe_run<cknn_tree<W, cknn::concurrent>>(ctx, "cknn-concurrent", locking::concurrent, w, o, n, threads, planner);
   maybe_run<cknn_tree<W, cknn::locked>>(ctx, "cknn-locked", locking::library_lock, w, o, n, threads, planner);
   maybe_run<cknn_tree<W, cknn::single_thread>>(ctx, "cknn-single_thread", locking::none, w, o, n, threads, planner);
+  // The same tree with leaves of 32 instead of the paper's 8 (LeafSize is a template parameter).
+  maybe_run<cknn_tree<W, cknn::concurrent, 32>>(ctx, "cknn-concurrent-leaf32", locking::concurrent, w, o, n, threads,
+                                                planner);
   if (threads > 1)
     maybe_run<rw_locked<cknn_tree<W, cknn::single_thread>>>(ctx, "cknn-rwlock", locking::bench_lock, w, o, n,
                                                             threads, planner);
