@@ -9,17 +9,17 @@
 // region's lower bound cannot beat the results so far.
 //
 // Thread contract (Policy = concurrent, the default):
-//   - insert, nearest, within, for_each, size and empty may all overlap, from any threads.
-//   - Queries are wait-free: no lock, no retry loop. An insert waits only while another insert
-//     holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4).
-//   - Every operation but clear is wait-free apart from that lock: entering and leaving the
-//     reclamation phase (detail/reclaim.hpp) is a fixed handful of atomic operations.
+//   - insert, erase, nearest, within, for_each, size and empty may all overlap, from any threads.
+//   - Queries are wait-free: no lock, no retry loop; entering and leaving the reclamation phase
+//     (detail/reclaim.hpp) is a fixed handful of atomic operations. An insert or erase waits only
+//     while another writer holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4), or
+//     while a rebuild of a too-deep subtree (sorted input) holds that subtree's leaves.
 //   - Visibility: once insert(v) has returned in thread A, every query that happens after that
 //     return (e.g. after A published it with a release store that B acquired) can find v; a value
 //     a query has found, every later query of the same thread finds (Lemma 3). A query never
 //     returns a value that was not inserted, and every distance it returns is exact.
-//   - size() counts completed inserts; during concurrent inserts it may briefly lag what queries
-//     can already see.
+//   - size() counts completed inserts minus completed erases; during concurrent inserts it may
+//     briefly lag what queries can already see.
 //   - clear(), assignment and destruction are never thread-safe.
 //   - Memory: a leaf replaced by a split is retired, not freed at once, because readers may still
 //     be inside it; it is freed once every operation that could have reached it has finished
