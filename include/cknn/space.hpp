@@ -11,8 +11,9 @@
 //
 // Distances come in a *reduced* form that is monotone in the true distance (the squared distance
 // for L2) so that scans compare without a square root; `unreduce` turns it back, `reduce` goes
-// forward. Adding a space is one header that satisfies `cknn::space` and one entry in the typed
-// tests.
+// forward. Optionally a space may offer `rdistance_capped(a, b, cap)`: rdistance, or any value
+// above cap once the distance is known to exceed it (cartesian products stop summing there).
+// Adding a space is one header that satisfies `cknn::space` and one entry in the typed tests.
 //
 //   static_assert(cknn::space<cknn::se3<>>);
 //   cknn::se3<> s{1.0, 100.0};     // position weight 1, rotation weight 100
