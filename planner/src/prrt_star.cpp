@@ -297,7 +297,6 @@ void prrt_star::run_worker(worker& w) {
     std::sort(w.candidates.begin(), w.candidates.end(),
               [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
 
-    // The cheapest parent with a valid motion.
     // Whether the edge between c and x may be linked: the sampled check at the planning
     // resolution, then (certify_edges) the continuous one. c.valid: -1 unchecked, 0 no, 1 yes,
     // 2 sampled check passed, certification pending.
@@ -312,7 +311,7 @@ void prrt_star::run_worker(worker& w) {
       }
       return c.valid == 1;
     };
-    candidate* parent = nullptr;
+    candidate* parent = nullptr;  // the cheapest neighbour with a linkable edge
     for (candidate& c : w.candidates)
       if (linkable(c, c.n, x)) {
         parent = &c;
