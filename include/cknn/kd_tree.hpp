@@ -111,7 +111,7 @@ class kd_tree {
   kd_tree& operator=(const kd_tree&) = delete;
   ~kd_tree() {
     reclaimer_.drain();
-    free_subtree(root_->child.load(std::memory_order_relaxed));
+    free_subtree(root_->child.load(std::memory_order_relaxed));  // teardown: not shared
     free_link_block(root_);
   }
 
@@ -217,16 +217,16 @@ class kd_tree {
     free_subtree(root_->child.load(std::memory_order_relaxed));  // not shared: no order needed
     free_link_block(root_);
     root_ = fresh;
-    size_.store(0, std::memory_order_relaxed);
+    size_.store(0, std::memory_order_relaxed);  // [size.count]; clear is never concurrent
   }
 
   /// Shape and memory of the tree. Not to be called beside inserts.
   tree_stats stats() const {
     tree_stats s;
-    stats_of(root_->child.load(std::memory_order_acquire), 1, s);
+    stats_of(root_->child.load(std::memory_order_acquire), 1, s);  // [child.read]; stats runs quiescent
     s.retired_leaves = reclaimer_.pending();
     s.lock_waits = lock_waits_.load(std::memory_order_relaxed);  // [stats.count]
-    s.rebuilds = rebuilds_.load(std::memory_order_relaxed);
+    s.rebuilds = rebuilds_.load(std::memory_order_relaxed);  // [stats.count]
     s.bytes += s.retired_leaves * layout_.leaf_bytes;
     if (s.leaves) s.mean_leaf_fill = double(s.values) / double(s.leaves * LeafSize);
     return s;
@@ -395,7 +395,7 @@ class kd_tree {
   }
   void free_subtree(node* n) const noexcept {
     if (!n) return;
-    for (std::size_t c = 0; c < arity(n); ++c) free_subtree(link_of(n, c)->child.load(std::memory_order_relaxed));
+    for (std::size_t c = 0; c < arity(n); ++c) free_subtree(link_of(n, c)->child.load(std::memory_order_relaxed));  // teardown: not shared
     free_node(n);
   }
   static void free_retired(void* p, const void* tree) {
@@ -869,7 +869,7 @@ class kd_tree {
         if (!erased(n, i)) f(std::as_const(values(n)[i]));
       return;
     }
-    for (std::size_t c = 0; c < arity(n); ++c) walk(link_of(n, c)->child.load(std::memory_order_acquire), f);
+    for (std::size_t c = 0; c < arity(n); ++c) walk(link_of(n, c)->child.load(std::memory_order_acquire), f);  // [child.read]
   }
 
   // ---- introspection ---------------------------------------------------------------------------
@@ -884,7 +884,7 @@ class kd_tree {
     ++s.branches;
     s.bytes += n->kind == node_kind::branch ? layout_.branch_bytes : layout_.volume_bytes;
     for (std::size_t c = 0; c < arity(n); ++c)
-      stats_of(link_of(n, c)->child.load(std::memory_order_acquire), depth + 1, s);
+      stats_of(link_of(n, c)->child.load(std::memory_order_acquire), depth + 1, s);  // [child.read]
   }
 
   [[noreturn]] static void fail(const std::string& what) {
@@ -892,9 +892,9 @@ class kd_tree {
   }
   void verify_below(const link* l, std::vector<const link*>& path, std::size_t& count) const {
     path.push_back(l);
-    const node* n = l->child.load(std::memory_order_acquire);
+    const node* n = l->child.load(std::memory_order_acquire);  // [child.read]; verify runs quiescent
     if (n->kind == node_kind::leaf) {
-      const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);
+      const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);  // [leaf.read]
       if (m > LeafSize) fail("leaf holds " + std::to_string(m) + " values, more than LeafSize");
       detail::scratch<scalar> rp(layout_.rp);
       for (std::uint32_t i = 0; i < m; ++i) {
@@ -905,7 +905,7 @@ class kd_tree {
           if (!space_.region_contains(region(a), a->context.data(), rp.data()))
             fail("a key lies outside the region of its ancestor at depth " + std::to_string(d));
           if (d + 1 == path.size()) break;
-          const node* above = a->child.load(std::memory_order_acquire);
+          const node* above = a->child.load(std::memory_order_acquire);  // [child.read]
           const bool first = link_of(above, 0) == path[d + 1];
           if (above->kind == node_kind::branch) {
             const scalar c = space_.coordinate(as_branch(above).axis, rp.data());

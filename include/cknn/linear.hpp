@@ -122,7 +122,7 @@ class linear {
   /// Never thread-safe.
   void clear() {
     release();
-    count_.store(0, std::memory_order_relaxed);
+    count_.store(0, std::memory_order_relaxed);  // clear is never concurrent
   }
 
  private:
@@ -162,15 +162,15 @@ class linear {
     each([&](const scalar* k, const T& v) { set.offer(detail::reduced_distance(space_, q, k, set.cap()), v); });
   }
   void release() noexcept {
-    const std::size_t n = count_.load(std::memory_order_relaxed);
+    const std::size_t n = count_.load(std::memory_order_relaxed);  // teardown or clear: not concurrent
     for (std::size_t c = 0, done = 0; c < max_chunks; ++c) {
-      chunk* ch = chunks_[c].load(std::memory_order_relaxed);
+      chunk* ch = chunks_[c].load(std::memory_order_relaxed);  // teardown or clear: not concurrent
       if (!ch) continue;
       const std::size_t m = std::min(capacity(c), n - std::min(n, done));
       for (std::size_t i = 0; i < m; ++i) ch->values()[i].~T();
       done += capacity(c);
       delete ch;
-      chunks_[c].store(nullptr, std::memory_order_relaxed);
+      chunks_[c].store(nullptr, std::memory_order_relaxed);  // teardown or clear: not concurrent
     }
   }
 

@@ -92,6 +92,8 @@ class minkowski {
   }
 
   // Region: cells [0, dim) hold the box's lower corner, [dim, 2 dim) its upper corner.
+  // region_clear's stores are relaxed in every space: a region is cleared before its node or link
+  // is shared, and published with it ([branch.publish]).
   template <class Cell>
   void region_clear(Cell* c, std::int8_t*) const noexcept {
     for (std::size_t i = 0; i < dim(); ++i) {
