@@ -22,6 +22,8 @@ set(PREFIX "")
 cknn_test(bad_input_test bad_input_test.cpp)
 cknn_test(concurrency_test concurrency_test.cpp)
 cknn_test(stress_test stress_test.cpp)
+cknn_test(edges_test edges_test.cpp)
+cknn_test(alloc_failure_test alloc_failure_test.cpp)  # replaces the global operator new
 
 # A consumer built against an installed copy: proves install(EXPORT) + find_package(cknn) work.
 add_test(NAME install_consumer

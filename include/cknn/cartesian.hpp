@@ -55,10 +55,12 @@ struct cartesian {
   /// Throws: std::invalid_argument if a weight is not positive and finite.
   explicit cartesian(std::tuple<Spaces...> spaces, std::array<scalar, components> weights = ones())
       : spaces_(std::move(spaces)), weights_(weights) {
-    for (std::size_t i = 0; i < components; ++i)
+    for (std::size_t i = 0; i < components; ++i) {
       if (!(std::isfinite(weights_[i]) && weights_[i] > 0))
         throw std::invalid_argument("cknn::cartesian: weight " + std::to_string(i) + " is " +
                                     std::to_string(weights_[i]) + " (must be positive and finite)");
+      inverse_weights_[i] = 1 / weights_[i];
+    }
     std::size_t f = 0, r = 0, g = 0, a = 0, c = 0;
     for_each_component([&](auto i, const auto& s) {
       flat_[i] = f, rp_[i] = r, region_[i] = g, axis_[i] = a, ctx_[i] = c;
@@ -100,21 +102,28 @@ struct cartesian {
   }
 
   scalar rdistance(const scalar* a, const scalar* b) const noexcept {
-    scalar d = 0;
-    for_each_component([&](auto i, const auto& s) {
-      d += weights_[i] * s.unreduce(s.rdistance(a + flat_[i], b + flat_[i]));
-    });
-    return d;
+    // The same sums as rdistance_capped, so that capped and uncapped agree to the last bit.
+    return rdistance_capped(a, b, std::numeric_limits<scalar>::infinity());
   }
-  /// rdistance, but it may stop after a component once the partial sum exceeds cap (then it
-  /// returns that partial sum, which also exceeds cap). Components are summed in order, so put
-  /// the cheap ones (R^n) first: se3 skips the rotation's asin for most far candidates.
+  /// rdistance, or a value above cap once the sum is known to exceed it: it stops after the
+  /// component whose partial sum exceeds cap, and a component that can tell cheaply that its
+  /// share exceeds what is left of the cap (`distance_within`, e.g. SO(3) from the chord, before
+  /// any asin) answers +inf. Components are summed in order, so put the cheap ones (R^n) first.
   scalar rdistance_capped(const scalar* a, const scalar* b, scalar cap) const noexcept {
     scalar d = 0;
     bool over = false;
     for_each_component([&](auto i, const auto& s) {
       if (over) return;
-      d += weights_[i] * s.unreduce(s.rdistance(a + flat_[i], b + flat_[i]));
+      const scalar* x = a + flat_[i];
+      const scalar* y = b + flat_[i];
+      if constexpr (requires { s.distance_within(x, y, cap); }) {
+        // What is left of the cap for this component, widened by a few ulps so that rounding
+        // never makes a component that is within it answer +inf.
+        const scalar budget = (cap - d) * inverse_weights_[i] * (1 + 16 * std::numeric_limits<scalar>::epsilon());
+        d += weights_[i] * s.distance_within(x, y, budget);
+      } else {
+        d += weights_[i] * s.unreduce(s.rdistance(x, y));
+      }
       over = d > cap;
     });
     return d;
@@ -133,9 +142,18 @@ struct cartesian {
   }
   template <class Cell>
   scalar region_rbound(const Cell* c, const std::int8_t* ctx, const scalar* q) const noexcept {
+    return region_rbound_capped(c, ctx, q, std::numeric_limits<scalar>::infinity());
+  }
+  /// region_rbound, but it stops after the component whose partial sum exceeds cap (the partial
+  /// sum, a lower bound of the whole, then exceeds cap too).
+  template <class Cell>
+  scalar region_rbound_capped(const Cell* c, const std::int8_t* ctx, const scalar* q, scalar cap) const noexcept {
     scalar b = 0;
+    bool over = false;
     for_each_component([&](auto i, const auto& s) {
+      if (over) return;
       b += weights_[i] * s.unreduce(s.region_rbound(c + region_[i], ctx + ctx_[i], q + flat_[i]));
+      over = b > cap;
     });
     return b;
   }
@@ -198,6 +216,7 @@ struct cartesian {
 
   std::tuple<Spaces...> spaces_;
   std::array<scalar, components> weights_;
+  std::array<scalar, components> inverse_weights_{};  // 1 / weights_, for distance budgets
   // Offsets of each component in the stored form, region form, region cells, axes and context;
   // the last entry of the first four is the total.
   std::array<std::size_t, components + 1> flat_{}, rp_{}, region_{}, axis_{};

@@ -50,7 +50,8 @@
 #include <utility>
 #include <vector>
 
-#include "detail/reclaim.hpp"
+#include "detail/node_store.hpp"
+#include "detail/rebuild.hpp"
 #include "detail/results.hpp"
 #include "detail/sync.hpp"
 #include "neighbor.hpp"
@@ -80,19 +81,59 @@ struct tree_stats {
   std::size_t rebuilds = 0;        ///< subtrees rebuilt because inserts landed too deep
 };
 
+/// Values per leaf unless a tree says otherwise. The paper used 8; 32 measured fastest in the
+/// planner-like loop (insert, 1-nearest, k-nearest) on R^3, SO(3) and SE(3) alike (docs/benchmarks.md):
+/// a leaf scan rejects most keys from a few differences, which costs less than bounding more,
+/// smaller regions.
+inline constexpr std::size_t default_leaf_size = 32;
+
 template <class T, class Space, class KeyOf = std::identity, class Policy = concurrent,
-          std::size_t LeafSize = 8>
-class kd_tree {
-  static_assert(space<Space>, "cknn: Space does not satisfy cknn::space (see cknn/space.hpp)");
+          std::size_t LeafSize = default_leaf_size>
+class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   static_assert(std::is_copy_constructible_v<T>, "cknn: stored values must be copyable");
-  static_assert(LeafSize >= 2 && LeafSize <= 4096, "cknn: LeafSize must be in [2, 4096]");
   static_assert(std::is_invocable_v<const KeyOf&, const T&>,
                 "cknn: KeyOf must be callable on a const T& and return the key");
 
-  using traits = detail::policy_traits<Policy>;
-  using scalar = typename Space::scalar;
+  // The node store (detail/node_store.hpp) and the subtree builder (detail/rebuild.hpp).
+  using builder = detail::subtree_builder<T, Space, Policy, LeafSize>;
+  using store = typename builder::store;
+  using typename store::traits;
+  using typename store::scalar;
   template <class X>
-  using cell = typename traits::template cell_type<X>;
+  using cell = typename store::template cell<X>;
+  using typename store::node;
+  using typename store::link;
+  using typename store::node_kind;
+  using typename store::leaf_body;
+  using typename store::branch_body;
+  using typename store::read_guard;
+  using store::append;
+  using store::arity;
+  using store::as_branch;
+  using store::as_leaf;
+  using store::as_volume;
+  using store::erased;
+  using store::free_link_block;
+  using store::free_subtree;
+  using store::grow;
+  using store::key_at;
+  using store::keys;
+  using store::layout_;
+  using store::link_of;
+  using store::live_count;
+  using store::make_branch;
+  using store::make_leaf;
+  using store::make_root_link;
+  using store::make_volume;
+  using store::free_node;
+  using store::reclaimer_;
+  using store::region;
+  using store::retire;
+  using store::space_;
+  using store::values;
+  using builder::depth_limit;
+  using builder::rebalance;
+  using builder::rebuilds_;
 
  public:
   using value_type = T;
@@ -104,11 +145,28 @@ class kd_tree {
 
   /// Throws: whatever Space's and KeyOf's copy constructors throw; std::bad_alloc.
   explicit kd_tree(Space space = {}, KeyOf key_of = {})
-      : space_(std::move(space)), key_of_(std::move(key_of)), layout_(space_) {
+      : builder(std::move(space)), key_of_(std::move(key_of)) {
     root_ = make_root_link();  // before any sharing
   }
   kd_tree(const kd_tree&) = delete;
   kd_tree& operator=(const kd_tree&) = delete;
+  /// Takes other's values; other is left empty and usable. Neither tree may be in use by another
+  /// thread. Throws: std::bad_alloc (other's new empty root); both trees are then unchanged.
+  kd_tree(kd_tree&& other) : builder(other.space_), key_of_(other.key_of_) {
+    root_ = make_root_link();
+    other.reclaimer_.drain();  // its retired nodes were freed through other; none may remain
+    swap_contents(other);
+  }
+  /// Replaces this tree's values by other's; other is left empty. Neither tree may be in use by
+  /// another thread. Throws: std::bad_alloc; both trees are then unchanged.
+  kd_tree& operator=(kd_tree&& other) {
+    if (this != &other) {
+      kd_tree taken(std::move(other));
+      reclaimer_.drain();
+      swap_contents(taken);  // taken now holds the old values and frees them
+    }
+    return *this;
+  }
   ~kd_tree() {
     reclaimer_.drain();
     free_subtree(root_->child.load(std::memory_order_relaxed));  // teardown: not shared
@@ -129,7 +187,7 @@ class kd_tree {
     insert_encoded(value, flat.data(), rp.data(), path);
     // [size.count] relaxed: a statistic; nothing is published through it.
     const std::size_t n = size_.fetch_add(1, std::memory_order_relaxed) + 1;
-    if (path.size() > depth_limit(n)) rebalance(path);  // sorted or adversarial input
+    if (path.size() > depth_limit(n)) rebalance(path, root_, n);  // sorted or adversarial input
   }
 
   /// Number of values whose insert has completed.
@@ -153,6 +211,12 @@ class kd_tree {
   void nearest(const key_type& key, std::size_t k, std::vector<neighbor_type>& out) const {
     nearest(key, k, std::numeric_limits<distance_type>::infinity(), out);
   }
+  /// k must be an integer: `nearest(q, 0.5, out)` reads like a radius query but would ask for
+  /// k = 0 and return nothing, so it does not compile (use within, or give k and a radius).
+  template <std::floating_point K>
+  void nearest(const key_type&, K, std::vector<neighbor_type>&) const = delete;
+  template <std::floating_point K>
+  void nearest(const key_type&, K, distance_type, std::vector<neighbor_type>&) const = delete;
   /// The k nearest values at distance <= radius, sorted, into out.
   /// Throws: std::invalid_argument for an invalid key or a negative or NaN radius.
   void nearest(const key_type& key, std::size_t k, distance_type radius,
@@ -246,170 +310,6 @@ class kd_tree {
   }
 
  private:
-  // ---- nodes and links -------------------------------------------------------------------------
-  // A *link* is where a subtree hangs: its child pointer, the SO(3) context of its region and the
-  // region's cells. The root link is a block of its own; a branch holds two links, a volume node
-  // four, in one allocation with the branch: header | body | links. A leaf is header | body |
-  // keys | values. Sizes depend on the space's run-time dimensions, so offsets live in `layout_`.
-  enum class node_kind : std::uint8_t { leaf, branch, volume };
-  static constexpr std::size_t context_bytes = std::max<std::size_t>(1, Space::context_size);
-  using context_t = std::array<std::int8_t, context_bytes>;
-
-  struct node {
-    node_kind kind;  // immutable
-  };
-  using child_ptr = cell<node*>;
-  struct link {
-    // [child.read]/[branch.publish]: replaced (leaf -> branch, or subtree -> rebuilt subtree) by a
-    // release store and read with acquire, so a reader that sees a node sees it fully built.
-    child_ptr child;
-    context_t context;  // immutable: the SO(3) volumes the region below lies in
-    // followed by the region's cells ([region.grow] / [region.read])
-  };
-  struct branch_body {
-    scalar split;        // immutable: link 0's keys have coordinate <= split, link 1's >= split
-    std::uint32_t axis;  // immutable
-  };
-  struct volume_body {
-    std::uint32_t axis;  // immutable; link v holds the keys of SO(3) volume v
-  };
-  struct leaf_body {
-    typename traits::leaf_lock lock;  // held by the inserting thread; forever once replaced
-    // [leaf.publish]/[leaf.read]: slots [0, size) are complete and never change again. Written
-    // only by the lock holder (release), read by queries (acquire).
-    cell<std::uint32_t> size;
-    // [erase.mark]/[erase.read]: erased[i] turns true once (under the lock, so never during a
-    // split's copy) and never back; queries skip erased slots. Splits drop erased values.
-    std::array<cell<bool>, LeafSize> erased;
-    // [leaf.replaced]: set (release) by a rebuild after it published the subtree that replaces
-    // this leaf's whole subtree; a writer that cannot lock the leaf then restarts from the root.
-    cell<bool> replaced;
-  };
-
-  static constexpr std::size_t align_up(std::size_t n, std::size_t a) { return (n + a - 1) / a * a; }
-
-  struct layout_t {
-    std::size_t dim, rp, region_cells;
-    std::size_t link_region_off, link_bytes, body_off, links_off, keys_off, values_off;
-    std::size_t leaf_bytes, branch_bytes, volume_bytes;
-    static constexpr std::size_t align =
-        std::max({alignof(node), alignof(link), alignof(cell<scalar>), alignof(branch_body),
-                  alignof(volume_body), alignof(leaf_body), alignof(T), alignof(scalar)});
-    explicit layout_t(const Space& s)
-        : dim(s.dimension()), rp(s.region_point_size()), region_cells(s.region_size()) {
-      link_region_off = align_up(sizeof(link), alignof(cell<scalar>));
-      link_bytes = align_up(link_region_off + region_cells * sizeof(cell<scalar>), alignof(link));
-      body_off = align_up(sizeof(node), std::max({alignof(branch_body), alignof(volume_body), alignof(leaf_body)}));
-      links_off = align_up(body_off + std::max(sizeof(branch_body), sizeof(volume_body)), alignof(link));
-      keys_off = align_up(body_off + sizeof(leaf_body), alignof(scalar));
-      values_off = align_up(keys_off + LeafSize * dim * sizeof(scalar), alignof(T));
-      leaf_bytes = align_up(values_off + LeafSize * sizeof(T), align);
-      branch_bytes = align_up(links_off + 2 * link_bytes, align);
-      volume_bytes = align_up(links_off + 4 * link_bytes, align);
-    }
-  };
-
-  template <class X>
-  static X* at(const void* p, std::size_t off) noexcept {
-    return std::launder(reinterpret_cast<X*>(static_cast<char*>(const_cast<void*>(p)) + off));
-  }
-  cell<scalar>* region(const link* l) const noexcept { return at<cell<scalar>>(l, layout_.link_region_off); }
-  link* link_of(const node* n, std::size_t i) const noexcept {
-    return at<link>(n, layout_.links_off + i * layout_.link_bytes);
-  }
-  static std::size_t arity(const node* n) noexcept {
-    return n->kind == node_kind::branch ? 2 : n->kind == node_kind::volume ? 4 : 0;
-  }
-  branch_body& as_branch(const node* n) const noexcept { return *at<branch_body>(n, layout_.body_off); }
-  volume_body& as_volume(const node* n) const noexcept { return *at<volume_body>(n, layout_.body_off); }
-  leaf_body& as_leaf(const node* n) const noexcept { return *at<leaf_body>(n, layout_.body_off); }
-  scalar* keys(const node* n) const noexcept { return at<scalar>(n, layout_.keys_off); }
-  T* values(const node* n) const noexcept { return at<T>(n, layout_.values_off); }
-  scalar* key(const node* leaf, std::size_t i) const noexcept { return keys(leaf) + i * layout_.dim; }
-
-  static void* allocate(std::size_t bytes) { return ::operator new(bytes, std::align_val_t{layout_t::align}); }
-  // Unsized: clang does not declare sized deallocation unless -fsized-deallocation is given.
-  static void deallocate(void* p) noexcept { ::operator delete(p, std::align_val_t{layout_t::align}); }
-
-  /// Constructs an unshared link at mem: child, context, empty region.
-  link* make_link(void* mem, const context_t& ctx, node* child) const noexcept {
-    link* l = ::new (mem) link{};
-    l->context = ctx;
-    l->child.store(child, std::memory_order_relaxed);  // not shared yet
-    cell<scalar>* r = region(l);
-    for (std::size_t i = 0; i < layout_.region_cells; ++i) ::new (r + i) cell<scalar>();
-    context_t discarded = ctx;  // region_clear also resets a context; the link keeps its own
-    space_.region_clear(r, discarded.data());
-    return l;
-  }
-  /// The root link over an empty leaf, in no SO(3) volume (the context region_clear writes).
-  link* make_root_link() const {
-    void* mem = allocate(layout_.link_bytes);
-    context_t ctx{};
-    {
-      const auto cells = std::make_unique<cell<scalar>[]>(layout_.region_cells);
-      space_.region_clear(cells.get(), ctx.data());
-    }
-    node* leaf = nullptr;
-    try {
-      leaf = make_leaf();
-    } catch (...) {
-      deallocate(mem);
-      throw;
-    }
-    return make_link(mem, ctx, leaf);
-  }
-  static void free_link_block(link* l) noexcept { deallocate(l); }
-
-  node* make_leaf() const {
-    node* n = ::new (allocate(layout_.leaf_bytes)) node{node_kind::leaf};
-    ::new (&as_leaf(n)) leaf_body{};
-    return n;
-  }
-  /// A binary branch whose two links lie in context ctx and hold no children yet.
-  node* make_branch(std::size_t axis, scalar split_value, const context_t& ctx) const {
-    node* n = ::new (allocate(layout_.branch_bytes)) node{node_kind::branch};
-    ::new (&as_branch(n)) branch_body{split_value, static_cast<std::uint32_t>(axis)};
-    for (std::size_t c = 0; c < 2; ++c)
-      make_link(at<char>(n, layout_.links_off + c * layout_.link_bytes), ctx, nullptr);
-    return n;
-  }
-  /// A volume node splitting SO(3) axis `axis`; link v lies in ctx with volume v entered.
-  node* make_volume(std::size_t axis, const context_t& ctx) const {
-    node* n = ::new (allocate(layout_.volume_bytes)) node{node_kind::volume};
-    ::new (&as_volume(n)) volume_body{static_cast<std::uint32_t>(axis)};
-    for (std::size_t v = 0; v < 4; ++v) {
-      context_t inner = ctx;
-      space_.enter_volume(inner.data(), axis, static_cast<int>(v));
-      make_link(at<char>(n, layout_.links_off + v * layout_.link_bytes), inner, nullptr);
-    }
-    return n;
-  }
-
-  void free_node(node* n) const noexcept {
-    if (n->kind == node_kind::leaf) {
-      const std::uint32_t m = as_leaf(n).size.load(std::memory_order_relaxed);  // not shared now
-      for (std::uint32_t i = 0; i < m; ++i) values(n)[i].~T();
-    }
-    deallocate(n);
-  }
-  void free_subtree(node* n) const noexcept {
-    if (!n) return;
-    for (std::size_t c = 0; c < arity(n); ++c) free_subtree(link_of(n, c)->child.load(std::memory_order_relaxed));  // teardown: not shared
-    free_node(n);
-  }
-  static void free_retired(void* p, const void* tree) {
-    static_cast<const kd_tree*>(tree)->free_node(static_cast<node*>(p));
-  }
-  void retire(node* n) {
-    if constexpr (traits::concurrent_readers) reclaimer_.retire(n, &free_retired, this);
-    else free_node(n);
-  }
-
-  /// [region.grow]: grows link l's region to hold region point rp. Relaxed CAS-min/max (see
-  /// detail/sync.hpp); made visible by the [leaf.publish] or [branch.publish] that follows.
-  void grow(link& l, const scalar* rp) const noexcept { space_.region_grow(region(&l), l.context.data(), rp); }
-
   // ---- insert (Algorithms 1-3) -----------------------------------------------------------------
   /// Algorithm 1. Leaves in `path` the links from the root to the leaf that took the value.
   void insert_encoded(const T& value, const scalar* flat, const scalar* rp, std::vector<link*>& path) {
@@ -444,17 +344,17 @@ class kd_tree {
       const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);
       if (m < LeafSize) {
         try {
+          path.push_back(at_link);  // before the value is published: nothing may throw after it
           ::new (values(n) + m) T(value);
         } catch (...) {
           leaf.lock.unlock();
           throw;
         }
-        std::copy(flat, flat + layout_.dim, key(n, m));
+        std::copy(flat, flat + layout_.dim, key_at(n, m));
         // [leaf.publish] release: makes values(n)[m], its key and the regions grown above visible
         // to any reader that acquires size >= m + 1; pairs with [leaf.read].
         leaf.size.store(m + 1, std::memory_order_release);  // LINEARIZES insert (case 1)
         leaf.lock.unlock();  // [lock.release]
-        path.push_back(at_link);
         return;
       }
       node* replacement;
@@ -498,9 +398,9 @@ class kd_tree {
     std::size_t m = 0;
     for (std::uint32_t i = 0; i < LeafSize; ++i)
       if (!as_leaf(n).erased[i].load(std::memory_order_relaxed)) live[m++] = i;  // guarded by lock
-    detail::scratch<scalar> rps(LeafSize * layout_.rp);
+    detail::scratch<scalar, LeafSize * 8> rps(LeafSize * layout_.rp);  // on the stack up to 8 scalars a key
     auto rp_of = [&](std::size_t i) { return rps.data() + i * layout_.rp; };
-    for (std::size_t r = 0; r < m; ++r) space_.to_region_point(key(n, live[r]), rp_of(live[r]));
+    for (std::size_t r = 0; r < m; ++r) space_.to_region_point(key_at(n, live[r]), rp_of(live[r]));
 
     if (m < LeafSize) {  // compaction: drop the erased values, keep the rest in one leaf
       node* fresh = make_leaf();
@@ -561,195 +461,27 @@ class kd_tree {
       throw;
     }
   }
-  /// Appends value i of leaf `from` to the unshared leaf `to`, growing the unshared link `into`
-  /// (if any) with region point rp.
-  void append(node* to, link* into, const node* from, std::size_t i, const scalar* rp = nullptr) const {
-    leaf_body& leaf = as_leaf(to);
-    const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // `to` is not shared yet
-    ::new (values(to) + m) T(values(from)[i]);
-    std::copy(key(from, i), key(from, i) + layout_.dim, key(to, m));
-    if (into) grow(*into, rp);
-    leaf.size.store(m + 1, std::memory_order_relaxed);  // published by [branch.publish]
+  /// Exchanges everything two quiescent trees hold (their reclaimers drained).
+  void swap_contents(kd_tree& o) {
+    using std::swap;
+    swap(space_, o.space_);
+    swap(layout_, o.layout_);
+    swap(key_of_, o.key_of_);
+    swap(root_, o.root_);
+    // relaxed: neither tree is shared while it is moved.
+    auto swap_cell = [](auto& a, auto& b) {
+      const std::size_t x = a.load(std::memory_order_relaxed);
+      a.store(b.load(std::memory_order_relaxed), std::memory_order_relaxed);
+      b.store(x, std::memory_order_relaxed);
+    };
+    swap_cell(size_, o.size_);  // [size.count]
+    swap_cell(lock_waits_, o.lock_waits_);  // [stats.count]
+    swap_cell(rebuilds_, o.rebuilds_);  // [stats.count]
   }
-
-  // ---- rebalancing (sorted and other adversarial insert orders) --------------------------------
-  // Median splits of full leaves keep a tree balanced for random insert orders, but keys that
-  // arrive sorted all go to the last leaf, so every split adds a level: the depth grows linearly.
-  // An insert that lands deeper than depth_limit(n) rebuilds, scapegoat-style, the lowest ancestor
-  // subtree that is itself too deep for its size and whose rebuilt height brings the leaf within
-  // the limit. Rebuilding locks every leaf of the subtree (waiting only for inserts that hold one),
-  // builds a balanced copy, publishes it with one release store ([rebuild.publish]) and retires
-  // the old nodes; queries never wait and read the old or the new subtree, which hold the same
-  // values. One rebuild at a time (try-lock; a deep insert that finds one running skips).
 
   static std::vector<link*>& path_buffer() {
     thread_local std::vector<link*> path;  // reused: no allocation per insert
     return path;
-  }
-  static std::size_t log2_ceil(std::size_t x) noexcept { return static_cast<std::size_t>(std::bit_width(x)); }
-  /// Depth (links from the root) an insert may reach before it triggers a rebuild.
-  static std::size_t depth_limit(std::size_t n) noexcept { return 2 * log2_ceil(n / LeafSize + 1) + 6; }
-  /// Most values a rebuilt leaf receives. Full: rebuilds come from sorted streams, whose old
-  /// leaves never receive another key (3/4-full leaves measured 0.5 mean fill and 25% more time on
-  /// 10^6 sorted keys on a line); a rebuilt leaf that does receive one simply splits.
-  static constexpr std::size_t rebuilt_fill = LeafSize;
-
-  /// Live values below n (a heuristic while inserts run).
-  std::size_t count_below(const node* n) const noexcept {
-    if (n->kind == node_kind::leaf) return live_count(n);
-    std::size_t total = 0;
-    for (std::size_t c = 0; c < arity(n); ++c)
-      total += count_below(link_of(n, c)->child.load(std::memory_order_acquire));  // [child.read]
-    return total;
-  }
-
-  void rebalance(const std::vector<link*>& path) {
-    std::unique_lock one_rebuild(rebuild_lock_, std::try_to_lock);
-    if (!one_rebuild.owns_lock()) return;
-    // The path is still linked iff each link lies in the node its predecessor holds (only rebuilds
-    // replace branches, and they are serialised by rebuild_lock_). The nodes are not freed: this
-    // insert's read guard is still held.
-    if (path.empty() || path.front() != root_) return;
-    std::vector<const node*> nodes(path.size());
-    for (std::size_t i = 0; i < path.size(); ++i) {
-      nodes[i] = path[i]->child.load(std::memory_order_acquire);  // [child.read]
-      if (i + 1 < path.size()) {
-        bool linked = false;
-        for (std::size_t c = 0; c < arity(nodes[i]); ++c) linked = linked || link_of(nodes[i], c) == path[i + 1];
-        if (!linked) return;
-      }
-    }
-    const std::size_t limit = depth_limit(size());
-    std::size_t total = count_below(nodes.back());
-    for (std::size_t i = path.size() - 1; i-- > 0;) {
-      for (std::size_t c = 0; c < arity(nodes[i]); ++c)
-        if (link_of(nodes[i], c) != path[i + 1])
-          total += count_below(link_of(nodes[i], c)->child.load(std::memory_order_acquire));
-      const std::size_t height = path.size() - 1 - i;
-      const std::size_t balanced = log2_ceil(total / rebuilt_fill + 1) + 1;
-      if (height > 2 * balanced && i + balanced <= limit) {
-        rebuild(*path[i]);
-        return;
-      }
-    }
-  }
-
-  /// Replaces the subtree below link l by a balanced one holding the same live values.
-  void rebuild(link& l) {
-    std::vector<node*> old_leaves, old_branches;
-    lock_leaves(l, old_leaves, old_branches);
-    // Every leaf is locked: no insert or erase can change the values below l now.
-    std::vector<const node*> from;
-    std::vector<std::uint32_t> index;
-    node* fresh = nullptr;
-    try {
-      for (node* leaf : old_leaves) {
-        const std::uint32_t m = as_leaf(leaf).size.load(std::memory_order_relaxed);  // guarded by its lock
-        for (std::uint32_t i = 0; i < m; ++i)
-          if (!erased(leaf, i)) from.push_back(leaf), index.push_back(i);
-      }
-      std::vector<scalar> rps(from.size() * layout_.rp);
-      for (std::size_t e = 0; e < from.size(); ++e)
-        space_.to_region_point(key(from[e], index[e]), rps.data() + e * layout_.rp);
-      std::vector<std::uint32_t> order(from.size());
-      for (std::uint32_t e = 0; e < order.size(); ++e) order[e] = e;
-      const build_input in{from, index, rps};
-      // l's region already holds every key below it: the new subtree's root does not grow it.
-      fresh = build(in, order.data(), order.data() + order.size(), l.context, nullptr);
-    } catch (...) {  // out of memory or a throwing copy: keep the old subtree, which is intact
-      for (node* leaf : old_leaves) as_leaf(leaf).lock.unlock();
-      return;
-    }
-    // [rebuild.publish] release: the balanced subtree is complete; pairs with [child.read]. It
-    // holds exactly the old subtree's live values, so no insert or erase linearizes here.
-    l.child.store(fresh, std::memory_order_release);
-    rebuilds_.fetch_add(1, std::memory_order_relaxed);  // [stats.count]
-    for (node* leaf : old_leaves) {
-      // [leaf.replaced] release: a writer that acquires true restarts from the root and then
-      // loads the new subtree (the store above is sequenced before this one).
-      as_leaf(leaf).replaced.store(true, std::memory_order_release);
-    }
-    for (auto* list : {&old_leaves, &old_branches})
-      for (node* n : *list) retire(n);
-  }
-
-  /// Locks every leaf below link l, following splits that publish while it walks.
-  void lock_leaves(link& l, std::vector<node*>& leaves, std::vector<node*>& branches) {
-    for (;;) {
-      node* n = l.child.load(std::memory_order_acquire);  // [child.read]
-      if (n->kind != node_kind::leaf) {
-        branches.push_back(n);
-        for (std::size_t c = 0; c < arity(n); ++c) lock_leaves(*link_of(n, c), leaves, branches);
-        return;
-      }
-      if (as_leaf(n).lock.try_lock()) {  // [lock.acquire]; a leaf this finds locked forever has
-        leaves.push_back(n);             // been split, and the link shows the new branch
-        return;
-      }
-      detail::cpu_relax();
-    }
-  }
-
-  struct build_input {
-    const std::vector<const node*>& leaf;  // entry e: slot index[e] of leaf[e]
-    const std::vector<std::uint32_t>& index;
-    const std::vector<scalar>& rps;  // entry e's region point at e * layout_.rp
-  };
-  /// A balanced subtree over entries [b, e) whose link lies in context ctx; grows `into` (if any)
-  /// with the entries. Frees what it made if anything throws.
-  node* build(const build_input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx, link* into) const {
-    const std::size_t m = static_cast<std::size_t>(e - b);
-    auto rp = [&](std::uint32_t entry) { return in.rps.data() + std::size_t{entry} * layout_.rp; };
-    // The entries' region, once, in plain cells (nothing here is shared): it sets `into` and
-    // chooses the split.
-    const auto cells = std::make_unique<detail::cell<scalar, false>[]>(layout_.region_cells);
-    {
-      context_t scratch = ctx;
-      space_.region_clear(cells.get(), scratch.data());
-    }
-    for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(cells.get(), ctx.data(), rp(*it));
-    if (into)  // unshared until [rebuild.publish]: plain copies of the cells
-      for (std::size_t c = 0; c < layout_.region_cells; ++c)
-        region(into)[c].store(cells[c].load(std::memory_order_relaxed), std::memory_order_relaxed);
-    if (m <= rebuilt_fill) {
-      node* leaf = make_leaf();
-      try {
-        for (std::uint32_t* it = b; it != e; ++it) append(leaf, nullptr, in.leaf[*it], in.index[*it]);
-      } catch (...) {
-        free_node(leaf);
-        throw;
-      }
-      return leaf;
-    }
-    const std::size_t axis = space_.best_split(cells.get(), ctx.data()).axis;
-    node* n = nullptr;
-    try {
-      if (space_.kind_of(axis) == split_kind::volume) {
-        n = make_volume(axis, ctx);
-        std::uint32_t* cut = b;
-        for (std::size_t v = 0; v < 4; ++v) {
-          std::uint32_t* next = std::partition(
-              cut, e, [&](std::uint32_t x) { return static_cast<std::size_t>(space_.volume(axis, rp(x))) == v; });
-          link* l = link_of(n, v);
-          l->child.store(build(in, cut, next, l->context, l), std::memory_order_relaxed);  // unshared
-          cut = next;
-        }
-        return n;
-      }
-      std::uint32_t* mid = b + m / 2;
-      auto coord = [&](std::uint32_t x) { return space_.coordinate(axis, rp(x)); };
-      std::nth_element(b, mid, e, [&](std::uint32_t x, std::uint32_t y) { return coord(x) < coord(y); });
-      const scalar hi = coord(*mid);
-      scalar lo = coord(*b);
-      for (std::uint32_t* it = b; it != mid; ++it) lo = std::max(lo, coord(*it));
-      n = make_branch(axis, std::clamp(lo + (hi - lo) / 2, lo, hi), ctx);
-      link_of(n, 0)->child.store(build(in, b, mid, ctx, link_of(n, 0)), std::memory_order_relaxed);  // unshared
-      link_of(n, 1)->child.store(build(in, mid, e, ctx, link_of(n, 1)), std::memory_order_relaxed);
-      return n;
-    } catch (...) {
-      if (n) free_subtree(n);  // children stored so far; unset links hold null
-      throw;
-    }
   }
 
   // ---- erase -----------------------------------------------------------------------------------
@@ -762,7 +494,7 @@ class kd_tree {
   /// Erases one live slot equal to (q, value) below link l. Visits only subtrees whose region
   /// may hold q (bound 0).
   erase_result erase_below(link& l, const scalar* q, const T& value) {
-    if (!(bound(l, q) <= 0)) return erase_result::absent;
+    if (!(bound(l, q, 0) <= 0)) return erase_result::absent;  // capped at 0: only "may hold q" matters
     node* n = l.child.load(std::memory_order_acquire);  // [child.read]
     if (n->kind != node_kind::leaf) {
       for (std::size_t c = 0; c < arity(n); ++c) {
@@ -773,7 +505,7 @@ class kd_tree {
     }
     auto match = [&](std::uint32_t m) -> std::uint32_t {
       for (std::uint32_t i = 0; i < m; ++i)
-        if (!erased(n, i) && std::equal(q, q + layout_.dim, key(n, i)) && same_value(values(n)[i], value))
+        if (!erased(n, i) && std::equal(q, q + layout_.dim, key_at(n, i)) && same_value(values(n)[i], value))
           return i;
       return m;
     };
@@ -800,30 +532,22 @@ class kd_tree {
   }
 
   // ---- queries (Algorithm 4) -------------------------------------------------------------------
-  /// Whether slot i of leaf n was erased.
-  bool erased(const node* n, std::uint32_t i) const noexcept {
-    // [erase.read] relaxed: an erase that happened before this query set the flag before that,
-    // so coherence makes this load see it; a concurrent erase may or may not be seen.
-    return as_leaf(n).erased[i].load(std::memory_order_relaxed);
-  }
-  std::size_t live_count(const node* n) const noexcept {
-    const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);  // [leaf.read]
-    std::size_t live = 0;
-    for (std::uint32_t i = 0; i < m; ++i) live += erased(n, i) ? 0 : 1;
-    return live;
-  }
-
-  scalar bound(const link& l, const scalar* q) const noexcept {
+  /// Reduced lower bound on the distance from q to the keys below link l or, where the space can
+  /// stop early (`region_rbound_capped`), some value above cap once the bound exceeds it.
+  scalar bound(const link& l, const scalar* q, scalar cap) const noexcept {
     // [region.read] relaxed: a region only grows, and every growth that a value's insert made is
     // ordered before that value's [leaf.publish]. So for every value this query can have
     // synchronised with, the region read here already contains it; values it has not synchronised
     // with are concurrent inserts, which the query may or may not see.
-    return space_.region_rbound(region(&l), l.context.data(), q);
+    if constexpr (requires { space_.region_rbound_capped(region(&l), l.context.data(), q, cap); })
+      return space_.region_rbound_capped(region(&l), l.context.data(), q, cap);
+    else
+      return space_.region_rbound(region(&l), l.context.data(), q);
   }
 
   template <class Set>
   void search(const scalar* q, Set& set) const {
-    if (set.admits(bound(*root_, q))) visit(root_->child.load(std::memory_order_acquire), q, set);  // [child.read]
+    if (set.admits(bound(*root_, q, set.cap()))) visit(root_->child.load(std::memory_order_acquire), q, set);  // [child.read]
   }
 
   template <class Set>
@@ -834,8 +558,13 @@ class kd_tree {
         const std::uint32_t m = as_leaf(n).size.load(std::memory_order_acquire);
         const scalar* k = keys(n);
         const T* v = values(n);
-        for (std::uint32_t i = 0; i < m; ++i, k += layout_.dim)
-          if (!erased(n, i)) set.offer(detail::reduced_distance(space_, q, k, set.cap()), v[i]);
+        // Only a candidate within the cap can enter the set, so only those are offered.
+        scalar cap = set.cap();
+        for (std::uint32_t i = 0; i < m; ++i, k += layout_.dim) {
+          if (erased(n, i)) continue;
+          const scalar rd = detail::reduced_distance(space_, q, k, cap);
+          if (rd <= cap) set.offer(rd, v[i]), cap = set.cap();
+        }
         return;
       }
       case node_kind::branch: {
@@ -843,7 +572,8 @@ class kd_tree {
         // when it is visited.
         const link* l0 = link_of(n, 0);
         const link* l1 = link_of(n, 1);
-        scalar b0 = bound(*l0, q), b1 = bound(*l1, q);
+        const scalar cap = set.cap();
+        scalar b0 = bound(*l0, q, cap), b1 = bound(*l1, q, cap);
         if (b1 < b0) std::swap(l0, l1), std::swap(b0, b1);  // nearer child first
         if (set.admits(b0)) visit(l0->child.load(std::memory_order_acquire), q, set);  // [child.read]
         // re-checked: the first child may have tightened the results
@@ -852,7 +582,8 @@ class kd_tree {
       }
       case node_kind::volume: {
         std::array<std::pair<scalar, const link*>, 4> kids;
-        for (std::size_t v = 0; v < 4; ++v) kids[v] = {bound(*link_of(n, v), q), link_of(n, v)};
+        const scalar cap = set.cap();
+        for (std::size_t v = 0; v < 4; ++v) kids[v] = {bound(*link_of(n, v), q, cap), link_of(n, v)};
         std::sort(kids.begin(), kids.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
         for (const auto& [b, l] : kids)
           if (set.admits(b)) visit(l->child.load(std::memory_order_acquire), q, set);  // [child.read]
@@ -899,7 +630,7 @@ class kd_tree {
       detail::scratch<scalar> rp(layout_.rp);
       for (std::uint32_t i = 0; i < m; ++i) {
         if (erased(n, i)) continue;
-        space_.to_region_point(key(n, i), rp.data());
+        space_.to_region_point(key_at(n, i), rp.data());
         for (std::size_t d = 0; d < path.size(); ++d) {
           const link* a = path[d];
           if (!space_.region_contains(region(a), a->context.data(), rp.data()))
@@ -923,17 +654,11 @@ class kd_tree {
     path.pop_back();
   }
 
-  Space space_;
   [[no_unique_address]] KeyOf key_of_;
-  layout_t layout_;
   link* root_;  // the root link (owned); its child is the root node
   alignas(detail::cache_line) cell<std::size_t> size_{0};  // [size.count]
   mutable typename traits::structure_lock structure_lock_;
-  detail::spin_lock rebuild_lock_;  // one rebuild at a time (see rebalance)
-  cell<std::size_t> lock_waits_{0}, rebuilds_{0};  // [stats.count]: statistics for stats()
-  // Frees replaced leaves once no reader can hold them (concurrent only; a no-op otherwise).
-  mutable std::conditional_t<traits::concurrent_readers, detail::reclaimer, detail::no_reclaimer> reclaimer_;
-  using read_guard = typename decltype(reclaimer_)::guard;
+  cell<std::size_t> lock_waits_{0};  // [stats.count]: inserts that waited, for stats()
 };
 
 }  // namespace cknn

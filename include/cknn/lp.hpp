@@ -80,6 +80,14 @@ class minkowski {
     for (std::size_t i = 0; i < dim(); ++i) acc = accumulate(acc, std::abs(a[i] - b[i]));
     return acc;
   }
+  /// For cartesian products: the distance, or +inf once it is known to exceed budget (L1, L2 and
+  /// Linf compare in the reduced form first, so a far key costs no square root).
+  Scalar distance_within(const Scalar* a, const Scalar* b, Scalar budget) const noexcept {
+    const Scalar r = rdistance(a, b);
+    if constexpr (P == 1 || P == 2 || P == p_infinity)
+      if (r > reduce(budget)) return std::numeric_limits<Scalar>::infinity();
+    return unreduce(r);
+  }
   static Scalar reduce(Scalar d) noexcept {
     if constexpr (P == 1 || P == p_infinity) return d;
     else if constexpr (P == 2) return d * d;

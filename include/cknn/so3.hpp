@@ -3,12 +3,15 @@
 //
 // The key is `Eigen::Quaternion<Scalar>`. Mind the order: Eigen's constructor takes (w, x, y, z)
 // and stores (x, y, z, w); `coeffs()` is (x, y, z, w), and so is the stored form here. The metric
-// is the paper's d(a, b) = acos|a . b|, half the angle of the relative rotation, in [0, pi/2],
-// computed in the stable form 2 asin(|a - s b| / 2) with s = sign(a . b), so d(q, q) = 0 and
-// d(q, -q) = 0 exactly. A key whose norm is off 1 by more than `norm_tolerance` is rejected; one
-// within it is normalised before it is stored.
+// is the paper's d(a, b) = acos|a . b|, half the angle of the relative rotation, in [0, pi/2]:
+// acos itself where it is well conditioned (|a . b| <= 7/8), else the stable form
+// 2 asin(|a - s b| / 2) with s = sign(a . b), so d(q, q) = d(q, -q) = 0 exactly, orthogonal
+// quaternions are exactly pi/2 apart and no distance exceeds pi/2. Queries reject far keys from
+// the chord |a - s b| (a lower bound on d) before any inverse trigonometric function, and bound
+// regions with a polynomial below asin. A key whose norm is off 1 by more than `norm_tolerance`
+// is rejected; one within it is normalised before it is stored.
 //
-// Partitioning (DESIGN.md section 4): the first split of an SO(3) axis is the *volume* split into
+// Partitioning (docs/design.md, "SO(3)"): the first split of an SO(3) axis is the *volume* split into
 // four children, volume v holding the rotations whose largest-magnitude component is v (first
 // such on ties), represented with q_v > 0. Inside volume v, axis j != v has coordinate
 // t_j = q_j / q_v in [-1, 1] (monotone in the angle theta_j = atan(t_j) of the paper); a region
@@ -45,6 +48,9 @@ struct so3 {
   /// Largest accepted | |q| - 1 |: 1e-6 for double, 1e-4 for float.
   static constexpr Scalar norm_tolerance = std::is_same_v<Scalar, float> ? Scalar(1e-4) : Scalar(1e-6);
 
+  /// acos|a . b| in [0, pi/2]: from acos where that is well conditioned (|a . b| <= 7/8, angles
+  /// above 0.5), else from the chord, 2 asin(|a - s b| / 2), which keeps full precision down to
+  /// the smallest angles; d(q, q) = d(q, -q) = 0 exactly and orthogonal quaternions give pi/2.
   distance_type distance(const key_type& a, const key_type& b) const noexcept {
     return rdistance(a.coeffs().data(), b.coeffs().data());
   }
@@ -85,15 +91,30 @@ struct so3 {
     return v;
   }
 
+  /// The distance of stored keys (see distance); the reduced form is the distance itself.
   static Scalar rdistance(const Scalar* a, const Scalar* b) noexcept {
+    return rdistance_capped(a, b, std::numeric_limits<Scalar>::infinity());
+  }
+  /// rdistance, or +inf once the distance is known to exceed cap. The chord |a - s b| (s the sign
+  /// of a . b) never exceeds the angle 2 asin(chord / 2), so a key whose chord is beyond the cap
+  /// is rejected from four differences, with no square root and no asin.
+  static Scalar rdistance_capped(const Scalar* a, const Scalar* b, Scalar cap) noexcept {
     const Scalar dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
     const Scalar s = dot < 0 ? Scalar(-1) : Scalar(1);
-    Scalar sq = 0;
+    Scalar chord2 = 0;
     for (int i = 0; i < 4; ++i) {
       const Scalar e = a[i] - s * b[i];
-      sq += e * e;
+      chord2 += e * e;
     }
-    return 2 * std::asin(std::min(Scalar(1), std::sqrt(sq) / 2));
+    // Widened by a few ulps: rounding must never reject a key that lies within the cap.
+    if (chord2 > cap * cap * (1 + 16 * std::numeric_limits<Scalar>::epsilon()))
+      return std::numeric_limits<Scalar>::infinity();
+    if (s * dot <= acos_switch) return std::min(std::acos(s * dot), half_pi);
+    return 2 * std::asin(std::min(Scalar(1), std::sqrt(chord2) / 2));
+  }
+  /// For cartesian products, which add true distances: the same as rdistance_capped.
+  static Scalar distance_within(const Scalar* a, const Scalar* b, Scalar budget) noexcept {
+    return rdistance_capped(a, b, budget);
   }
   static Scalar reduce(Scalar d) noexcept { return d; }
   static Scalar unreduce(Scalar r) noexcept { return r; }
@@ -117,27 +138,12 @@ struct so3 {
       c[4 + j].raise(rp[j]);
     }
   }
+  /// Lower bound on the distance from stored key x to any key in the region: asin of the
+  /// largest half-space violation, through a polynomial that stays below asin (one square root,
+  /// no asin).
   template <class Cell>
   static Scalar region_rbound(const Cell* c, const std::int8_t* ctx, const Scalar* x) noexcept {
-    const int v = ctx[0];
-    if (v == no_volume) return 0;
-    // Largest violation of any half-space, for x (sq) and for -x (snq).
-    Scalar sq = std::max(-x[v], Scalar(0));  // half-space p_v >= 0
-    Scalar snq = std::max(x[v], Scalar(0));
-    for (int j = 0; j < 4; ++j) {
-      if (j == v) continue;
-      // relaxed: see kd_tree.hpp [region.read].
-      const Scalar lo = c[j].load(std::memory_order_relaxed);
-      const Scalar hi = c[4 + j].load(std::memory_order_relaxed);
-      if (!(lo <= hi)) return std::numeric_limits<Scalar>::infinity();  // empty
-      const Scalar a_lo = (x[j] - lo * x[v]) / std::sqrt(1 + lo * lo);   // x . n(lo)
-      const Scalar a_hi = (hi * x[v] - x[j]) / std::sqrt(1 + hi * hi);   // x . -n(hi)
-      sq = std::max(sq, std::max(-a_lo, -a_hi));
-      snq = std::max(snq, std::max(a_lo, a_hi));
-    }
-    const Scalar s = std::min(std::min(sq, snq), Scalar(1));
-    // Rounding slack: the bound may be computed a few ulps high; a lower bound must never be.
-    return std::max(Scalar(0), std::asin(s) - slack);
+    return asin_below(violation(c, ctx, x));
   }
   template <class Cell>
   static bool region_contains(const Cell* c, const std::int8_t* ctx, const Scalar* rp) noexcept {
@@ -177,9 +183,52 @@ struct so3 {
   }
 
  private:
+  /// A value in [0, 1] no larger than sin theta, theta the geodesic distance from x (or -x, the
+  /// same rotation) to the region: the largest violation of any of its half-spaces, less the
+  /// rounding it may carry. +inf for an empty region.
+  template <class Cell>
+  static Scalar violation(const Cell* c, const std::int8_t* ctx, const Scalar* x) noexcept {
+    const int v = ctx[0];
+    if (v == no_volume) return 0;
+    // Largest violation of any half-space, for x (sq) and for -x (snq).
+    Scalar sq = std::max(-x[v], Scalar(0));  // half-space p_v >= 0
+    Scalar snq = std::max(x[v], Scalar(0));
+    for (int j = 0; j < 4; ++j) {
+      if (j == v) continue;
+      // relaxed: see kd_tree.hpp [region.read].
+      const Scalar lo = c[j].load(std::memory_order_relaxed);
+      const Scalar hi = c[4 + j].load(std::memory_order_relaxed);
+      if (!(lo <= hi)) return std::numeric_limits<Scalar>::infinity();  // empty
+      const Scalar a_lo = (x[j] - lo * x[v]) / std::sqrt(1 + lo * lo);   // x . n(lo)
+      const Scalar a_hi = (hi * x[v] - x[j]) / std::sqrt(1 + hi * hi);   // x . -n(hi)
+      sq = std::max(sq, std::max(-a_lo, -a_hi));
+      snq = std::max(snq, std::max(a_lo, a_hi));
+    }
+    // Rounding slack: s may be computed a few ulps high; a lower bound must never be.
+    return std::clamp(std::min(sq, snq) - slack, Scalar(0), Scalar(1));
+  }
+  /// A lower bound on asin s for s in [0, 1]: the handbook form pi/2 - sqrt(1 - s) P(s) (P of
+  /// degree 7, Abramowitz & Stegun 4.4.46, |error| <= 2.2e-8 checked on a 10^-8 grid of [0, 1])
+  /// less its error and its own rounding.
+  static Scalar asin_below(Scalar s) noexcept {
+    const Scalar p =
+        Scalar(1.5707963050) +
+        s * (Scalar(-0.2145988016) +
+             s * (Scalar(0.0889789874) +
+                  s * (Scalar(-0.0501743046) +
+                       s * (Scalar(0.0308918810) +
+                            s * (Scalar(-0.0170881256) + s * (Scalar(0.0066700901) + s * Scalar(-0.0012624911)))))));
+    return std::max(Scalar(0), half_pi - std::sqrt(1 - s) * p - asin_margin);
+  }
   static constexpr std::int8_t no_volume = -1;
   static constexpr std::size_t volume_axis = 4;
-  static constexpr Scalar slack = 256 * std::numeric_limits<Scalar>::epsilon();
+  static constexpr Scalar half_pi = std::numbers::pi_v<Scalar> / 2;
+  /// Where distance switches from the chord form to acos: |a . b| = 7/8, an angle of 0.505.
+  static constexpr Scalar acos_switch = Scalar(0.875);
+  /// Rounding a violation may carry (its inputs are unit vectors and t values in [-1, 1]).
+  static constexpr Scalar slack = 64 * std::numeric_limits<Scalar>::epsilon();
+  /// asin_below's polynomial error plus the rounding of its evaluation.
+  static constexpr Scalar asin_margin = Scalar(4e-8) + 64 * std::numeric_limits<Scalar>::epsilon();
 };
 
 }  // namespace cknn

@@ -14,30 +14,42 @@
 //     moves `current_` to `previous_`, and flips the phase. A node is thus freed at the second
 //     successful attempt after its retirement. docs/concurrency.md gives the proof.
 // Attempts are made every `batch` retirements, so their cost (reading every slot) is amortised
-// and at most about 2 * batch nodes wait for reclamation at any time.
+// and at most about 2 * batch nodes wait for reclamation at any time. Retired objects are chained
+// through a `retired_link` they embed, so retiring never allocates and never fails.
 //
 // Thread contract: enter/leave/retire from any thread; `drain` only when no operation runs.
 //
-//   reclaimer<node*> r;
-//   { auto g = r.guard(); /* read nodes */ }
-//   r.retire(old, [](node* n) { free(n); });
+//   struct node : retired_link { ... };
+//   reclaimer r{[](retired_link* p, const void*) { delete static_cast<node*>(p); }, nullptr};
+//   { reclaimer::guard g(r); /* read nodes */ }
+//   r.retire(old);                      // after old was unlinked
 #include <array>
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <mutex>
-#include <vector>
 
 #include "sync.hpp"
 
 namespace cknn::detail {
 
+/// The part of a retired object the reclaimer uses: the next object in its list of retired
+/// objects. Written only by the reclaimer, under its lock, once the object is unlinked; readers
+/// never read it (they read the object's other members, which stay unchanged until it is freed).
+struct retired_link {
+  retired_link* next_retired = nullptr;  // guarded by reclaimer::retired_lock_
+};
+
 class reclaimer {
  public:
   static constexpr std::size_t slot_count = 64;
   static constexpr std::size_t batch = 64;
+  using free_function = void (*)(retired_link*, const void*);
 
+  /// free_fn(p, context) frees a retired object p. Default-constructed, a reclaimer only
+  /// counts readers (retire must not be called).
   reclaimer() = default;
+  reclaimer(free_function free_fn, const void* context) noexcept : free_fn_(free_fn), context_(context) {}
   reclaimer(const reclaimer&) = delete;
   reclaimer& operator=(const reclaimer&) = delete;
 
@@ -57,44 +69,40 @@ class reclaimer {
     std::atomic<std::uint32_t>* counter_;
   };
 
-  /// Queues p for freeing with free_fn(p, context) once no reader can hold it; may free older
-  /// retired pointers now. Called after p was unlinked (its replacement published).
-  void retire(void* p, void (*free_fn)(void*, const void*), const void* context) {
+  /// Queues p for freeing once no reader can hold it; may free older retired objects now.
+  /// Called after p was unlinked (its replacement published). Never allocates, never throws.
+  void retire(retired_link* p) noexcept {
     // [retire.fence] seq_cst: the unlink of p is sequenced before this fence, so a reader whose
     // [reader.fence] follows it in the total order cannot reach p, and one whose fence precedes it
     // is counted where every later [reclaim.check] sees it (docs/concurrency.md).
     std::atomic_thread_fence(std::memory_order_seq_cst);
-    std::vector<item> to_free;
+    retired_link* to_free = nullptr;
     {
       std::lock_guard lock(retired_lock_);
-      current_.push_back({p, free_fn, context});
+      p->next_retired = current_, current_ = p;
+      ++current_count_;
       if (++since_attempt_ < batch) return;
       since_attempt_ = 0;
-      try_advance(to_free);
+      to_free = try_advance();
     }
-    for (const item& i : to_free) i.free_fn(i.p, i.context);  // outside the lock
+    free_list(to_free);  // outside the lock
   }
 
   /// Frees everything retired. Only when no operation runs (destruction, clear).
-  void drain() {
-    for (auto* list : {&previous_, &current_}) {
-      for (const item& i : *list) i.free_fn(i.p, i.context);
-      list->clear();
-    }
+  void drain() noexcept {
+    free_list(previous_);
+    free_list(current_);
+    previous_ = current_ = nullptr;
+    previous_count_ = current_count_ = 0;
   }
 
-  /// Retired pointers not yet freed.
+  /// Retired objects not yet freed.
   std::size_t pending() const {
     std::lock_guard lock(retired_lock_);
-    return previous_.size() + current_.size();
+    return previous_count_ + current_count_;
   }
 
  private:
-  struct item {
-    void* p;
-    void (*free_fn)(void*, const void*);
-    const void* context;
-  };
   struct alignas(cache_line) slot {
     std::array<std::atomic<std::uint32_t>, 2> readers{};  // readers inside, per phase
   };
@@ -113,19 +121,29 @@ class reclaimer {
     return c;
   }
 
-  /// Under retired_lock_. If the phase before the current one has drained, frees `previous_`,
-  /// ages `current_` and flips the phase.
-  void try_advance(std::vector<item>& to_free) {
+  /// Under retired_lock_. If the phase before the current one has drained, returns `previous_`
+  /// (to be freed), ages `current_` and flips the phase; else returns null.
+  retired_link* try_advance() noexcept {
     // [reclaim.fence] seq_cst: see [reader.fence]; every node in current_ was unlinked before.
     std::atomic_thread_fence(std::memory_order_seq_cst);
     const std::uint32_t phase = phase_.load(std::memory_order_relaxed);  // only flipped here
     for (const slot& s : slots_)
       // [reclaim.check] acquire: pairs with [reader.leave]; a zero means those readers are done.
-      if (s.readers[(phase + 1) & 1].load(std::memory_order_acquire) != 0) return;
-    to_free.swap(previous_);
-    previous_.swap(current_);
+      if (s.readers[(phase + 1) & 1].load(std::memory_order_acquire) != 0) return nullptr;
+    retired_link* to_free = previous_;
+    previous_ = current_, previous_count_ = current_count_;
+    current_ = nullptr, current_count_ = 0;
     // [phase.flip] release: pairs with [phase.read].
     phase_.store(phase + 1, std::memory_order_release);
+    return to_free;
+  }
+
+  void free_list(retired_link* p) const noexcept {
+    while (p) {
+      retired_link* next = p->next_retired;
+      free_fn_(p, context_);
+      p = next;
+    }
   }
 
   static std::size_t my_slot() noexcept {
@@ -137,15 +155,19 @@ class reclaimer {
 
   std::array<slot, slot_count> slots_{};
   alignas(cache_line) std::atomic<std::uint32_t> phase_{0};  // [phase.read]/[phase.flip]
+  free_function free_fn_ = nullptr;
+  const void* context_ = nullptr;
   mutable spin_lock retired_lock_;
   std::size_t since_attempt_ = 0;  // guarded by retired_lock_
-  std::vector<item> current_;      // guarded by retired_lock_: retired since the last flip
-  std::vector<item> previous_;     // guarded by retired_lock_: retired before the last flip
+  retired_link* current_ = nullptr;  // guarded by retired_lock_: retired since the last flip
+  retired_link* previous_ = nullptr;  // guarded by retired_lock_: retired before the last flip
+  std::size_t current_count_ = 0, previous_count_ = 0;  // guarded by retired_lock_
 };
 
 /// The reclaimer of the locked and single_thread policies: replaced nodes are freed at once, so
 /// there is nothing to track.
 struct no_reclaimer {
+  no_reclaimer(reclaimer::free_function, const void*) noexcept {}
   struct guard {
     explicit guard(no_reclaimer&) noexcept {}
   };

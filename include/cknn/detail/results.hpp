@@ -112,12 +112,11 @@ class k_nearest {
     if (full && !(rd < out_.front().distance)) return;
     if (radius_ < std::numeric_limits<scalar>::infinity() && space_.unreduce(rd) > radius_) return;
     if (full) {
-      std::pop_heap(out_.begin(), out_.end(), by_distance{});
-      out_.back() = entry{value, rd};
+      replace_top(entry{value, rd});
     } else {
       out_.push_back(entry{value, rd});
+      std::push_heap(out_.begin(), out_.end(), by_distance{});
     }
-    std::push_heap(out_.begin(), out_.end(), by_distance{});
   }
   void finish() {
     std::sort_heap(out_.begin(), out_.end(), by_distance{});
@@ -131,6 +130,21 @@ class k_nearest {
   struct by_distance {
     bool operator()(const entry& a, const entry& b) const noexcept { return a.distance < b.distance; }
   };
+  /// Replaces the heap's largest entry by e, which is smaller, and sifts it down: one pass where
+  /// pop_heap + push_heap take two.
+  void replace_top(entry e) {
+    const std::size_t n = out_.size();
+    std::size_t hole = 0;
+    for (;;) {
+      std::size_t child = 2 * hole + 1;
+      if (child >= n) break;
+      if (child + 1 < n && out_[child].distance < out_[child + 1].distance) ++child;
+      if (!(e.distance < out_[child].distance)) break;
+      out_[hole] = std::move(out_[child]);
+      hole = child;
+    }
+    out_[hole] = std::move(e);
+  }
   const Space& space_;
   std::size_t k_;
   scalar radius_;

@@ -1,0 +1,251 @@
+#pragma once
+// cknn/detail/rebuild.hpp -- balanced (re)building of kd-tree subtrees under concurrency.
+//
+// `subtree_builder` adds to the node store what rebuilds a subtree: `build` makes a balanced
+// subtree (median splits, full leaves) from a set of stored values, `rebuild` replaces a live
+// subtree by a balanced copy of its live values while other threads insert, erase and query, and
+// `rebalance` decides, from an insert's path, which subtree (if any) to rebuild.
+// Thread contract: `build` touches only the nodes it makes (unshared until published);
+// `rebuild`/`rebalance` may run beside every other operation but one at a time per tree (a
+// try-lock, `rebuild_lock_`); they wait only for writers that hold a leaf of the subtree.
+//
+//   std::vector<link*> path;                    // the insert's root-to-leaf links
+//   if (path.size() > depth_limit(n)) rebalance(path, root, n);
+#include <algorithm>
+#include <bit>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "node_store.hpp"
+#include "sync.hpp"
+
+namespace cknn::detail {
+
+template <class T, class Space, class Policy, std::size_t LeafSize>
+class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
+ protected:
+  using store = node_store<T, Space, Policy, LeafSize>;
+  using typename store::scalar;
+  using typename store::node;
+  using typename store::link;
+  using typename store::node_kind;
+  using typename store::context_t;
+  using store::append;
+  using store::arity;
+  using store::as_leaf;
+  using store::erased;
+  using store::key_at;
+  using store::layout_;
+  using store::link_of;
+  using store::live_count;
+  using store::make_branch;
+  using store::make_leaf;
+  using store::make_volume;
+  using store::free_node;
+  using store::free_subtree;
+  using store::region;
+  using store::retire;
+  using store::space_;
+
+  explicit subtree_builder(Space space) : store(std::move(space)) {}
+
+  // ---- rebalancing (sorted and other adversarial insert orders) --------------------------------
+  // Median splits of full leaves keep a tree balanced for random insert orders, but keys that
+  // arrive sorted all go to the last leaf, so every split adds a level: the depth grows linearly.
+  // An insert that lands deeper than depth_limit(n) rebuilds, scapegoat-style, the lowest ancestor
+  // subtree that is itself too deep for its size and whose rebuilt height brings the leaf within
+  // the limit. Rebuilding locks every leaf of the subtree (waiting only for inserts that hold one),
+  // builds a balanced copy, publishes it with one release store ([rebuild.publish]) and retires
+  // the old nodes; queries never wait and read the old or the new subtree, which hold the same
+  // values. One rebuild at a time (try-lock; a deep insert that finds one running skips).
+
+  static std::size_t log2_ceil(std::size_t x) noexcept { return static_cast<std::size_t>(std::bit_width(x)); }
+  /// Depth (links from the root) an insert may reach before it triggers a rebuild.
+  static std::size_t depth_limit(std::size_t n) noexcept { return 2 * log2_ceil(n / LeafSize + 1) + 6; }
+  /// Most values a rebuilt leaf receives. Full: rebuilds come from sorted streams, whose old
+  /// leaves never receive another key (3/4-full leaves measured 0.5 mean fill and 25% more time on
+  /// 10^6 sorted keys on a line); a rebuilt leaf that does receive one simply splits.
+  static constexpr std::size_t rebuilt_fill = LeafSize;
+
+  /// Live values below n (a heuristic while inserts run).
+  std::size_t count_below(const node* n) const noexcept {
+    if (n->kind == node_kind::leaf) return live_count(n);
+    std::size_t total = 0;
+    for (std::size_t c = 0; c < arity(n); ++c)
+      total += count_below(link_of(n, c)->child.load(std::memory_order_acquire));  // [child.read]
+    return total;
+  }
+
+  /// Rebuilds the subtree that brings the last link of `path` (an insert's root-to-leaf links,
+  /// `root` first) within depth_limit(n), if there is one. Never throws: a rebuild only restores
+  /// speed, so when memory runs out the tree simply stays as it is.
+  void rebalance(const std::vector<link*>& path, const link* root, std::size_t n) noexcept {
+    std::unique_lock one_rebuild(rebuild_lock_, std::try_to_lock);
+    if (!one_rebuild.owns_lock()) return;
+    try {
+      rebalance_locked(path, root, n);
+    } catch (...) {  // std::bad_alloc from the scratch vectors; nothing was changed
+    }
+  }
+  void rebalance_locked(const std::vector<link*>& path, const link* root, std::size_t n) {
+    // The path is still linked iff each link lies in the node its predecessor holds (only rebuilds
+    // replace branches, and they are serialised by rebuild_lock_). The nodes are not freed: this
+    // insert's read guard is still held.
+    if (path.empty() || path.front() != root) return;
+    std::vector<const node*> nodes(path.size());
+    for (std::size_t i = 0; i < path.size(); ++i) {
+      nodes[i] = path[i]->child.load(std::memory_order_acquire);  // [child.read]
+      if (i + 1 < path.size()) {
+        bool linked = false;
+        for (std::size_t c = 0; c < arity(nodes[i]); ++c) linked = linked || link_of(nodes[i], c) == path[i + 1];
+        if (!linked) return;
+      }
+    }
+    const std::size_t limit = depth_limit(n);
+    std::size_t total = count_below(nodes.back());
+    for (std::size_t i = path.size() - 1; i-- > 0;) {
+      for (std::size_t c = 0; c < arity(nodes[i]); ++c)
+        if (link_of(nodes[i], c) != path[i + 1])
+          total += count_below(link_of(nodes[i], c)->child.load(std::memory_order_acquire));
+      const std::size_t height = path.size() - 1 - i;
+      const std::size_t balanced = log2_ceil(total / rebuilt_fill + 1) + 1;
+      if (height > 2 * balanced && i + balanced <= limit) {
+        rebuild(*path[i]);
+        return;
+      }
+    }
+  }
+
+  /// Replaces the subtree below link l by a balanced one holding the same live values. If memory
+  /// runs out (or a value's copy throws), unlocks what it locked and leaves the subtree as it was.
+  void rebuild(link& l) noexcept {
+    std::vector<node*> old_leaves, old_branches;
+    std::vector<const node*> from;
+    std::vector<std::uint32_t> index;
+    node* fresh = nullptr;
+    try {
+      lock_leaves(l, old_leaves, old_branches);
+      // Every leaf is locked: no insert or erase can change the values below l now.
+      for (node* leaf : old_leaves) {
+        const std::uint32_t m = as_leaf(leaf).size.load(std::memory_order_relaxed);  // guarded by its lock
+        for (std::uint32_t i = 0; i < m; ++i)
+          if (!erased(leaf, i)) from.push_back(leaf), index.push_back(i);
+      }
+      std::vector<scalar> rps(from.size() * layout_.rp);
+      for (std::size_t e = 0; e < from.size(); ++e)
+        space_.to_region_point(key_at(from[e], index[e]), rps.data() + e * layout_.rp);
+      std::vector<std::uint32_t> order(from.size());
+      for (std::uint32_t e = 0; e < order.size(); ++e) order[e] = e;
+      const build_input in{from, index, rps};
+      // l's region already holds every key below it: the new subtree's root does not grow it.
+      fresh = build(in, order.data(), order.data() + order.size(), l.context, nullptr);
+    } catch (...) {  // out of memory or a throwing copy: keep the old subtree, which is intact
+      for (node* leaf : old_leaves) as_leaf(leaf).lock.unlock();
+      return;
+    }
+    // [rebuild.publish] release: the balanced subtree is complete; pairs with [child.read]. It
+    // holds exactly the old subtree's live values, so no insert or erase linearizes here.
+    l.child.store(fresh, std::memory_order_release);
+    rebuilds_.fetch_add(1, std::memory_order_relaxed);  // [stats.count]
+    for (node* leaf : old_leaves) {
+      // [leaf.replaced] release: a writer that acquires true restarts from the root and then
+      // loads the new subtree (the store above is sequenced before this one).
+      as_leaf(leaf).replaced.store(true, std::memory_order_release);
+    }
+    for (auto* list : {&old_leaves, &old_branches})
+      for (node* n : *list) retire(n);
+  }
+
+  /// Locks every leaf below link l, following splits that publish while it walks.
+  void lock_leaves(link& l, std::vector<node*>& leaves, std::vector<node*>& branches) {
+    for (;;) {
+      node* n = l.child.load(std::memory_order_acquire);  // [child.read]
+      if (n->kind != node_kind::leaf) {
+        branches.push_back(n);
+        for (std::size_t c = 0; c < arity(n); ++c) lock_leaves(*link_of(n, c), leaves, branches);
+        return;
+      }
+      if (as_leaf(n).lock.try_lock()) {  // [lock.acquire]; a leaf this finds locked forever has
+        try {                            // been split, and the link shows the new branch
+          leaves.push_back(n);
+        } catch (...) {  // not recorded, so the caller could not unlock it: unlock it here
+          as_leaf(n).lock.unlock();
+          throw;
+        }
+        return;
+      }
+      cpu_relax();
+    }
+  }
+
+  struct build_input {
+    const std::vector<const node*>& leaf;  // entry e: slot index[e] of leaf[e]
+    const std::vector<std::uint32_t>& index;
+    const std::vector<scalar>& rps;  // entry e's region point at e * layout_.rp
+  };
+  /// A balanced subtree over entries [b, e) whose link lies in context ctx; grows `into` (if any)
+  /// with the entries. Frees what it made if anything throws.
+  node* build(const build_input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx, link* into) const {
+    const std::size_t m = static_cast<std::size_t>(e - b);
+    auto rp = [&](std::uint32_t entry) { return in.rps.data() + std::size_t{entry} * layout_.rp; };
+    // The entries' region, once, in plain cells (nothing here is shared): it sets `into` and
+    // chooses the split.
+    const auto cells = std::make_unique<cell<scalar, false>[]>(layout_.region_cells);
+    {
+      context_t scratch = ctx;
+      space_.region_clear(cells.get(), scratch.data());
+    }
+    for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(cells.get(), ctx.data(), rp(*it));
+    if (into)  // unshared until [rebuild.publish]: plain copies of the cells
+      for (std::size_t c = 0; c < layout_.region_cells; ++c)
+        region(into)[c].store(cells[c].load(std::memory_order_relaxed), std::memory_order_relaxed);
+    if (m <= rebuilt_fill) {
+      node* leaf = make_leaf();
+      try {
+        for (std::uint32_t* it = b; it != e; ++it) append(leaf, nullptr, in.leaf[*it], in.index[*it]);
+      } catch (...) {
+        free_node(leaf);
+        throw;
+      }
+      return leaf;
+    }
+    const std::size_t axis = space_.best_split(cells.get(), ctx.data()).axis;
+    node* n = nullptr;
+    try {
+      if (space_.kind_of(axis) == split_kind::volume) {
+        n = make_volume(axis, ctx);
+        std::uint32_t* cut = b;
+        for (std::size_t v = 0; v < 4; ++v) {
+          std::uint32_t* next = std::partition(
+              cut, e, [&](std::uint32_t x) { return static_cast<std::size_t>(space_.volume(axis, rp(x))) == v; });
+          link* l = link_of(n, v);
+          l->child.store(build(in, cut, next, l->context, l), std::memory_order_relaxed);  // unshared
+          cut = next;
+        }
+        return n;
+      }
+      std::uint32_t* mid = b + m / 2;
+      auto coord = [&](std::uint32_t x) { return space_.coordinate(axis, rp(x)); };
+      std::nth_element(b, mid, e, [&](std::uint32_t x, std::uint32_t y) { return coord(x) < coord(y); });
+      const scalar hi = coord(*mid);
+      scalar lo = coord(*b);
+      for (std::uint32_t* it = b; it != mid; ++it) lo = std::max(lo, coord(*it));
+      n = make_branch(axis, std::clamp(lo + (hi - lo) / 2, lo, hi), ctx);
+      link_of(n, 0)->child.store(build(in, b, mid, ctx, link_of(n, 0)), std::memory_order_relaxed);  // unshared
+      link_of(n, 1)->child.store(build(in, mid, e, ctx, link_of(n, 1)), std::memory_order_relaxed);
+      return n;
+    } catch (...) {
+      if (n) free_subtree(n);  // children stored so far; unset links hold null
+      throw;
+    }
+  }
+
+
+  spin_lock rebuild_lock_;  // one rebuild at a time (see rebalance)
+  typename store::template cell<std::size_t> rebuilds_{0};  // [stats.count]: rebuilt subtrees
+};
+
+}  // namespace cknn::detail
