@@ -24,7 +24,28 @@ list(FILTER cknn_bench_ompl_includes EXCLUDE REGEX "^/usr/include/?$")
 # (and Debian may not have installed); libompl itself, the first entry, is all it links.
 list(GET OMPL_LIBRARIES 0 cknn_bench_ompl_library)
 
+# nigh, the paper authors' implementation of the tree, is not packaged by Debian: it is a peer
+# when its source is found (CKNN_NIGH_DIR, by default ../shared/peers/nigh beside the checkout),
+# and left out, with a message, when it is not.
+set(CKNN_NIGH_DIR "${PROJECT_SOURCE_DIR}/../shared/peers/nigh" CACHE PATH "nigh's source (holding src/nigh/)")
+if(EXISTS "${CKNN_NIGH_DIR}/src/nigh/kdtree_batch.hpp")
+  set(cknn_bench_nigh ON)
+  message(STATUS "cknn-bench: nigh found in ${CKNN_NIGH_DIR}: nigh-concurrent, nigh-locked, nigh-nothreadsafety")
+else()
+  set(cknn_bench_nigh OFF)
+  message(STATUS "cknn-bench: nigh not found in ${CKNN_NIGH_DIR} (set CKNN_NIGH_DIR): its rows are left out")
+endif()
+
 add_executable(cknn-bench main.cpp report.cpp bench_r3.cpp bench_so3.cpp bench_se3.cpp)
+if(cknn_bench_nigh)
+  # SYSTEM: nigh's headers trip -Wuninitialized and friends; its warnings are not ours.
+  target_include_directories(cknn-bench SYSTEM PRIVATE "${CKNN_NIGH_DIR}/src")
+  target_compile_definitions(cknn-bench PRIVATE CKNN_BENCH_HAVE_NIGH=1)
+  # Inlined into these units, nigh's traversals copy an Eigen matrix member before writing it;
+  # GCC reports that inside Eigen's headers, where no SYSTEM include or pragma of ours reaches.
+  set_source_files_properties(bench_r3.cpp bench_so3.cpp bench_se3.cpp PROPERTIES
+    COMPILE_OPTIONS "-Wno-uninitialized;-Wno-maybe-uninitialized")
+endif()
 target_include_directories(cknn-bench PRIVATE ${PROJECT_SOURCE_DIR}/baselines)
 target_include_directories(cknn-bench SYSTEM PRIVATE ${cknn_bench_ompl_includes})
 if(NOT CKNN_BENCH_FLANN_INCLUDE MATCHES "^/usr/include/?$")

@@ -97,9 +97,49 @@ class cknn_adapter {
   const W& w_;
 };
 
-template <class W, class Policy, std::size_t LeafSize = 8>
+/// Space with the protocol of Space that counts, per thread, the key distances and region
+/// bounds a tree evaluates: the machine-independent cost of a query.
+template <class Space>
+struct counting_space : Space {
+  using scalar = typename Space::scalar;
+  struct counts {
+    std::size_t keys = 0, bounds = 0;
+  };
+  static counts& tally() {
+    thread_local counts c;
+    return c;
+  }
+  counting_space(const Space& s) : Space(s) {}  // NOLINT: implicit, as the adapters construct trees from W::space
+  scalar rdistance(const scalar* a, const scalar* b) const noexcept {
+    ++tally().keys;
+    return Space::rdistance(a, b);
+  }
+  scalar rdistance_capped(const scalar* a, const scalar* b, scalar cap) const noexcept
+    requires requires(const Space& s) { s.rdistance_capped(a, b, cap); }
+  {
+    ++tally().keys;
+    return Space::rdistance_capped(a, b, cap);
+  }
+  template <class Cell>
+  scalar region_rbound(const Cell* c, const std::int8_t* ctx, const scalar* q) const noexcept {
+    ++tally().bounds;
+    return Space::region_rbound(c, ctx, q);
+  }
+  template <class Cell>
+  scalar region_rbound_capped(const Cell* c, const std::int8_t* ctx, const scalar* q, scalar cap) const noexcept
+    requires requires(const Space& s) { s.region_rbound_capped(c, ctx, q, cap); }
+  {
+    ++tally().bounds;
+    return Space::region_rbound_capped(c, ctx, q, cap);
+  }
+};
+
+template <class W, class Policy, std::size_t LeafSize = cknn::default_leaf_size>
 using cknn_tree = cknn_adapter<W, cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>, Policy, LeafSize>,
                                !std::is_same_v<Policy, cknn::single_thread>>;
+/// cknn-concurrent on the counting space: run only to count what queries visit.
+template <class W>
+using cknn_counted = cknn_adapter<W, cknn::kd_tree<id_t, counting_space<typename W::space_type>, key_of_id<W>>, true>;
 template <class W, class Policy>
 using cknn_linear = cknn_adapter<W, cknn::linear<id_t, typename W::space_type, key_of_id<W>, Policy>,
                                  !std::is_same_v<Policy, cknn::single_thread>>;

@@ -15,6 +15,7 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -78,6 +79,9 @@ struct row {
   double depth = std::numeric_limits<double>::quiet_NaN();
   double mean_leaf_fill = std::numeric_limits<double>::quiet_NaN();
   std::size_t checked = 0, errors = 0;  // oracle queries compared, mismatches
+  // cknn-concurrent only, over the oracle's queries: key distances and region bounds evaluated
+  double keys_per_query = std::numeric_limits<double>::quiet_NaN();
+  double bounds_per_query = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct results {
@@ -249,6 +253,29 @@ inline void record_errors(run_context& ctx, const std::string& what, const std::
   if (bad.size() > 5) ctx.res.errors.push_back(what + ": ... " + std::to_string(bad.size() - 5) + " more");
 }
 
+/// Key distances and region bounds per query of cknn-concurrent (on a counting space, built from
+/// the first n keys) over the oracle's queries, for nearest, knn and radius.
+template <class W>
+std::array<std::pair<double, double>, 3> count_visits(const W& w, const oracle& o, std::size_t n) {
+  using counts = typename counting_space<typename W::space_type>::counts;
+  cknn_counted<W> s(w, n);
+  for (std::size_t i = 0; i < n; ++i) s.insert(static_cast<id_t>(i));
+  std::array<std::pair<double, double>, 3> per_query{};
+  std::vector<hit> out;
+  auto& tally = counting_space<typename W::space_type>::tally();
+  for (int op = 0; op < 3; ++op) {
+    tally = counts{};
+    for (const oracle_answer& a : o.answers) {
+      if (op == 0) s.nearest(a.query, out);
+      else if (op == 1) s.nearest_k(a.query, k_query, out);
+      else s.within(a.query, o.radius, out);
+    }
+    const double q = double(std::max<std::size_t>(o.answers.size(), 1));
+    per_query[std::size_t(op)] = {double(tally.keys) / q, double(tally.bounds) / q};
+  }
+  return per_query;
+}
+
 /// Builds A from the first n keys and times the three queries; appends four rows (insert or
 /// build, nearest, knn, radius).
 template <class A, class W>
@@ -309,6 +336,13 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
   add("nearest", near_p, true);
   add("knn", knn_p, true);
   add("radius", radius_p, true);
+  if (name == "cknn-concurrent" && threads == 1) {
+    const auto visits = count_visits(w, o, n);
+    for (std::size_t i = 0; i < 3; ++i) {
+      row& r = ctx.res.rows[ctx.res.rows.size() - 3 + i];
+      r.keys_per_query = visits[i].first, r.bounds_per_query = visits[i].second;
+    }
+  }
 }
 
 /// k of the planner-like loop: ceil(e (1 + 1/d) ln size), at least 1 (RRT*'s k-nearest).

@@ -1,6 +1,6 @@
 // bench/main.cpp -- cknn-bench: the paper's comparisons (Figs. 4a and 5a), measured here.
 //
-//   cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes 1000,10000] [--workloads r3,so3,se3,planner]
+//   cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes 1000,10000] [--workloads r3,so3,se3,planner,se3-unit,planner-unit]
 //              [--structures cknn-concurrent,ompl-gnat] [--repeats N] [--budget-ms MS] [--samples N]
 //              [--seed N] [--planner-max N] [--no-plots]
 //
@@ -41,7 +41,7 @@ std::vector<std::size_t> split_sizes(const std::string& s) {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr,
                "cknn-bench: %s\nusage: cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes N,...] "
-               "[--workloads r3,so3,se3,planner] [--structures NAME,...] [--repeats N] [--budget-ms MS] "
+               "[--workloads r3,so3,se3,planner,se3-unit,planner-unit] [--structures NAME,...] [--repeats N] [--budget-ms MS] "
                "[--samples N] [--seed N] [--planner-max N] [--no-plots]\n",
                why.c_str());
   std::exit(2);
@@ -83,7 +83,8 @@ int main(int argc, char** argv) {
     usage("a numeric argument is not a number");
   }
   for (const auto& w : opt.workloads)
-    if (w != "r3" && w != "so3" && w != "se3" && w != "planner") usage("unknown workload " + w);
+    if (w != "r3" && w != "so3" && w != "se3" && w != "planner" && w != "se3-unit" && w != "planner-unit")
+      usage("unknown workload " + w);
   if (opt.quick) {
     opt.sizes = {1000, 10000};
     opt.repeats = 2, opt.query_pool = 1000, opt.samples = 16, opt.budget_ms = 10;
@@ -109,7 +110,9 @@ int main(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   if (opt.wants_workload("r3")) cknn_bench::run_r3(opt, res);
   if (opt.wants_workload("so3")) cknn_bench::run_so3(opt, res);
-  if (opt.wants_workload("se3") || opt.wants_workload("planner")) cknn_bench::run_se3(opt, res);
+  if (opt.wants_workload("se3") || opt.wants_workload("planner") || opt.wants_workload("se3-unit") ||
+      opt.wants_workload("planner-unit"))
+    cknn_bench::run_se3(opt, res);
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const std::string csv = opt.out_dir + "/results.csv";

@@ -91,14 +91,15 @@ void write_csv(const std::string& path, const environment& env, const results& r
       << " hardware threads)\n# seed: " << env.seed << "\n# mode: " << env.mode << "\n";
   out << "structure,workload,size,threads,op,locking,ns_per_op_min,ns_per_op_median,ns_per_op_max,"
          "throughput_ops_per_s,lock_wait_share,repeats,ops,k,radius,bytes_per_value,"
-         "structure_bytes_per_value,depth,mean_leaf_fill,checked,errors,seed\n";
+         "structure_bytes_per_value,depth,mean_leaf_fill,keys_per_query,bounds_per_query,checked,errors,seed\n";
   for (const row& r : res.rows)
     out << csv_field(r.structure) << ',' << r.workload << ',' << r.size << ',' << r.threads << ',' << r.op
         << ',' << csv_field(r.locking) << ',' << fmt(r.ns_min, 6) << ',' << fmt(r.ns_median, 6) << ','
         << fmt(r.ns_max, 6) << ',' << fmt(r.throughput, 6) << ',' << fmt(r.lock_wait_share, 4) << ','
         << r.repeats << ',' << r.ops << ',' << (r.k ? std::to_string(r.k) : "") << ',' << fmt(r.radius, 6)
         << ',' << fmt(r.bytes_per_value, 5) << ',' << fmt(r.structure_bytes_per_value, 5) << ','
-        << fmt(r.depth, 4) << ',' << fmt(r.mean_leaf_fill, 4) << ',' << r.checked << ',' << r.errors << ','
+        << fmt(r.depth, 4) << ',' << fmt(r.mean_leaf_fill, 4) << ',' << fmt(r.keys_per_query, 5) << ','
+        << fmt(r.bounds_per_query, 5) << ',' << r.checked << ',' << r.errors << ','
         << env.seed << '\n';
 }
 
@@ -143,22 +144,50 @@ void write_summary(const std::string& path, const environment& env, const option
   };
   const std::size_t big = *std::max_element(opt.sizes.begin(), opt.sizes.end());
   const std::string at = " (n = " + std::to_string(big) + ")";
-  {
-    const auto r = ratio("cknn-concurrent", "nanoflann-static", "r3", "nearest", big, 1);
-    target("R^3, 1 thread: nanoflann-static 1-nearest time / cknn-concurrent's >= 1/1.1" + at, r, 1 / 1.1);
-    const auto r32 = ratio("cknn-concurrent-leaf32", "nanoflann-static", "r3", "nearest", big, 1);
-    target("R^3, 1 thread: the same with cknn-concurrent-leaf32 (LeafSize 32)" + at, r32, 1 / 1.1);
+  // Against nigh, the paper authors' implementation (rows present when it was built).
+  std::set<std::size_t> planner_sizes;
+  for (const row& r : res.rows)
+    if (r.workload == "planner") planner_sizes.insert(r.size);
+  for (std::size_t pn : planner_sizes) {
+    const std::string pat = " (n = " + std::to_string(pn) + ")";
+    for (std::size_t t : opt.threads)
+      target("planner loop, " + std::to_string(t) + " thread(s): nigh-concurrent step time / cknn-concurrent's >= 1.5" + pat,
+             ratio("cknn-concurrent", "nigh-concurrent", "planner", "step", pn, t), 1.5);
+    const auto locked = ratio("cknn-concurrent", "nigh-locked", "planner", "step", pn, 1);
+    const auto single = ratio("cknn-concurrent", "nigh-nothreadsafety", "planner", "step", pn, 1);
+    std::optional<double> best;
+    if (locked && single) best = std::min(*locked, *single);
+    target("planner loop, 1 thread: best of nigh-locked / nigh-nothreadsafety over cknn-concurrent >= 1.2" + pat,
+           best, 1.2);
   }
-  target("R^3, 1 thread: nanoflann-dynamic insert time / cknn-concurrent's >= 3" + at,
-         ratio("cknn-concurrent", "nanoflann-dynamic", "r3", "insert", big, 1), 3);
-  target("R^3, 1 thread: the same with cknn-concurrent-leaf32 (LeafSize 32)" + at,
-         ratio("cknn-concurrent-leaf32", "nanoflann-dynamic", "r3", "insert", big, 1), 3);
+  for (const char* w : {"se3", "so3", "r3"})
+    for (const char* op : {"nearest", "knn", "radius"})
+      target(std::string(w) + ", 1 thread: nigh-concurrent " + op + " time / cknn-concurrent's >= 2" + at,
+             ratio("cknn-concurrent", "nigh-concurrent", w, op, big, 1), 2);
+  target("R^3, 1 thread: nanoflann-static 1-nearest time / cknn-concurrent's >= 1" + at,
+         ratio("cknn-concurrent", "nanoflann-static", "r3", "nearest", big, 1), 1);
+  for (const char* w : {"se3", "so3", "r3"}) {
+    const auto st = ratio("cknn-concurrent", "cknn-single_thread", w, "insert", big, 1);
+    target(std::string(w) + ", 1 thread: cknn-concurrent insert time / single_thread's <= 1.2" + at,
+           st ? std::optional<double>(1 / *st) : std::nullopt, 1.2, true);
+    target(std::string(w) + ", 1 thread: nigh-concurrent insert time / cknn-concurrent's >= 1.3" + at,
+           ratio("cknn-concurrent", "nigh-concurrent", w, "insert", big, 1), 1.3);
+  }
+  {
+    const row* k = find("cknn-concurrent", "se3", "knn", big, 1);
+    target("SE(3) 16-nearest: keys visited per query <= 400" + at,
+           k && !std::isnan(k->keys_per_query) ? std::optional<double>(k->keys_per_query) : std::nullopt, 400, true);
+  }
+  std::size_t un = 0;
+  for (const row& r : res.rows)
+    if (r.workload == "planner-unit") un = std::max(un, r.size);
+  target("planner loop in OMPL's SE(3) scaling, 1 thread: ompl-gnat step time / cknn-concurrent's >= 1.5 (n = " +
+             std::to_string(un) + ")",
+         ratio("cknn-concurrent", "ompl-gnat", "planner-unit", "step", un, 1), 1.5);
   target("SE(3), 1 thread: ompl-gnat 16-nearest time / cknn-concurrent's >= 2" + at,
          ratio("cknn-concurrent", "ompl-gnat", "se3", "knn", big, 1), 2);
   {
-    std::size_t pn = 0;
-    for (const row& r : res.rows)
-      if (r.workload == "planner") pn = std::max(pn, r.size);
+    std::size_t pn = planner_sizes.empty() ? 0 : *planner_sizes.rbegin();
     const std::string pat = " (n = " + std::to_string(pn) + ")";
     const row* one = find("cknn-concurrent", "planner", "step", pn, 1);
     const row* two = find("cknn-concurrent", "planner", "step", pn, 2);
@@ -227,7 +256,7 @@ void write_summary(const std::string& path, const environment& env, const option
            "| depth | mean leaf fill |\n|---|---|---|---|---|---|\n";
     for (const auto& s : structures)
       for (std::size_t n : sizes) {
-        const row* r = find(s, w, w == "planner" ? "step" : "insert", n, 1);
+        const row* r = find(s, w, w.rfind("planner", 0) == 0 ? "step" : "insert", n, 1);
         if (!r) r = find(s, w, "build", n, 1);
         if (!r) continue;
         out << "| " << s << " | " << n << " | " << fmt(r->bytes_per_value, 4) << " | "

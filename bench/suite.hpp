@@ -12,6 +12,9 @@
 
 #include "harness.hpp"
 #include "peers.hpp"
+#if CKNN_BENCH_HAVE_NIGH
+#include "nigh_peer.hpp"
+#endif
 
 namespace cknn_bench {
 
@@ -43,7 +46,8 @@ void maybe_run(run_context& ctx, const std::string& name, locking l, const W& w,
                threads, ns_since(t0) * 1e-9);
 }
 
-/// Structures that every workload has (cknn, the lock-free baseline, OMPL). The rwlocked cknn
+/// Structures that every workload has (cknn, the lock-free baseline, OMPL, and nigh where its
+/// source was found). The rwlocked cknn
 /// tree runs only with several threads: with one it is cknn-single_thread plus a free lock.
 template <class W>
 void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, std::size_t threads, bool planner) {
@@ -52,9 +56,9 @@ void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, st
   maybe_run<cknn_tree<W, cknn::concurrent>>(ctx, "cknn-concurrent", locking::concurrent, w, o, n, threads, planner);
   maybe_run<cknn_tree<W, cknn::locked>>(ctx, "cknn-locked", locking::library_lock, w, o, n, threads, planner);
   maybe_run<cknn_tree<W, cknn::single_thread>>(ctx, "cknn-single_thread", locking::none, w, o, n, threads, planner);
-  // The same tree with leaves of 32 instead of the paper's 8 (LeafSize is a template parameter).
-  maybe_run<cknn_tree<W, cknn::concurrent, 32>>(ctx, "cknn-concurrent-leaf32", locking::concurrent, w, o, n, threads,
-                                                planner);
+  // The same tree with the paper's leaves of 8 instead of the default 32 (a template parameter).
+  maybe_run<cknn_tree<W, cknn::concurrent, 8>>(ctx, "cknn-concurrent-leaf8", locking::concurrent, w, o, n, threads,
+                                               planner);
   if (threads > 1)
     maybe_run<rw_locked<cknn_tree<W, cknn::single_thread>>>(ctx, "cknn-rwlock", locking::bench_lock, w, o, n,
                                                             threads, planner);
@@ -62,6 +66,11 @@ void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, st
                                                             threads, planner, lin);
   maybe_run<lockfree_adapter<W>>(ctx, "lockfree-kd", locking::concurrent, w, o, n, threads, planner);
   maybe_run<rw_locked<ompl_gnat<W>>>(ctx, "ompl-gnat", locking::bench_lock, w, o, n, threads, planner);
+#if CKNN_BENCH_HAVE_NIGH
+  maybe_run<nigh_concurrent<W>>(ctx, "nigh-concurrent", locking::concurrent, w, o, n, threads, planner);
+  maybe_run<nigh_locked<W>>(ctx, "nigh-locked", locking::library_lock, w, o, n, threads, planner);
+  maybe_run<nigh_single_thread<W>>(ctx, "nigh-nothreadsafety", locking::none, w, o, n, threads, planner);
+#endif
   maybe_run<rw_locked<ompl_linear<W>>>(ctx, "ompl-linear", locking::bench_lock, w, o, n, threads, planner, olin);
 }
 

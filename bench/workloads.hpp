@@ -63,9 +63,26 @@ struct se3_keys {
   using key_type = std::tuple<Eigen::Vector3d, Eigen::Quaterniond>;
   static constexpr const char* name = "se3";
   static constexpr int dimension = 6;
-  static space_type space() { return {1.0, 100.0}; }
+  static constexpr double rotation_weight = 100;
+  static space_type space() { return {1.0, rotation_weight}; }
   static key_type draw(std::mt19937_64& rng) {
     std::uniform_real_distribution<double> u(-250.0, 250.0);
+    const double x = u(rng), y = u(rng), z = u(rng);
+    return {Eigen::Vector3d{x, y, z}, uniform_rotation(rng)};
+  }
+};
+
+/// OMPL's default SE(3) scaling: a unit workspace ([0, 1]^3) and rotation weight 1, where the
+/// rotation dominates the distance (up to pi/2 against sqrt 3 for the position).
+struct se3_unit_keys {
+  using space_type = cknn::se3<>;
+  using key_type = std::tuple<Eigen::Vector3d, Eigen::Quaterniond>;
+  static constexpr const char* name = "se3-unit";
+  static constexpr int dimension = 6;
+  static constexpr double rotation_weight = 1;
+  static space_type space() { return {1.0, rotation_weight}; }
+  static key_type draw(std::mt19937_64& rng) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
     const double x = u(rng), y = u(rng), z = u(rng);
     return {Eigen::Vector3d{x, y, z}, uniform_rotation(rng)};
   }

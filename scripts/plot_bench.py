@@ -39,6 +39,8 @@ TITLES = {
     "so3": "uniform SO(3)",
     "se3": "SE(3): [-250, 250]^3, rotation weight 100",
     "planner": "planner-like loop in SE(3)",
+    "se3-unit": "SE(3), OMPL scaling (unit workspace, rotation weight 1)",
+    "planner-unit": "planner-like loop in SE(3), OMPL scaling",
 }
 
 

@@ -143,7 +143,8 @@ struct so3 {
   /// no asin).
   template <class Cell>
   static Scalar region_rbound(const Cell* c, const std::int8_t* ctx, const Scalar* x) noexcept {
-    return asin_below(violation(c, ctx, x));
+    const Scalar s = violation(c, ctx, x);
+    return s > 1 ? s : asin_below(s);  // +inf: an empty region
   }
   template <class Cell>
   static bool region_contains(const Cell* c, const std::int8_t* ctx, const Scalar* rp) noexcept {
