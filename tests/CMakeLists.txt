@@ -20,6 +20,7 @@ cknn_test(kd_tree_single_thread_test kd_tree_test.cpp)
 target_compile_definitions(kd_tree_single_thread_test PRIVATE CKNN_TEST_POLICY=2)
 set(PREFIX "")
 cknn_test(bad_input_test bad_input_test.cpp)
+cknn_test(linear_test linear_test.cpp)
 cknn_test(concurrency_test concurrency_test.cpp)
 cknn_test(stress_test stress_test.cpp)
 
