@@ -5,6 +5,7 @@ find_package(ompl CONFIG REQUIRED)
 find_package(nanoflann CONFIG REQUIRED)
 find_path(CKNN_BENCH_FLANN_INCLUDE flann/flann.hpp REQUIRED)
 find_library(CKNN_BENCH_LZ4 lz4 REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)  # the command line (libcli11-dev)
 
 # A benchmark is only meaningful optimised: without a build type, build this target as Release.
 if(NOT CMAKE_CONFIGURATION_TYPES AND NOT CMAKE_BUILD_TYPE)
@@ -31,7 +32,7 @@ if(NOT CKNN_BENCH_FLANN_INCLUDE MATCHES "^/usr/include/?$")
   target_include_directories(cknn-bench SYSTEM PRIVATE ${CKNN_BENCH_FLANN_INCLUDE})
 endif()
 target_link_libraries(cknn-bench PRIVATE cknn::cknn cknn_warnings nanoflann::nanoflann
-  ${cknn_bench_ompl_library} ${CKNN_BENCH_LZ4})
+  ${cknn_bench_ompl_library} ${CKNN_BENCH_LZ4} CLI11::CLI11)
 target_compile_options(cknn-bench PRIVATE ${cknn_bench_default_opt})
 target_compile_definitions(cknn-bench PRIVATE
   CKNN_BENCH_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"

@@ -6,15 +6,16 @@
 //
 // Runs every structure on identical keys and queries, checks every structure's answers against
 // brute force on a sample of queries, and writes DIR/results.csv, DIR/summary.md and (with Debian's
-// /usr/bin/python3 and matplotlib) DIR/<workload>.png. Exit status 1 if any answer differed from
-// brute force, 2 for a usage error.
-#include <algorithm>
+// /usr/bin/python3 and matplotlib) DIR/<workload>.png. `--help` lists the options. Exit status 1
+// if any answer differed from brute force, 2 for a usage error.
+#include <CLI/CLI.hpp>
+
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <set>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -25,65 +26,90 @@ namespace {
 
 using cknn_bench::options;
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  for (std::string item; std::getline(in, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-std::vector<std::size_t> split_sizes(const std::string& s) {
-  std::vector<std::size_t> out;
-  for (const auto& x : split(s)) out.push_back(std::stoul(x));
-  return out;
-}
+/// What the command line asks for beyond `options`: values that override the mode's defaults
+/// (0 or empty: keep the default) and whether to draw plots.
+struct request {
+  std::vector<std::size_t> extra_threads, sizes;
+  std::size_t repeats = 0, samples = 0, planner_max = 0;
+  double budget_ms = 0;
+  bool plots = true;
+};
 
-[[noreturn]] void usage(const std::string& why) {
-  std::fprintf(stderr,
-               "cknn-bench: %s\nusage: cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes N,...] "
-               "[--workloads r3,so3,se3,planner] [--structures NAME,...] [--repeats N] [--budget-ms MS] "
-               "[--samples N] [--seed N] [--planner-max N] [--no-plots]\n",
-               why.c_str());
-  std::exit(2);
+/// A whole number >= 1 (CLI11's PositiveNumber would accept 1.5 and names a double's range).
+const CLI::Validator whole_positive{
+    [](std::string& s) {
+      const bool digits = !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
+      return digits && s.find_first_not_of('0') != std::string::npos ? std::string()
+                                                                      : "needs a whole number >= 1, not " + s;
+    },
+    "N>=1"};
+/// A finite number > 0.
+const CLI::Validator real_positive{
+    [](std::string& s) {
+      char* end = nullptr;
+      const double v = std::strtod(s.c_str(), &end);
+      return !s.empty() && *end == '\0' && std::isfinite(v) && v > 0 ? std::string() : "needs a number > 0, not " + s;
+    },
+    ">0"};
+
+/// Parses argv into opt and req; prints help and exits 0 for --help, prints the error and exits
+/// 2 for a usage error.
+void parse(int argc, char** argv, options& opt, request& req) {
+  CLI::App app{"cknn-bench: cknn and its peers on R^3, SO(3), SE(3) and a planner-like loop, every "
+               "answer checked against brute force (exit status 1 on a mismatch, 2 on a usage error)",
+               "cknn-bench"};
+  app.add_flag("--quick", opt.quick, "sizes 10^3, 10^4; 2 repeats; 1,000 query keys; 16 checked queries; 10 ms budget");
+  app.add_option("--out", opt.out_dir, "where results.csv, summary.md and the PNGs go")
+      ->type_name("DIR")
+      ->capture_default_str();
+  app.add_option("--threads", req.extra_threads, "thread counts, added to 1 and 2 (which always run)")
+      ->delimiter(',')
+      ->type_name("N,...")
+      ->check(whole_positive);
+  app.add_option("--sizes", req.sizes, "numbers of stored values (default 10^3..10^6; quick: 10^3, 10^4)")
+      ->delimiter(',')
+      ->type_name("N,...")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{0xffffffffu}));
+  app.add_option("--workloads", opt.workloads, "which workloads (default all four)")
+      ->delimiter(',')
+      ->type_name("NAME,...")
+      ->check(CLI::IsMember({"r3", "so3", "se3", "planner"}));
+  app.add_option("--structures", opt.structures, "only these structures (names as in docs/benchmarks.md; default all)")
+      ->delimiter(',')
+      ->type_name("NAME,...");
+  app.add_option("--repeats", req.repeats, "fresh structures per size (default 3; quick: 2)")
+      ->type_name("N")
+      ->check(whole_positive);
+  app.add_option("--budget-ms", req.budget_ms, "per thread, query type and repeat: stop timing after this long "
+                                               "(default 100; quick: 10)")
+      ->type_name("MS")
+      ->check(real_positive);
+  app.add_option("--samples", req.samples, "queries per run compared with brute force (default 32; quick: 16)")
+      ->type_name("N")
+      ->check(whole_positive);
+  app.add_option("--seed", opt.seed, "seed of the key generator")->type_name("N")->capture_default_str();
+  app.add_option("--planner-max", req.planner_max, "largest size of the planner-like loop (default 10^5; quick: 10^4)")
+      ->type_name("N")
+      ->check(whole_positive);
+  bool no_plots = false;
+  app.add_flag("--no-plots", no_plots, "skip the PNGs");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int status = app.exit(e);  // prints the help (status 0) or the error and a hint
+    std::exit(status == 0 ? 0 : 2);
+  }
+  req.plots = !no_plots;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   options opt;
+  request req;
+  parse(argc, argv, opt, req);
   std::string command = "cknn-bench";
-  std::vector<std::size_t> extra_threads, sizes;
-  std::size_t repeats = 0, samples = 0, planner_max = 0;
-  double budget = 0;
-  bool plots = true;
-  try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      command += " " + a;
-      auto value = [&]() -> std::string {
-        if (i + 1 >= argc) usage(a + " needs a value");
-        command += std::string(" ") + argv[i + 1];
-        return argv[++i];
-      };
-      if (a == "--quick") opt.quick = true;
-      else if (a == "--out") opt.out_dir = value();
-      else if (a == "--threads") extra_threads = split_sizes(value());
-      else if (a == "--sizes") sizes = split_sizes(value());
-      else if (a == "--workloads") opt.workloads = split(value());
-      else if (a == "--structures") opt.structures = split(value());
-      else if (a == "--repeats") repeats = std::stoul(value());
-      else if (a == "--budget-ms") budget = std::stod(value());
-      else if (a == "--samples") samples = std::stoul(value());
-      else if (a == "--seed") opt.seed = std::stoull(value());
-      else if (a == "--planner-max") planner_max = std::stoul(value());
-      else if (a == "--no-plots") plots = false;
-      else usage("unknown argument " + a);
-    }
-  } catch (const std::logic_error&) {
-    usage("a numeric argument is not a number");
-  }
-  for (const auto& w : opt.workloads)
-    if (w != "r3" && w != "so3" && w != "se3" && w != "planner") usage("unknown workload " + w);
+  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   if (opt.quick) {
     opt.sizes = {1000, 10000};
     opt.repeats = 2, opt.query_pool = 1000, opt.samples = 16, opt.budget_ms = 10;
@@ -91,17 +117,14 @@ int main(int argc, char** argv) {
   } else {
     opt.sizes = {1000, 10000, 100000, 1000000};
   }
-  if (!sizes.empty()) opt.sizes = sizes;
-  if (repeats) opt.repeats = repeats;
-  if (samples) opt.samples = samples;
-  if (budget > 0) opt.budget_ms = budget;
-  if (planner_max) opt.planner_max = planner_max;
+  if (!req.sizes.empty()) opt.sizes = req.sizes;
+  if (req.repeats) opt.repeats = req.repeats;
+  if (req.samples) opt.samples = req.samples;
+  if (req.budget_ms > 0) opt.budget_ms = req.budget_ms;
+  if (req.planner_max) opt.planner_max = req.planner_max;
   std::set<std::size_t> threads{1, 2};
-  for (std::size_t t : extra_threads)
-    if (t > 0) threads.insert(t);
+  threads.insert(req.extra_threads.begin(), req.extra_threads.end());
   opt.threads.assign(threads.begin(), threads.end());
-  for (std::size_t n : opt.sizes)
-    if (n == 0 || n > 0xffffffffu) usage("sizes must be in [1, 2^32)");
 
   std::filesystem::create_directories(opt.out_dir);
   const auto env = cknn_bench::describe(opt, command);
@@ -115,7 +138,7 @@ int main(int argc, char** argv) {
   const std::string csv = opt.out_dir + "/results.csv";
   cknn_bench::write_csv(csv, env, res);
   bool drawn = false;
-  if (plots) {
+  if (req.plots) {
     const std::string cmd = std::string("/usr/bin/python3 '") + CKNN_BENCH_PLOT_SCRIPT + "' '" + csv + "' '" +
                             opt.out_dir + "'";
     drawn = std::system(cmd.c_str()) == 0;
