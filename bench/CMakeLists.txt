@@ -43,3 +43,6 @@ target_compile_definitions(cknn-bench PRIVATE
 add_test(NAME bench_quick
   COMMAND cknn-bench --quick --no-plots --out ${CMAKE_CURRENT_BINARY_DIR}/bench-quick)
 set_tests_properties(bench_quick PROPERTIES LABELS bench TIMEOUT 300)
+add_test(NAME bench_usage
+  COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:cknn-bench> -P ${CMAKE_CURRENT_SOURCE_DIR}/usage_test.cmake)
+set_tests_properties(bench_usage PROPERTIES LABELS bench TIMEOUT 60)
