@@ -29,15 +29,43 @@ target_include_directories(cknn INTERFACE
 target_compile_features(cknn INTERFACE cxx_std_20)
 target_link_libraries(cknn INTERFACE Eigen3::Eigen Threads::Threads)
 
-install(TARGETS cknn EXPORT cknnTargets)
-install(DIRECTORY include/cknn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT cknnTargets NAMESPACE cknn:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cknn)
+# Everything a user of the library needs is in the component "dev": the headers, the CMake
+# package and the pkg-config file (the Debian package holds only this component).
+install(TARGETS cknn EXPORT cknnTargets COMPONENT dev)
+install(DIRECTORY include/cknn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT dev)
+install(EXPORT cknnTargets NAMESPACE cknn:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cknn COMPONENT dev)
 configure_package_config_file(cmake/cknnConfig.cmake.in ${PROJECT_BINARY_DIR}/cknnConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cknn)
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/cknnConfigVersion.cmake
   COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
 install(FILES ${PROJECT_BINARY_DIR}/cknnConfig.cmake ${PROJECT_BINARY_DIR}/cknnConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cknn)
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cknn COMPONENT dev)
+# pkg-config: cknn.pc beside the CMake package, finding its prefix relative to itself.
+file(RELATIVE_PATH CKNN_PC_TO_PREFIX /prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig /prefix)
+string(REGEX REPLACE "/$" "" CKNN_PC_TO_PREFIX "${CKNN_PC_TO_PREFIX}")
+configure_file(cmake/cknn.pc.in ${PROJECT_BINARY_DIR}/cknn.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/cknn.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT dev)
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT dev)
+
+# ---- the Debian package: cd build/release && cpack -G DEB ----------------------------------------
+if(cknn_top_level)
+  set(CPACK_PACKAGE_NAME cknn)
+  set(CPACK_PACKAGE_VENDOR "the cknn authors")
+  set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
+  set(CPACK_RESOURCE_FILE_LICENSE ${PROJECT_SOURCE_DIR}/LICENSE)
+  set(CPACK_COMPONENTS_ALL dev)
+  set(CPACK_DEB_COMPONENT_INSTALL ON)
+  set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+  set(CPACK_DEBIAN_DEV_PACKAGE_NAME libcknn-dev)
+  set(CPACK_DEBIAN_PACKAGE_MAINTAINER "the cknn authors")
+  set(CPACK_DEBIAN_PACKAGE_SECTION libdevel)
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE all)
+  set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.4)")
+  set(CPACK_DEBIAN_PACKAGE_DESCRIPTION "Header-only C++20 library: a batched concurrent kd-tree for exact
+nearest-neighbour search in R^n, SO(2), SO(3), SE(2), SE(3) and weighted products, with wait-free
+queries beside concurrent inserts. Use it through find_package(cknn) or pkg-config cknn.")
+  include(CPack)
+endif()
 
 # ---- warnings for our own targets (never exported) ------------------------------------------------
 add_library(cknn_warnings INTERFACE)

@@ -3,7 +3,7 @@
 # Run as root (or with sudo available). Safe to run again: apt-get skips what is installed.
 set -euo pipefail
 packages=(
-  build-essential cmake ninja-build clang libclang-rt-14-dev
+  build-essential cmake ninja-build clang libclang-rt-14-dev pkgconf
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libompl-dev libfcl-dev libassimp-dev libnanoflann-dev libflann-dev libtbb-dev libboost-dev libcli11-dev
   python3-matplotlib

@@ -30,3 +30,15 @@ add_test(NAME install_consumer
           -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(install_consumer PROPERTIES LABELS core TIMEOUT 300)
+
+# The Debian package (cpack -G DEB): unpacked into a temporary root, used by a consumer through
+# find_package(cknn) and pkg-config, then removed. Needs dpkg-deb and pkg-config.
+find_program(CKNN_DPKG_DEB dpkg-deb)
+find_program(CKNN_PKG_CONFIG pkg-config)
+if(CKNN_DPKG_DEB AND CKNN_PKG_CONFIG)
+  add_test(NAME package_consumer
+    COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_consumer
+            -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER} -DCPACK=${CMAKE_CPACK_COMMAND}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/package.cmake)
+  set_tests_properties(package_consumer PROPERTIES LABELS core TIMEOUT 300)
+endif()
