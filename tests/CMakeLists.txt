@@ -1,24 +1,19 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# cknn_test(NAME SOURCES...): one GoogleTest executable, registered with ctest (test names
-# prefixed with PREFIX when that variable is set).
+# cknn_test(NAME SOURCES...): one GoogleTest executable, registered with ctest.
 function(cknn_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE cknn::cknn cknn_warnings GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${PREFIX}" PROPERTIES LABELS core)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
 endfunction()
 
 cknn_test(spaces_test spaces_test.cpp)
-cknn_test(kd_tree_test kd_tree_test.cpp)  # every space under concurrent, and the rest
-set(PREFIX "locked.")
-cknn_test(kd_tree_locked_test kd_tree_test.cpp)
-target_compile_definitions(kd_tree_locked_test PRIVATE CKNN_TEST_POLICY=1)
-set(PREFIX "single_thread.")
-cknn_test(kd_tree_single_thread_test kd_tree_test.cpp)
-target_compile_definitions(kd_tree_single_thread_test PRIVATE CKNN_TEST_POLICY=2)
-set(PREFIX "")
+# Every space under every policy against brute force (one source per policy, so they compile in
+# parallel), and the properties beyond it.
+cknn_test(kd_tree_test kd_tree_test.cpp kd_tree_concurrent_test.cpp kd_tree_locked_test.cpp
+          kd_tree_single_thread_test.cpp)
 cknn_test(bad_input_test bad_input_test.cpp)
 cknn_test(linear_test linear_test.cpp)
 cknn_test(concurrency_test concurrency_test.cpp)
