@@ -1,5 +1,6 @@
 // Concurrency stress: 2 to 64 threads on 2 cores (oversubscribed on purpose) insert and query one
-// concurrent kd_tree over l2<3>, so3<> and se3<>. Checked while running:
+// kd_tree over l2<3>, so3<> and se3<>, under the concurrent policy and (fewer cases) the locked
+// one. Checked while running:
 //   visibility  -- a value whose insert a thread has seen completed (release/acquire on a counter)
 //                  is found at distance 0 by an exact-key query;
 //   Lemma 3     -- a value a thread has found once it keeps finding;
@@ -8,8 +9,10 @@
 //   exactness   -- sampled k-nearest answers are exact for some set between "inserted before the
 //                  query began" and "begun before it ended" (brute force over ids).
 // Checked at the end: size() and for_each give exactly the inserted multiset; verify() passes.
-// CKNN_STRESS_SCALE (default 1) scales the insert counts (the TSan build uses a small scale);
-// each case also stops inserting after CKNN_STRESS_SECONDS (default 60) and says so.
+// CKNN_STRESS_SCALE (default 1) scales the insert counts (the TSan build uses a small scale).
+// Each case also stops inserting after CKNN_STRESS_SECONDS (default 60), so that a slow machine
+// cannot hang CI; every case prints how many inserts it did, and one that the deadline stopped
+// before a quarter of its planned inserts fails.
 #include "test_support.hpp"
 
 #include <algorithm>
@@ -30,7 +33,7 @@ double env_or(const char* name, double fallback) {
   return v ? std::atof(v) : fallback;
 }
 
-template <class Space>
+template <class Space, class Policy>
 struct stress {
   using key = typename Space::key_type;
   struct item {
@@ -40,7 +43,7 @@ struct stress {
   struct key_of {
     const key& operator()(const item& i) const { return i.k; }
   };
-  using tree_t = cknn::kd_tree<item, Space, key_of>;
+  using tree_t = cknn::kd_tree<item, Space, key_of, Policy>;
 
   const Space space;
   const std::size_t threads;
@@ -177,8 +180,10 @@ struct stress {
 
     std::size_t expected = 0;
     for (auto& d : done) expected += d.load();
-    if (expected < threads * per_thread)
-      std::printf("note: deadline reached after %zu of %zu inserts\n", expected, threads * per_thread);
+    const std::size_t planned = threads * per_thread;
+    std::printf("%zu of %zu planned inserts done%s\n", expected, planned,
+                expected < planned ? " (stopped by CKNN_STRESS_SECONDS)" : "");
+    EXPECT_GE(4 * expected, planned) << "the deadline stopped the case before a quarter of its inserts";
     ASSERT_EQ(tree.size(), expected);
     std::vector<std::uint32_t> ids;
     ids.reserve(expected);
@@ -200,13 +205,13 @@ struct stress {
   }
 };
 
-template <class Space>
+template <class Policy = cknn::concurrent, class Space>
 void run(Space s, std::size_t threads, double inserts, std::uint64_t seed, bool sorted = false) {
   const auto total = static_cast<std::size_t>(inserts * env_or("CKNN_STRESS_SCALE", 1.0));
-  stress<Space>(std::move(s), threads, std::max<std::size_t>(total, threads), seed, sorted).run();
+  stress<Space, Policy>(std::move(s), threads, std::max<std::size_t>(total, threads), seed, sorted).run();
 }
 
-// 1.3 million inserts in all at scale 1.
+// Concurrent: 1.3 million inserts in all at scale 1.
 TEST(stress, l2_two_threads) { run(cknn::l2<3>{}, 2, 200'000, 1); }
 TEST(stress, l2_eight_threads) { run(cknn::l2<3>{}, 8, 200'000, 2); }
 TEST(stress, l2_sixty_four_threads) { run(cknn::l2<3>{}, 64, 100'000, 3); }
@@ -216,5 +221,10 @@ TEST(stress, so3_sixteen_threads) { run(cknn::so3<>{}, 16, 150'000, 5); }
 TEST(stress, se3_two_threads) { run(paper_se3(), 2, 200'000, 6); }
 TEST(stress, se3_eight_threads) { run(paper_se3(), 8, 100'000, 7); }
 TEST(stress, se3_sixty_four_threads) { run(paper_se3(), 64, 100'000, 8); }
+// Locked: 200,000 inserts at scale 1; every insert excludes every query, so fewer.
+TEST(stress, locked_l2_eight_threads) { run<cknn::locked>(cknn::l2<3>{}, 8, 50'000, 10); }
+TEST(stress, locked_l2_sorted_line_eight_threads_rebuilds) { run<cknn::locked>(cknn::l2<3>{}, 8, 50'000, 11, true); }
+TEST(stress, locked_so3_sixteen_threads) { run<cknn::locked>(cknn::so3<>{}, 16, 50'000, 12); }
+TEST(stress, locked_se3_sixty_four_threads) { run<cknn::locked>(paper_se3(), 64, 50'000, 13); }
 
 }  // namespace
