@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 5 item 8: PRRT* (cknn, 1 and 2 threads) against OMPL's own single-threaded RRT*
+# PRRT* (cknn, 1 and 2 threads) against OMPL's own single-threaded RRT*
 # (ompl::geometric::RRTstar via SimpleSetup, default GNAT) on OMPL.app's Home and Cubicles, with
 # the same metric, motion resolution, range, goal bias and FCL collision checker. cknn-plan runs
 # with --no-certify so that both planners accept exactly the same motions (OMPL has no continuous

@@ -11,9 +11,11 @@
 // Thread contract (Policy = concurrent, the default):
 //   - insert, erase, nearest, within, for_each, size and empty may all overlap, from any threads.
 //   - Queries are wait-free: no lock, no retry loop; entering and leaving the reclamation phase
-//     (detail/reclaim.hpp) is a fixed handful of atomic operations. An insert or erase waits only
-//     while another writer holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4), or
-//     while a rebuild of a too-deep subtree (sorted input) holds that subtree's leaves.
+//     (detail/reclaim.hpp) is a fixed handful of atomic operations. An insert or erase waits
+//     while another writer holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4),
+//     while a rebuild of a too-deep subtree (sorted input) holds that subtree's leaves, and (an
+//     insert whose split retires a leaf) while another thread holds the reclaimer's lock; the
+//     insert that lands too deep performs the rebuild itself.
 //   - Visibility: once insert(v) has returned in thread A, every query that happens after that
 //     return (e.g. after A published it with a release store that B acquired) can find v; a value
 //     a query has found, every later query of the same thread finds (Lemma 3). A query never
@@ -23,7 +25,10 @@
 //   - clear(), assignment and destruction are never thread-safe.
 //   - Memory: a leaf replaced by a split is retired, not freed at once, because readers may still
 //     be inside it; it is freed once every operation that could have reached it has finished
-//     (detail/reclaim.hpp), so memory stays within a few hundred leaves of the single-thread tree.
+//     (detail/reclaim.hpp), so memory stays within a few hundred leaves of the single-thread tree
+//     while operations come and go. One that stays inside the tree (a preempted query, a slow
+//     for_each callback) holds back the freeing of every node retired after it entered, until it
+//     returns (docs/concurrency.md, section 4).
 // Policy = locked takes a std::shared_mutex (exclusive for insert, shared for queries); Policy =
 // single_thread synchronises nothing. Both free replaced leaves at once.
 //

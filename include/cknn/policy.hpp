@@ -3,7 +3,8 @@
 //
 // A policy chooses how the one algorithm synchronises; it never changes what a query returns.
 //   concurrent     any number of threads insert and query at once; queries are wait-free (no lock,
-//                  no retry loop), an insert waits only while another insert holds the same leaf.
+//                  no retry loop), an insert waits while another writer or a rebuild holds its leaf
+//                  (kd_tree.hpp's thread contract lists every wait).
 //   locked         one std::shared_mutex per structure: insert takes it exclusively, queries take it
 //                  shared; inside, plain memory (no atomics). The paper's "locked" comparison point.
 //   single_thread  no synchronisation at all; one thread at a time, or the caller's own lock.

@@ -8,7 +8,7 @@
 // d(q, -q) = 0 exactly. A key whose norm is off 1 by more than `norm_tolerance` is rejected; one
 // within it is normalised before it is stored.
 //
-// Partitioning (DESIGN.md section 4): the first split of an SO(3) axis is the *volume* split into
+// Partitioning (docs/design.md): the first split of an SO(3) axis is the *volume* split into
 // four children, volume v holding the rotations whose largest-magnitude component is v (first
 // such on ties), represented with q_v > 0. Inside volume v, axis j != v has coordinate
 // t_j = q_j / q_v in [-1, 1] (monotone in the angle theta_j = atan(t_j) of the paper); a region
