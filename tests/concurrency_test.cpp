@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <latch>
 #include <thread>
 
@@ -86,7 +87,7 @@ TYPED_TEST(concurrent_use, for_each_beside_inserts_visits_every_earlier_value_on
   // Writers insert while readers call for_each. Each for_each must visit every value whose insert
   // completed before it began (learned through release/acquire counters) exactly once, and any
   // other value at most once; nothing it visits may be a value whose insert had not begun.
-  constexpr std::uint32_t writers = 3, readers = 3, initial = 5000, per_writer = 10000;
+  constexpr std::uint32_t writers = 3, readers = 3, initial = 5000, per_writer = 10000, calls_per_reader = 40;
   constexpr std::uint32_t total = initial + writers * per_writer;
   const cknn::se3<> s = paper_se3();
   cknn::kd_tree<item, cknn::se3<>, key_of_item, TypeParam> tree{s};
@@ -98,7 +99,7 @@ TYPED_TEST(concurrent_use, for_each_beside_inserts_visits_every_earlier_value_on
   // Writer w inserts ids initial + w * per_writer + [0, per_writer): started / done count them.
   std::vector<std::atomic<std::uint32_t>> started(writers), done(writers);
   std::atomic<std::uint32_t> writing{writers};
-  std::atomic<std::size_t> wrong{0}, calls{0};
+  std::atomic<std::size_t> wrong{0}, concurrent_calls{0};
   std::latch start(writers + readers);
   std::vector<std::thread> pool;
   for (std::uint32_t w = 0; w < writers; ++w)
@@ -116,22 +117,27 @@ TYPED_TEST(concurrent_use, for_each_beside_inserts_visits_every_earlier_value_on
     pool.emplace_back([&] {
       std::vector<std::uint32_t> seen(total), before(writers), after(writers);
       start.arrive_and_wait();
-      do {
+      // A fixed number of calls, with a pause between them: under locked, readers back to back
+      // would starve the writers (std::shared_mutex may prefer readers).
+      for (std::uint32_t call = 0; call < calls_per_reader; ++call) {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+        const bool overlapping = writing.load(std::memory_order_acquire) > 0;
         for (std::uint32_t w = 0; w < writers; ++w) before[w] = done[w].load(std::memory_order_acquire);
         std::fill(seen.begin(), seen.end(), 0u);
         tree.for_each([&](const item& it) { ++seen[it.id]; });
         for (std::uint32_t w = 0; w < writers; ++w) after[w] = started[w].load(std::memory_order_relaxed);
-        calls.fetch_add(1, std::memory_order_relaxed);
+        if (overlapping && writing.load(std::memory_order_acquire) > 0)
+          concurrent_calls.fetch_add(1, std::memory_order_relaxed);
         for (std::uint32_t id = 0; id < total; ++id) {
           const bool earlier = id < initial || (id - initial) % per_writer < before[(id - initial) / per_writer];
           const bool begun = id < initial || (id - initial) % per_writer < after[(id - initial) / per_writer];
           if (earlier ? seen[id] != 1 : seen[id] > (begun ? 1u : 0u)) wrong.fetch_add(1, std::memory_order_relaxed);
         }
-      } while (writing.load(std::memory_order_acquire) > 0);
+      }
     });
   for (auto& th : pool) th.join();
-  EXPECT_EQ(wrong.load(), 0u) << "for_each visits that broke the contract, over " << calls.load() << " calls";
-  EXPECT_GE(calls.load(), std::size_t{readers}) << "every reader called for_each at least once";
+  EXPECT_EQ(wrong.load(), 0u) << "for_each visits that broke the contract";
+  EXPECT_GT(concurrent_calls.load(), 0u) << "no for_each call overlapped the inserts";
   std::vector<std::uint32_t> ids;
   tree.for_each([&](const item& it) { ids.push_back(it.id); });
   std::sort(ids.begin(), ids.end());

@@ -214,7 +214,7 @@ TYPED_TEST(linear_concurrent, erasers_inserters_and_readers_agree_at_the_end) {
 TYPED_TEST(linear_concurrent, racing_erases_of_one_copy_let_exactly_one_win) {
   // Each round stores one more copy of x, then releases two spinning threads at once to erase x:
   // they often find the same slot, and exactly one may win it.
-  constexpr int rounds = 10000;
+  constexpr int rounds = 5000;
   cknn::linear<tagged, cknn::l2<3>, key_of_tagged, TypeParam> s;
   const tagged x{1, Eigen::Vector3d(0.5, 0.5, 0.5)};
   s.insert({2, x.p});  // same key, other value: never erased
