@@ -213,7 +213,7 @@ class linear {
     for (std::size_t e = from; e < n; ++e) {
       const auto [c, i] = locate(e);
       chunk* ch = chunks_[c].load(std::memory_order_relaxed);  // covered by [count.read]
-      // [erase.read] relaxed, as in each_slot.
+      // [erase.read] relaxed, as in each.
       if (!ch->erased[i].load(std::memory_order_relaxed) && std::equal(q, q + dim_, ch->keys.get() + i * dim_) &&
           detail::same_value(ch->values()[i], value))
         return e;
