@@ -40,7 +40,7 @@ inline constexpr std::size_t k_query = 16;
 struct options {
   bool quick = false;
   std::vector<std::size_t> sizes, threads;
-  std::vector<std::string> workloads{"r3", "so3", "se3", "planner"};
+  std::vector<std::string> workloads{"r3", "so3", "se3", "planner", "se3-unit", "planner-unit"};
   std::vector<std::string> structures;  // empty: all
   std::uint64_t seed = 20260612;
   std::size_t repeats = 3;         // for sizes below big_size
