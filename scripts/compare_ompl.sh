@@ -1,27 +1,36 @@
 #!/usr/bin/env bash
-# Issue 5 item 8: PRRT* (cknn, 1 and 2 threads) against OMPL's own single-threaded RRT*
-# (ompl::geometric::RRTstar via SimpleSetup, default GNAT) on OMPL.app's Home and Cubicles, with
-# the same metric, motion resolution, range, goal bias and FCL collision checker. cknn-plan runs
-# with --no-certify so that both planners accept exactly the same motions (OMPL has no continuous
-# certification). Reports time to first solution and best cost at the checkpoints, medians over
-# seeds, as a Markdown table in OUT/summary.md (and OUT/convergence.png with matplotlib).
+# PRRT* (cknn-plan, 1 and 2 threads) against OMPL's own single-threaded RRT* (cknn-plan-ompl:
+# ompl::geometric::RRTstar via SimpleSetup, default GNAT) and, when ../shared/peers/mpt exists, the
+# paper authors' PRRT* (MPT on nigh), on OMPL.app's Home, Cubicles and Easy, with the same metric
+# (rotation weight 100), range, goal bias and FCL collision checker. cknn-plan runs with
+# --no-certify so that it accepts motions by sampled checks, as OMPL and MPT do.
 #
-#   scripts/compare_ompl.sh                       # the full run: 5 seeds x 60 s (~30 min on 2 cores)
-#   SEEDS="1 2 3" TIME=20 CHECKPOINTS="5 10 20" scripts/compare_ompl.sh   # a reduced run
+# Two kinds of rows, both medians over seeds, in OUT/summary.md (and OUT/convergence*.png):
+# - equal samples (SAMPLES > 0): cknn-plan at 1 thread and OMPL's RRT* stop after SAMPLES samples
+#   (iterations); the cost there does not depend on machine load. MPT has no sample budget, so it
+#   has no row here.
+# - equal time (TIME > 0): first-solution time and best cost at the CHECKPOINTS seconds, for
+#   cknn-plan at THREADS, OMPL's RRT* and MPT at each of THREADS (OMP_NUM_THREADS).
 #
-# Environment: BUILD (build folder, default build/release), SCENARIOS (folder with Home.cfg,
-# default ../shared/scenarios/omplapp), OUT (default out/compare_ompl), SEEDS, TIME, CHECKPOINTS,
-# SCENES (default "Home cubicles"), THREADS (cknn thread counts, default "1 2").
+#   scripts/compare_ompl.sh                                  # the full protocol (hours on 2 cores)
+#   SEEDS="1 2 3" TIME=0 SAMPLES=20000 scripts/compare_ompl.sh   # equal samples only
+#
+# Environment: BUILD (default build/release), SCENARIOS (default ../shared/scenarios/omplapp),
+# OUT (default out/compare_ompl), SEEDS (default 1-5), SCENES (default "Home cubicles Easy"),
+# SAMPLES (default 20000; 0 skips), TIME (seconds, default 60; 0 skips), CHECKPOINTS (default
+# "10 30 60"), THREADS (default "1 2"), MPT (default ../shared/peers/mpt).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/release}
 SCENARIOS=${SCENARIOS:-../shared/scenarios/omplapp}
 OUT=${OUT:-out/compare_ompl}
 SEEDS=${SEEDS:-1 2 3 4 5}
+SCENES=${SCENES:-Home cubicles Easy}
+SAMPLES=${SAMPLES:-20000}
 TIME=${TIME:-60}
 CHECKPOINTS=${CHECKPOINTS:-10 30 60}
-SCENES=${SCENES:-Home cubicles}
 THREADS=${THREADS:-1 2}
+MPT=${MPT:-../shared/peers/mpt}
 plan=$BUILD/apps/plan/cknn-plan
 ompl=$BUILD/apps/plan/cknn-plan-ompl
 for exe in "$plan" "$ompl"; do
@@ -31,24 +40,96 @@ for scene in $SCENES; do
   [ -f "$SCENARIOS/$scene.cfg" ] || { echo "compare_ompl: no $SCENARIOS/$scene.cfg" >&2; exit 2; }
 done
 mkdir -p "$OUT"
+
+# MPT's PRRT*, built once in a private copy whose SO(3) weight is 100 (its demo's is 50), so that
+# its metric is cknn-plan's; the build line is the one in ../shared/peers/README.md.
+mpt_exe=""
+if [ "$TIME" != 0 ] && [ -d "$MPT/demo" ] && [ -d "$MPT/../nigh/src" ]; then
+  copy=$BUILD/mpt
+  mpt_exe=$copy/mpt/demo/mpt-se3
+  if [ ! -x "$mpt_exe" ]; then
+    rm -rf "$copy" && mkdir -p "$copy"
+    cp -r "$MPT" "$copy/mpt" && cp -r "$MPT/../nigh" "$copy/nigh"
+    sed -i 's/SO3_WEIGHT = 50;/SO3_WEIGHT = 100;/' "$copy/mpt/demo/se3_rigid_body_scenario.hpp"
+    grep -q 'SO3_WEIGHT = 100;' "$copy/mpt/demo/se3_rigid_body_scenario.hpp" ||
+      { echo "compare_ompl: could not set MPT's SO3_WEIGHT to 100" >&2; exit 2; }
+    echo "compare_ompl: building MPT's PRRT* in $copy"
+    (cd "$copy/mpt/demo" &&
+      g++ -std=c++17 -O3 -fopenmp -include utility -include mutex -include algorithm -include atomic \
+        -include optional -include shared_mutex -DNDEBUG -DNN_TYPE=KDTreeBatch -DSCALAR_TYPE=double -DMT=1 \
+        -I../src -I../../nigh/src -I/usr/include/eigen3 se3_rigid_body_planning.cpp -o mpt-se3 \
+        -lfcl -lccd -lassimp -lpthread)
+  fi
+elif [ "$TIME" != 0 ]; then
+  echo "compare_ompl: no MPT at $MPT (or no nigh beside it): its column is skipped"
+fi
+
 {
   echo "date: $(date -u +%FT%TZ)"; echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
-  echo "cores: $(nproc)"; echo "seeds: $SEEDS"; echo "time: $TIME s"; echo "compiler/flags: see $BUILD/CMakeCache.txt"
+  echo "cores: $(nproc)"; echo "load before: $(uptime)"; echo "seeds: $SEEDS"; echo "samples: $SAMPLES"
+  echo "time: $TIME s"; echo "threads: $THREADS"; echo "mpt: ${mpt_exe:-none}"
 } > "$OUT/machine.txt"
+
+# MPT's log -> convergence.csv (time, best cost) and stats.json (first solution, best cost).
+mpt_outputs() {
+  python3 - "$1" <<'EOF'
+import json, re, sys
+d = sys.argv[1]
+rows = []
+nodes = None
+for line in open(f"{d}/log.txt", errors="replace"):
+    m = re.search(r"(?:solution (?:improved|changed), new cost|solution found with cost|initial solution with cost) ([0-9.eE+-]+), after ([0-9.eE+-]+)", line)
+    if m:
+        rows.append((float(m.group(2)), float(m.group(1))))
+    m = re.search(r"planner generated (\d+) states", line)
+    if m:
+        nodes = int(m.group(1))
+with open(f"{d}/convergence.csv", "w") as f:
+    f.write("time,best_cost\n")
+    for t, c in rows:
+        f.write(f"{t},{c}\n")
+best = min((c for _, c in rows), default=None)
+json.dump({"planner": "mpt PRRT*", "first_solution_s": rows[0][0] if rows else None,
+           "best_cost": best, "tree_nodes": nodes}, open(f"{d}/stats.json", "w"), indent=2)
+EOF
+}
+
 for scene in $SCENES; do
+  cfg=$SCENARIOS/$scene.cfg
   for seed in $SEEDS; do
-    for t in $THREADS; do
-      dir=$OUT/$scene/cknn_t$t/seed$seed
-      echo "== $scene cknn $t thread(s) seed $seed"
-      "$plan" --scene "$SCENARIOS/$scene.cfg" --threads "$t" --time "$TIME" --seed "$seed" --nn cknn \
-        --no-certify --no-plot --quiet --out "$dir" | sed -n 2p || true
-    done
-    dir=$OUT/$scene/ompl_rrtstar/seed$seed
-    echo "== $scene OMPL RRT* seed $seed"
-    "$ompl" --scene "$SCENARIOS/$scene.cfg" --time "$TIME" --seed "$seed" --out "$dir" || true
+    if [ "$SAMPLES" != 0 ]; then
+      echo "== $scene equal samples ($SAMPLES) seed $seed"
+      "$plan" --scene "$cfg" --threads 1 --samples "$SAMPLES" --time 3600 --seed "$seed" --no-certify --no-plot \
+        --quiet --out "$OUT/samples/$scene/cknn_t1/seed$seed" | sed -n 2p || true
+      "$ompl" --scene "$cfg" --samples "$SAMPLES" --time 3600 --seed "$seed" \
+        --out "$OUT/samples/$scene/ompl_rrtstar/seed$seed" || true
+    fi
+    if [ "$TIME" != 0 ]; then
+      for t in $THREADS; do
+        echo "== $scene $TIME s cknn $t thread(s) seed $seed"
+        "$plan" --scene "$cfg" --threads "$t" --time "$TIME" --seed "$seed" --no-certify --no-plot --quiet \
+          --out "$OUT/time/$scene/cknn_t$t/seed$seed" | sed -n 2p || true
+        if [ -n "$mpt_exe" ]; then  # MPT takes no seed: each run is one more draw
+          dir=$OUT/time/$scene/mpt_t$t/seed$seed
+          mkdir -p "$dir"
+          echo "== $scene $TIME s MPT $t thread(s) run $seed"
+          OMP_NUM_THREADS=$t "$mpt_exe" -t "$((TIME * 1000))" "$(realpath "$cfg")" > "$dir/log.txt" 2>&1 || true
+          mpt_outputs "$dir"
+        fi
+      done
+      echo "== $scene $TIME s OMPL RRT* seed $seed"
+      "$ompl" --scene "$cfg" --time "$TIME" --seed "$seed" --out "$OUT/time/$scene/ompl_rrtstar/seed$seed" || true
+    fi
   done
 done
-python3 scripts/summarise_compare.py "$OUT" $CHECKPOINTS | tee "$OUT/summary.md"
+echo "load after: $(uptime)" >> "$OUT/machine.txt"
+{
+  [ "$SAMPLES" != 0 ] && python3 scripts/summarise_compare.py --samples "$OUT/samples" $((SAMPLES / 4)) $((SAMPLES / 2)) "$SAMPLES"
+  [ "$TIME" != 0 ] && python3 scripts/summarise_compare.py "$OUT/time" $CHECKPOINTS
+  true
+} | tee "$OUT/summary.md"
 if /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then
-  /usr/bin/python3 scripts/summarise_compare.py --plot "$OUT" $CHECKPOINTS
+  [ "$SAMPLES" != 0 ] && /usr/bin/python3 scripts/summarise_compare.py --samples --plot "$OUT/samples" $((SAMPLES / 4)) $((SAMPLES / 2)) "$SAMPLES"
+  [ "$TIME" != 0 ] && /usr/bin/python3 scripts/summarise_compare.py --plot "$OUT/time" $CHECKPOINTS
 fi
+true

@@ -2,8 +2,10 @@
 """Summarises scripts/compare_ompl.sh's runs: per scene and planner, the median (over seeds) time
 to first solution and best cost at each checkpoint; unsolved runs count as infinite.
 
-Usage: summarise_compare.py [--plot] OUT CHECKPOINT...
-With --plot (needs matplotlib, e.g. /usr/bin/python3), writes OUT/convergence.png instead."""
+Usage: summarise_compare.py [--samples] [--plot] OUT CHECKPOINT...
+With --samples the checkpoints are sample counts and the first solution is counted in samples
+(convergence.csv's samples column); otherwise both are seconds. With --plot (needs matplotlib,
+e.g. /usr/bin/python3), writes OUT/convergence.png instead of the table."""
 import csv
 import json
 import math
@@ -20,15 +22,15 @@ def best_at(rows, t):
     return best
 
 
-def load_run(run_dir):
+def load_run(run_dir, axis):
     with open(os.path.join(run_dir, "stats.json")) as f:
         stats = json.load(f)
     rows = []
     with open(os.path.join(run_dir, "convergence.csv"), newline="") as f:
         for r in csv.DictReader(f):
             if r["best_cost"] not in ("inf", ""):
-                rows.append((float(r["time"]), float(r["best_cost"])))
-    first = stats.get("first_solution_s")
+                rows.append((float(r[axis]), float(r["best_cost"])))
+    first = stats.get("first_solution_samples" if axis == "samples" else "first_solution_s")
     return (math.inf if first is None else float(first)), rows
 
 
@@ -38,9 +40,13 @@ def fmt(v, digits=1):
 
 def main():
     args = sys.argv[1:]
-    plot = args and args[0] == "--plot"
+    axis = "time"
+    if args and args[0] == "--samples":
+        axis, args = "samples", args[1:]
+    plot = bool(args) and args[0] == "--plot"
     if plot:
         args = args[1:]
+    unit = "samples" if axis == "samples" else "s"
     if len(args) < 2:
         sys.exit(__doc__)
     out, checkpoints = args[0], [float(c) for c in args[1:]]
@@ -52,7 +58,7 @@ def main():
             continue
         for planner in sorted(os.listdir(sdir)):
             pdir = os.path.join(sdir, planner)
-            runs = [load_run(os.path.join(pdir, s)) for s in sorted(os.listdir(pdir))
+            runs = [load_run(os.path.join(pdir, s), axis) for s in sorted(os.listdir(pdir))
                     if os.path.exists(os.path.join(pdir, s, "stats.json"))]
             if not runs:
                 continue
@@ -73,18 +79,19 @@ def main():
                 if s == scene:
                     ax.plot(grid, [m if not math.isinf(m) else math.nan for m in med], label=planner)
             ax.set_title(f"{scene}: median best cost")
-            ax.set_xlabel("wall time (s)")
+            ax.set_xlabel("samples" if axis == "samples" else "wall time (s)")
             ax.set_ylabel("path cost")
             ax.legend()
         fig.tight_layout()
         fig.savefig(os.path.join(out, "convergence.png"), dpi=120)
         return
-    head = "| scene | planner | runs | solved | median first solution (s) | " + " | ".join(
-        f"median best cost at {c:g} s" for c in checkpoints) + " |"
+    head = f"| scene | planner | runs | solved | median first solution ({unit}) | " + " | ".join(
+        f"median best cost at {c:g} {unit}" for c in checkpoints) + " |"
     print(head)
     print("|" + "---|" * (5 + len(checkpoints)))
     for scene, planner, n, solved, first, at in table:
-        print(f"| {scene} | {planner} | {n} | {solved} | {fmt(first, 2)} | " + " | ".join(fmt(a) for a in at) + " |")
+        print(f"| {scene} | {planner} | {n} | {solved} | {fmt(first, 0 if axis == 'samples' else 2)} | "
+              + " | ".join(fmt(a) for a in at) + " |")
 
 
 if __name__ == "__main__":

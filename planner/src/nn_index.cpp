@@ -1,7 +1,7 @@
 // The run-time choice of nearest-neighbour structure (see nn_index.hpp).
 #include "cknn/planner/nn_index.hpp"
 
-#include "nn_direct.hpp"
+#include "cknn/planner/nn_direct.hpp"
 
 #include <ompl/datastructures/NearestNeighborsGNAT.h>
 
@@ -17,9 +17,6 @@
 
 namespace cknn::planner {
 
-#ifdef CKNN_PLANNER_HAVE_LOCKFREE
-std::unique_ptr<nn_index> make_lockfree_index(metric_weights w);  // nn_lockfree.cpp
-#endif
 
 namespace {
 
@@ -117,11 +114,7 @@ class gnat_tree {
 }  // namespace
 
 std::vector<std::string> nn_index_names() {
-  std::vector<std::string> names{"cknn", "cknn-locked", "linear", "gnat"};
-#ifdef CKNN_PLANNER_HAVE_LOCKFREE
-  names.emplace_back("lockfree");
-#endif
-  return names;
+  return {"cknn", "cknn-locked", "linear", "gnat"};
 }
 
 std::unique_ptr<nn_index> make_nn_index(const std::string& name, metric_weights w) {
@@ -131,9 +124,6 @@ std::unique_ptr<nn_index> make_nn_index(const std::string& name, metric_weights 
         rw_locked_index<cknn::kd_tree<node*, space_t, node_key, cknn::single_thread>>>(w);
   if (name == "linear") return std::make_unique<direct_index<cknn::linear<node*, space_t, node_key>>>(w);
   if (name == "gnat") return std::make_unique<rw_locked_index<gnat_tree, false>>(w);
-#ifdef CKNN_PLANNER_HAVE_LOCKFREE
-  if (name == "lockfree") return make_lockfree_index(w);
-#endif
   std::string list;
   for (const auto& n : nn_index_names()) list += (list.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown nearest-neighbour structure '" + name + "' (choose one of " + list + ")");

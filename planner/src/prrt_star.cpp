@@ -48,7 +48,7 @@ struct prrt_star::worker {
   std::deque<node> nodes;
   std::deque<link> links;
   std::deque<child_entry> entries;
-  std::vector<nn_neighbor> near;
+  std::vector<nn_neighbor> near, far;
   std::vector<candidate> candidates;
   std::vector<node*> stack;
   link* spare_link = nullptr;  // an allocated, never-published link (from a failed CAS) to reuse
@@ -76,12 +76,14 @@ prrt_star::prrt_star(const scene& s, prrt_options options)
     throw std::invalid_argument("rewire factor must be positive, got " + std::to_string(options_.rewire_factor));
   if (!(options_.report_period > 0))
     throw std::invalid_argument("report period must be positive");
-  nn_ = make_nn_index(options_.nn, options_.weights);
+  nn_ = options_.make_nn ? options_.make_nn(options_.weights) : make_nn_index(options_.nn, options_.weights);
   range_ = options_.range_fraction * checker_.extent();
-  // OMPL's RRT* constants: k_rrt = f (e + e / d); r_rrt = f (2 (1 + 1/d))^(1/d) (mu / zeta_d)^(1/d),
-  // with mu the measure of the space scaled by the metric weights and zeta_d the unit d-ball.
+  // OMPL 1.5's RRT* constants: k_rrt = f 2^(d+1) e (1 + 1/d); r_rrt = f (2 (1 + 1/d))^(1/d)
+  // (mu / zeta_d)^(1/d), with mu the measure of the space scaled by the metric weights and zeta_d
+  // the unit d-ball; and Karaman and Frazzoli's k_rrg = f e (1 + 1/d) (see neighbours()).
   const double d = se3_dimension;
-  k_rrt_ = options_.rewire_factor * (std::numbers::e + std::numbers::e / d);
+  k_rrt_ = options_.rewire_factor * std::pow(2.0, d + 1) * std::numbers::e * (1 + 1 / d);
+  k_rrg_ = options_.rewire_factor * std::numbers::e * (1 + 1 / d);
   const Eigen::Vector3d side = scene_.bounds.sizes();
   const double mu = side.prod() * std::pow(options_.weights.position, 3) * std::numbers::pi * std::numbers::pi *
                     std::pow(options_.weights.rotation, 3);
@@ -180,7 +182,17 @@ void prrt_star::neighbours(worker& w, const pose& x) {
     nn_->nearest_r(key_of(x), r, w.near, wait);
   } else {
     const auto k = static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(double(n + 1))));
-    nn_->nearest_k(key_of(x), k, w.near, wait);
+    // The k nearest closer than the range (OMPL 1.5's k-nearest RRT* tries only those as parents
+    // and rewires; the ball is the cheaper query for this large k), and besides them the k_rrg
+    // nearest at any distance (k_rrg = 1.1 e (1 + 1/d) ln(n + 1), Karaman and Frazzoli's count),
+    // so that a cheap edge longer than the range stays a candidate. docs/planner.md measures both.
+    nn_->nearest_r(key_of(x), range_, w.near, wait);
+    while (!w.near.empty() && !(w.near.back().distance < range_)) w.near.pop_back();
+    if (w.near.size() > k) w.near.resize(k);
+    const auto k_far = static_cast<std::size_t>(std::ceil(k_rrg_ * std::log(double(n + 1))));
+    nn_->nearest_k(key_of(x), k_far, w.far, wait);
+    for (const nn_neighbor& f : w.far)
+      if (!(f.distance < range_)) w.near.push_back(f);  // still sorted: these are >= range
   }
   w.split.nn_ns += ns_since(t) - wait, w.split.lock_wait_ns += wait;
 }
@@ -300,7 +312,7 @@ void prrt_star::run_worker(worker& w) {
     // Whether the edge between c and x may be linked: the sampled check at the planning
     // resolution, then (certify_edges) the continuous one. c.valid: -1 unchecked, 0 no, 1 yes,
     // 2 sampled check passed, certification pending.
-    auto linkable = [&](candidate& c, const node* from, const node* to) {
+      auto linkable = [&](candidate& c, const node* from, const node* to) {
       if (c.valid < 0 || c.valid == 2) {
         t = clock_type::now();
         bool ok = c.valid == 2 || checker_.motion_valid(w.ctx, from->state, to->state);
@@ -342,8 +354,10 @@ void prrt_star::run_worker(worker& w) {
       while (!goals_.compare_exchange_weak(head, e, std::memory_order_acq_rel, std::memory_order_acquire));
       std::int64_t first = first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
       const std::int64_t now = ns_since(start_time_);
-      while ((first < 0 || now < first) &&
-             !first_solution_ns_.compare_exchange_weak(first, now, std::memory_order_relaxed)) {
+      if (first < 0 && first_solution_ns_.compare_exchange_strong(first, now, std::memory_order_relaxed)) {
+        std::uint64_t drawn = 0;
+        for (const auto& other : workers_) drawn += other->samples.load(std::memory_order_relaxed);  // [samples.count]
+        first_solution_samples_.store(drawn, std::memory_order_relaxed);  // [first.samples]
       }
     }
     // The parent's cost may have fallen since we read it (see try_rewire).
@@ -442,6 +456,7 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
   result.solved = std::isfinite(result.best_cost);
   const std::int64_t first = first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
   result.first_solution_time = first < 0 ? -1.0 : double(first) * 1e-9;
+  result.first_solution_samples = first_solution_samples_.load(std::memory_order_relaxed);  // [first.samples]
   if (result.solved) result.path = best_path();
   return result;
 }

@@ -9,8 +9,8 @@
 //   linear       cknn::linear, concurrent policy: brute force, wait-free scans
 //   gnat         OMPL's NearestNeighborsGNAT behind a mutex taken exclusively by every call (its
 //                const queries write a mutable member, so they cannot share a reader lock)
-//   lockfree     the paper's point-per-node lock-free kd-tree (baselines/lockfree_kd_tree.hpp),
-//                when that header was present at build time
+// Other structures plug in through prrt_options::make_nn (nn_direct.hpp); cknn-plan adds the
+// paper's point-per-node lock-free kd-tree that way (--nn lockfree).
 // Every query returns exact distances in the planner's SE(3) metric, nearest first.
 // Thread contract: insert and all queries may overlap from any threads. Each call adds the time it
 // spent waiting for a lock (zero for the lock-free and wait-free structures) to `lock_wait_ns`.

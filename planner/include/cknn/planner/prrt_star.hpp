@@ -4,7 +4,9 @@
 // T threads share one motion tree and one nearest-neighbour structure (nn_index.hpp). Each loops:
 // sample (uniform position in the bounds x uniform rotation; the goal with probability goal_bias),
 // find the nearest node, steer towards the sample by at most `range`, check the motion, find the
-// k nearest (k = ceil(k_rrt ln(n + 1)), OMPL's rule) or the r-nearest ball, choose the cheapest
+// neighbours -- the k nearest closer than `range` (k = ceil(k_rrt ln(n + 1)) with OMPL 1.5's
+// k_rrt = 1.1 * 2^(d+1) e (1 + 1/d), d = 6) and the ceil(1.1 e (1 + 1/d) ln(n + 1)) nearest at
+// any distance, or the r-nearest ball --, choose the cheapest
 // parent whose motion is valid (sampled at the resolution, then certified continuous by
 // conservative advancement unless certify_edges is off), link the new node, insert it into the structure, and rewire the
 // neighbours that get cheaper through it. Parents and costs change by CAS on immutable link
@@ -41,7 +43,10 @@ struct prrt_options {
   double time_limit = 10;            ///< seconds of planning
   std::uint64_t max_samples = 0;     ///< stop after this many samples in all (0: no limit)
   std::uint64_t seed = 1;
-  std::string nn = "cknn";           ///< see nn_index_names()
+  std::string nn = "cknn";           ///< see nn_index_names(); only a label when make_nn is set
+  /// Makes the nearest-neighbour structure instead of make_nn_index(nn) when set (a structure
+  /// from outside the library, e.g. through direct_index in nn_direct.hpp).
+  std::function<std::unique_ptr<nn_index>(metric_weights)> make_nn;
   metric_weights weights{1.0, 100.0};
   double range_fraction = 0.2;       ///< steering range as a fraction of the metric's extent
   double resolution_fraction = 0.01; ///< motion-check step as a fraction of the metric's extent
@@ -84,6 +89,7 @@ struct prrt_result {
   bool solved = false;
   double best_cost;                 ///< infinity when unsolved
   double first_solution_time = -1;  ///< seconds; -1 when unsolved
+  std::uint64_t first_solution_samples = 0;  ///< samples drawn (all threads) by then; 0 when unsolved
   double elapsed = 0;               ///< seconds the threads ran
   std::vector<pose> path;           ///< start .. goal; empty when unsolved
   std::vector<convergence_row> convergence;
@@ -135,7 +141,7 @@ class prrt_star {
   scene scene_;
   collision_checker checker_;
   std::unique_ptr<nn_index> nn_;
-  double range_, k_rrt_, r_rrt_;
+  double range_, k_rrt_, k_rrg_, r_rrt_;
   node* root_ = nullptr;
   std::deque<node> root_arena_;
   std::deque<link> root_links_;
@@ -149,9 +155,12 @@ class prrt_star {
   // [stop.flag] relaxed: set by the monitor when time is up; workers poll it. It publishes nothing
   // (results are read after join, which synchronises).
   std::atomic<bool> stop_{false};
-  // [first.solution] relaxed CAS-min: nanoseconds from start_time_ to the first goal node (-1:
-  // none). A statistic, read after join.
+  // [first.solution] relaxed CAS from -1: nanoseconds from start_time_ to the first goal node (-1:
+  // none), set by the first worker to link one. A statistic, read after join.
   std::atomic<std::int64_t> first_solution_ns_{-1};
+  // [first.samples] relaxed: samples drawn by all workers when the first goal node was linked (0:
+  // none), written by the worker that set first_solution_ns_ first. A statistic, read after join.
+  std::atomic<std::uint64_t> first_solution_samples_{0};
 };
 
 }  // namespace cknn::planner

@@ -3,28 +3,33 @@
 // comparison in docs/planner.md (scripts/compare_ompl.sh).
 //
 //   cknn-plan-ompl --scene Home.cfg --time 60 --seed 3 --out out/ompl_home_3
+//   cknn-plan-ompl --scene Easy.cfg --samples 20000 --time 600 --out out/ompl_easy   (equal samples)
 //
 // Same problem as cknn-plan --no-certify: SE(3) with subspace weights (1, alpha), so OMPL's
 // distance, path-length cost, maximum extent, 1% motion resolution, 0.2-extent range and 0.05 goal
-// bias all equal cknn-plan's; states are checked by the same FCL checker. Writes DIR/convergence.csv
-// (time, best cost at every improvement) and DIR/stats.json. Exit status: 0 solved, 1 not, 2 bad
+// bias all equal cknn-plan's; states are checked by the same FCL checker (OMPL counts a motion's
+// check points per component, so its motion checks are finer in rotation than cknn-plan's; see
+// docs/planner.md). Writes DIR/convergence.csv (time, best cost and iterations at every
+// improvement) and DIR/stats.json. Exit status: 0 solved, 1 not, 2 bad
 // arguments or files.
 #include <ompl/base/ProblemDefinition.h>
 #include <ompl/base/objectives/PathLengthOptimizationObjective.h>
 #include <ompl/base/spaces/SE3StateSpace.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/base/PlannerData.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cknn/planner/collision.hpp>
 #include <cknn/planner/scene.hpp>
-#include <cmath>
-#include <cstdlib>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -53,8 +58,7 @@ void set_state(ob::ScopedState<ob::SE3StateSpace>& s, const pose& p) {
 }
 
 int fail(const std::string& what) {
-  std::cerr << "cknn-plan-ompl: " << what << "\n"
-            << "usage: cknn-plan-ompl --scene FILE.cfg|builtin [--time S] [--seed N] [--alpha W] [--out DIR]\n";
+  std::cerr << "cknn-plan-ompl: " << what << "\n";
   return 2;
 }
 
@@ -63,22 +67,27 @@ int fail(const std::string& what) {
 int main(int argc, char** argv) {
   std::string scene_arg = "builtin";
   double time_limit = 10, alpha = 100;
-  unsigned long seed = 1;
+  std::uint32_t seed = 1;
+  std::uint64_t samples = 0;
   fs::path out = "out/ompl";
-  for (int i = 1; i < argc; i += 2) {
-    const std::string flag = argv[i];
-    if (i + 1 >= argc) return fail("missing value for '" + flag + "'");
-    const std::string value = argv[i + 1];
-    char* end = nullptr;
-    if (flag == "--scene") scene_arg = value;
-    else if (flag == "--out") out = value;
-    else if (flag == "--time") time_limit = std::strtod(value.c_str(), &end);
-    else if (flag == "--alpha") alpha = std::strtod(value.c_str(), &end);
-    else if (flag == "--seed") seed = std::strtoul(value.c_str(), &end, 10);
-    else return fail("unknown option '" + flag + "'");
-    if (end && (*end != '\0' || value.empty())) return fail(flag + " expects a number, got '" + value + "'");
+  CLI::App app{"cknn-plan-ompl: OMPL's RRT* on cknn-plan's problem, metric and collision checker.\n"
+               "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
+               "cknn-plan-ompl"};
+  app.option_defaults()->always_capture_default();
+  app.add_option("--scene", scene_arg, "OMPL.app problem file (.cfg), or 'builtin'");
+  app.add_option("--time", time_limit, "seconds of planning")->check(CLI::Range(1e-9, 1e9));
+  app.add_option("--samples", samples, "stop after this many iterations, or at --time (0: no limit)");
+  app.add_option("--seed", seed, "OMPL's random seed");
+  app.add_option("--alpha", alpha, "rotation weight of the SE(3) metric")->check(CLI::Range(1e-9, 1e9));
+  app.add_option("--out", out, "output folder");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    return fail(std::string(e.what()) + "\nRun with --help for more information.");
   }
-  if (!(time_limit > 0) || !(alpha > 0)) return fail("--time and --alpha must be positive");
   scene s;
   try {
     s = scene_arg == "builtin" ? builtin_scene() : load_scene(scene_arg);
@@ -90,7 +99,7 @@ int main(int argc, char** argv) {
   if (ec) return fail(out.string() + ": cannot create the output folder: " + ec.message());
 
   ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
-  ompl::RNG::setSeed(static_cast<std::uint_fast32_t>(seed));
+  ompl::RNG::setSeed(seed);
   auto space = std::make_shared<ob::SE3StateSpace>();
   ob::RealVectorBounds bounds(3);
   for (unsigned i = 0; i < 3; ++i) {
@@ -116,27 +125,44 @@ int main(int argc, char** argv) {
 
   struct improvement {
     double time, cost;
+    unsigned long long samples;
   };
   std::vector<improvement> record;
   const auto t0 = std::chrono::steady_clock::now();
   ss.getProblemDefinition()->setIntermediateSolutionCallback(
       [&](const ob::Planner*, const std::vector<const ob::State*>&, const ob::Cost cost) {
-        record.push_back({std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cost.value()});
+        record.push_back({std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cost.value(),
+                          planner->numIterations()});
       });
-  const ob::PlannerStatus status = ss.solve(time_limit);
+  const ob::PlannerStatus status =
+      samples ? ss.solve(ob::plannerOrTerminationCondition(
+                    ob::timedPlannerTerminationCondition(time_limit),
+                    ob::PlannerTerminationCondition([&] { return planner->numIterations() >= samples; })))
+              : ss.solve(time_limit);
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const bool solved = status == ob::PlannerStatus::EXACT_SOLUTION;
 
+  ob::PlannerData data(ss.getSpaceInformation());
+  planner->getPlannerData(data);
   std::ofstream csv(out / "convergence.csv");
-  csv << "time,best_cost\n";
-  for (const auto& r : record) csv << r.time << ',' << r.cost << '\n';
+  csv << "time,best_cost,samples\n";
+  for (const auto& r : record) csv << r.time << ',' << r.cost << ',' << r.samples << '\n';
+  nlohmann::json stats = {{"planner", "ompl::geometric::RRTstar"},
+                          {"scene", s.name},
+                          {"seed", seed},
+                          {"time_limit_s", time_limit},
+                          {"max_samples", samples},
+                          {"elapsed_s", elapsed},
+                          {"solved", solved},
+                          {"first_solution_s", record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.front().time)},
+                          {"first_solution_samples", record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.front().samples)},
+                          {"best_cost", record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.back().cost)},
+                          {"samples", planner->numIterations()},
+                          {"tree_nodes", data.numVertices()},
+                          {"range", planner->getRange()},
+                          {"extent", space->getMaximumExtent()}};
   std::ofstream js(out / "stats.json");
-  js << "{\n  \"planner\": \"ompl::geometric::RRTstar\",\n  \"scene\": \"" << s.name << "\",\n  \"seed\": " << seed
-     << ",\n  \"time_limit_s\": " << time_limit << ",\n  \"elapsed_s\": " << elapsed
-     << ",\n  \"solved\": " << (solved ? "true" : "false") << ",\n  \"first_solution_s\": "
-     << (record.empty() ? std::string("null") : std::to_string(record.front().time)) << ",\n  \"best_cost\": "
-     << (record.empty() ? std::string("null") : std::to_string(record.back().cost)) << ",\n  \"iterations\": "
-     << planner->numIterations() << "\n}\n";
+  js << stats.dump(2) << "\n";
   if (!csv || !js) return fail(out.string() + ": cannot write the outputs");
   std::cout << "cknn-plan-ompl: " << (solved ? "solved" : "no solution") << " in " << elapsed << " s"
             << (record.empty() ? "" : ", first solution at " + std::to_string(record.front().time) +

@@ -1,7 +1,11 @@
 #pragma once
-// nn_direct.hpp (private to cknn_planner) -- nn_index over a structure that is thread-safe by
-// itself (cknn's concurrent kd_tree and linear, the lock-free baseline): no outer lock, so the
-// lock wait it reports is always zero.
+// cknn/planner/nn_direct.hpp -- nn_index over a structure that is thread-safe by itself (cknn's
+// concurrent kd_tree and linear, or any structure with their insert/nearest/within/size calls on
+// node* values keyed by node_key): no outer lock, so the lock wait it reports is always zero. This
+// is how a structure from outside the planner library plugs in (prrt_options::make_nn).
+//
+//   opt.make_nn = [](cknn::planner::metric_weights w) {
+//     return std::make_unique<cknn::planner::direct_index<my_tree<node*, space_t, node_key>>>(w); };
 #include <cknn/cartesian.hpp>
 
 #include "cknn/planner/nn_index.hpp"
