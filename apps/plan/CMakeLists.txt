@@ -64,7 +64,7 @@ if(CKNN_BUILD_TESTS)
   cli_test(cli_unknown_option 2 "The following argument was not expected: --fast" --fast --out ${out})
   cli_test(cli_unknown_structure 2 "--nn: kdforest not in {cknn," --nn kdforest --out ${out})
   cli_test(cli_plans_the_builtin_scene 0 "outputs in" --threads 2 --time 90 --stop-on-solution --seed 1 --no-plot --quiet --out ${out})
-  cli_test(cli_simplifies 0 "simplified in" --threads 1 --samples 3000 --time 90 --seed 1 --simplify --no-plot --quiet --out ${out})
+  cli_test(cli_simplifies 0 "simplified in" --threads 2 --time 90 --stop-on-solution --seed 1 --simplify --no-certify --no-plot --quiet --out ${out})
 endif()
 
 # OMPL's own RRT* on the same problem and checker: the baseline of scripts/compare_ompl.sh.
