@@ -6,6 +6,7 @@ packages=(
   build-essential cmake ninja-build clang libclang-rt-14-dev
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libompl-dev libfcl-dev libassimp-dev libnanoflann-dev libflann-dev libtbb-dev libboost-dev
+  libcli11-dev nlohmann-json3-dev  # cknn-plan's command line and stats.json
   python3-matplotlib
 )
 missing=()
