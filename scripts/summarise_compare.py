@@ -72,7 +72,10 @@ def main():
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        scenes = sorted({k[0] for k in curves})
+        # Scenes where no planner solved anything have no curve to draw.
+        scenes = sorted({k[0] for k, (_, med) in curves.items() if any(not math.isinf(m) for m in med)})
+        if not scenes:
+            return
         fig, axes = plt.subplots(1, len(scenes), figsize=(6 * len(scenes), 4), squeeze=False)
         for ax, scene in zip(axes[0], scenes):
             for (s, planner), (grid, med) in sorted(curves.items()):
