@@ -17,7 +17,7 @@ target_link_libraries(ompl_adapter_test PRIVATE cknn_ompl_deps cknn_warnings GTe
 gtest_discover_tests(ompl_adapter_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ompl)
 
 # RRT* on SE(3), once with cknn and once with OMPL's default structure, same seed and budget.
-add_executable(cknn-ompl-example ${PROJECT_SOURCE_DIR}/examples/ompl_rrtstar.cpp)
+add_executable(cknn-ompl-example ${PROJECT_SOURCE_DIR}/examples/ompl_adapter_vs_gnat.cpp)
 target_link_libraries(cknn-ompl-example PRIVATE cknn_ompl_deps cknn_warnings)
-add_test(NAME ompl_rrtstar_example COMMAND cknn-ompl-example --iterations 3000)
-set_tests_properties(ompl_rrtstar_example PROPERTIES LABELS ompl TIMEOUT 300)
+add_test(NAME ompl_adapter_vs_gnat_example COMMAND cknn-ompl-example --iterations 3000)
+set_tests_properties(ompl_adapter_vs_gnat_example PROPERTIES LABELS ompl TIMEOUT 300)
