@@ -24,6 +24,7 @@ cknn_test(concurrency_test concurrency_test.cpp)
 cknn_test(stress_test stress_test.cpp)
 cknn_test(edges_test edges_test.cpp)
 cknn_test(alloc_failure_test alloc_failure_test.cpp)  # replaces the global operator new
+cknn_test(churn_test churn_test.cpp)
 
 # A consumer built against an installed copy: proves install(EXPORT) + find_package(cknn) work.
 add_test(NAME install_consumer

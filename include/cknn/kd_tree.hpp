@@ -78,7 +78,7 @@ struct tree_stats {
   std::size_t bytes = 0;           ///< node memory, retired leaves included
   double mean_leaf_fill = 0;       ///< values per reachable leaf / LeafSize
   std::size_t lock_waits = 0;      ///< inserts that found their leaf locked at least once (Lemma 4)
-  std::size_t rebuilds = 0;        ///< subtrees rebuilt because inserts landed too deep
+  std::size_t rebuilds = 0;        ///< subtrees rebuilt: inserts landed too deep, or erases left them sparse
 };
 
 /// Values per leaf unless a tree says otherwise. The paper used 8; 32 measured fastest in the
@@ -134,6 +134,9 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   using builder::depth_limit;
   using builder::rebalance;
   using builder::rebuilds_;
+  using builder::note_erased;
+  using builder::erased_since_tighten_;
+  using builder::rebuild_lock_;
 
  public:
   using value_type = T;
@@ -248,21 +251,64 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// Removes one stored value equal to `value` -- the same stored key and, where T has an
   /// operator==, an equal value -- found through its key; returns whether there was one. Thread-safe under concurrent (beside inserts, queries and other erases) and locked.
   /// Once it has returned true, no query returns the removed value and size() counts it out; its
-  /// slot is reclaimed when its leaf next fills up (the leaf is compacted or split without it).
-  /// Expected cost: one descent, plus one leaf lock.
+  /// slot is reclaimed when its leaf next fills up (the leaf is compacted or split without it) or
+  /// when its subtree is rebuilt: every size() / 4 erases, one erase surveys the tree and rebuilds
+  /// the subtrees that erases left less than half full or too deep (detail/rebuild.hpp), so memory,
+  /// depth and query time stay those of a tree of the live values.
+  /// Expected cost: one descent, plus one leaf lock; amortised, a survey and rebuild share of
+  /// O(log n). An erase that runs the survey waits for writers holding the leaves it rebuilds.
   /// Throws: std::invalid_argument for an invalid key (the tree is unchanged).
   bool erase(const T& value) {
     detail::scratch<scalar> q(layout_.dim);
     space_.encode(std::invoke(key_of_, value), q.data());
     std::lock_guard guard(structure_lock_);
-    const read_guard reading(reclaimer_);
-    for (;;) {
-      const erase_result r = erase_below(*root_, q.data(), value);
-      if (r == erase_result::retry) continue;  // a leaf on the way was replaced: descend again
+    bool surveyed = false;
+    {
+      const read_guard reading(reclaimer_);
+      erase_result r;
+      do r = erase_below(*root_, q.data(), value);
+      while (r == erase_result::retry);  // a leaf on the way was replaced: descend again
       if (r == erase_result::absent) return false;
-      size_.fetch_sub(1, std::memory_order_relaxed);  // [size.count]
-      return true;
+      const std::size_t live = size_.fetch_sub(1, std::memory_order_relaxed) - 1;  // [size.count]
+      surveyed = note_erased(1, *root_, live);  // rebuilds decayed subtrees every so many erases
     }
+    if (surveyed) reclaimer_.collect();  // frees the rebuilt subtrees' old nodes
+    return true;
+  }
+
+  /// Removes every value v for which pred(v) holds, and returns how many it removed. Thread-safe
+  /// under concurrent (beside inserts, erases and queries) and locked. It visits the leaves one
+  /// at a time, each under its lock, and removes each value at its own [erase.mark] (it is not one
+  /// atomic step): every value inserted before the call began and matching pred is removed; a
+  /// value inserted concurrently escapes it if its insert reaches a leaf after erase_if has left
+  /// that leaf, or is removed otherwise; values inserted after it returns are kept. Queries that
+  /// overlap it may see some matching values removed and others not yet. pred is called under a
+  /// leaf lock, at most once per stored value, and must not call into this tree. A rebuild (of a
+  /// too-deep or decayed subtree) does not run meanwhile: erase_if waits for a running one.
+  /// Cost: O(n) calls of pred, plus the survey and rebuild of what it left sparse.
+  /// Throws: whatever pred throws; the values removed before it threw stay removed.
+  template <class Pred>
+  std::size_t erase_if(Pred pred) {
+    std::lock_guard guard(structure_lock_);
+    std::size_t removed = 0;
+    auto account = [&] {  // under a read guard
+      const std::size_t live = size_.fetch_sub(removed, std::memory_order_relaxed) - removed;  // [size.count]
+      return note_erased(removed, *root_, live);
+    };
+    bool surveyed = false;
+    {
+      const read_guard reading(reclaimer_);
+      try {
+        std::lock_guard no_rebuild(rebuild_lock_);  // only splits replace nodes while it walks
+        erase_matching(*root_, pred, removed);
+      } catch (...) {
+        account();
+        throw;
+      }
+      surveyed = account();
+    }
+    if (surveyed) reclaimer_.collect();  // frees the rebuilt subtrees' old nodes
+    return removed;
   }
 
   /// Calls f(const T&) once for every value in the tree. Safe beside concurrent inserts: every
@@ -477,6 +523,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     swap_cell(size_, o.size_);  // [size.count]
     swap_cell(lock_waits_, o.lock_waits_);  // [stats.count]
     swap_cell(rebuilds_, o.rebuilds_);  // [stats.count]
+    swap_cell(erased_since_tighten_, o.erased_since_tighten_);  // [tighten.count]
   }
 
   static std::vector<link*>& path_buffer() {
@@ -529,6 +576,39 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     }
     leaf.lock.unlock();  // [lock.release]
     return i < m ? erase_result::erased : erase_result::absent;
+  }
+
+  /// Marks every live slot below link l whose value satisfies pred, counting them in `removed`.
+  /// The caller holds rebuild_lock_, so a leaf found locked is held by a writer (which releases it
+  /// without waiting) or was split, and then the link shows its replacement.
+  template <class Pred>
+  void erase_matching(link& l, Pred& pred, std::size_t& removed) {
+    for (;;) {
+      node* n = l.child.load(std::memory_order_acquire);  // [child.read]
+      if (n->kind != node_kind::leaf) {
+        for (std::size_t c = 0; c < arity(n); ++c) erase_matching(*link_of(n, c), pred, removed);
+        return;
+      }
+      leaf_body& leaf = as_leaf(n);
+      if (!leaf.lock.try_lock()) {  // [lock.acquire]
+        detail::cpu_relax();
+        continue;
+      }
+      const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // guarded by the lock
+      try {
+        for (std::uint32_t i = 0; i < m; ++i)
+          if (!erased(n, i) && pred(std::as_const(values(n)[i]))) {
+            // [erase.mark] relaxed, as in erase_below.
+            leaf.erased[i].store(true, std::memory_order_relaxed);  // LINEARIZES erase_if's removal of this value
+            ++removed;
+          }
+      } catch (...) {
+        leaf.lock.unlock();  // [lock.release]
+        throw;
+      }
+      leaf.lock.unlock();  // [lock.release]
+      return;
+    }
   }
 
   // ---- queries (Algorithm 4) -------------------------------------------------------------------

@@ -4,10 +4,11 @@
 // `subtree_builder` adds to the node store what rebuilds a subtree: `build` makes a balanced
 // subtree (median splits, full leaves) from a set of stored values, `rebuild` replaces a live
 // subtree by a balanced copy of its live values while other threads insert, erase and query, and
-// `rebalance` decides, from an insert's path, which subtree (if any) to rebuild.
+// `rebalance` decides, from an insert's path, which subtree (if any) to rebuild, and `note_erased`
+// rebuilds, every so many erases, the subtrees that erases have left sparse.
 // Thread contract: `build` touches only the nodes it makes (unshared until published);
-// `rebuild`/`rebalance` may run beside every other operation but one at a time per tree (a
-// try-lock, `rebuild_lock_`); they wait only for writers that hold a leaf of the subtree.
+// `rebuild`/`rebalance`/`note_erased` may run beside every other operation but one at a time per
+// tree (a try-lock, `rebuild_lock_`); they wait only for writers that hold a leaf of the subtree.
 //
 //   std::vector<link*> path;                    // the insert's root-to-leaf links
 //   if (path.size() > depth_limit(n)) rebalance(path, root, n);
@@ -159,6 +160,74 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
       for (node* n : *list) retire(n);
   }
 
+  // ---- tightening after erases -----------------------------------------------------------------
+  // Erases only mark slots, and leaves never merge, so a subtree whose keys were erased keeps its
+  // leaves, branches and regions. Every `live / tighten_period` erases (counted tree-wide by
+  // note_erased), one erase surveys the tree and rebuilds -- with `rebuild`, so under the same
+  // locks, publication and retry protocol as a too-deep subtree -- every maximal subtree that has
+  // decayed: fewer than min_fill of its leaves' slots live, or deeper than twice a balanced tree
+  // of its live values. The rebuilt subtree holds only live values in full leaves, with regions
+  // tight around them below its link (the link itself keeps its region: an insert may be growing
+  // it). Cost: a survey reads every leaf's size and marks once per live / tighten_period erases,
+  // and each rebuilt subtree had lost at least half its slots to erases or empty leaves since it
+  // was built, so both are amortised over the erases that caused them.
+
+  /// A survey visits the tree once every live / tighten_period erases.
+  static constexpr std::size_t tighten_period = 4;
+  /// A subtree of several leaves is rebuilt once fewer than min_fill_num / min_fill_den of its
+  /// slots hold live values (a tree grown by inserts alone fills about 0.7 of them).
+  static constexpr std::size_t min_fill_num = 1, min_fill_den = 2;
+
+  struct shape {
+    std::size_t live = 0, leaves = 0, height = 0;  // height in nodes
+  };
+  static bool decayed(const shape& s) noexcept {
+    const bool sparse = s.live * min_fill_den < s.leaves * LeafSize * min_fill_num;
+    const bool deep = s.height > 2 * (log2_ceil(s.live / rebuilt_fill + 1) + 1);
+    return s.leaves > 1 && (sparse || deep);
+  }
+
+  /// Counts `count` completed erases; once enough have accumulated since the last survey (and no
+  /// rebuild runs), surveys the tree below `root` and rebuilds its decayed subtrees; returns
+  /// whether it surveyed (the caller then calls reclaimer_.collect() once it has left its read
+  /// guard, which it holds here). Never throws: a survey only restores speed and memory.
+  bool note_erased(std::size_t count, link& root, std::size_t live) noexcept {
+    // [tighten.count] relaxed: a heuristic trigger; nothing is published through it, and an
+    // increment lost to the reset below only delays the next survey.
+    const std::size_t since = erased_since_tighten_.fetch_add(count, std::memory_order_relaxed) + count;
+    if (since < std::max(live / tighten_period, 4 * LeafSize)) return false;
+    std::unique_lock one_rebuild(rebuild_lock_, std::try_to_lock);
+    if (!one_rebuild.owns_lock()) return false;
+    erased_since_tighten_.store(0, std::memory_order_relaxed);  // [tighten.count]
+    try {
+      std::vector<link*> rebuild_at;
+      survey(root, rebuild_at);
+      // Disjoint subtrees; their links lie in branches that only a rebuild could replace, and
+      // this thread holds rebuild_lock_.
+      for (link* l : rebuild_at) rebuild(*l);
+    } catch (...) {  // std::bad_alloc from the list; what was rebuilt so far stays rebuilt
+    }
+    return true;
+  }
+  /// The shape below link l (a heuristic while writers run); appends to `rebuild_at` the links of
+  /// the maximal decayed subtrees.
+  shape survey(link& l, std::vector<link*>& rebuild_at) const {
+    const node* n = l.child.load(std::memory_order_acquire);  // [child.read]
+    if (n->kind == node_kind::leaf) return {live_count(n), 1, 1};
+    const std::size_t below = rebuild_at.size();
+    shape s;
+    for (std::size_t c = 0; c < arity(n); ++c) {
+      const shape t = survey(*link_of(n, c), rebuild_at);
+      s.live += t.live, s.leaves += t.leaves, s.height = std::max(s.height, t.height);
+    }
+    ++s.height;
+    if (decayed(s)) {  // this subtree replaces the decayed ones found inside it
+      rebuild_at.resize(below);
+      rebuild_at.push_back(&l);
+    }
+    return s;
+  }
+
   /// Locks every leaf below link l, following splits that publish while it walks.
   void lock_leaves(link& l, std::vector<node*>& leaves, std::vector<node*>& branches) {
     for (;;) {
@@ -244,8 +313,10 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   }
 
 
-  spin_lock rebuild_lock_;  // one rebuild at a time (see rebalance)
+  spin_lock rebuild_lock_;  // one rebuild at a time (see rebalance, note_erased)
   typename store::template cell<std::size_t> rebuilds_{0};  // [stats.count]: rebuilt subtrees
+  // [tighten.count]: erases since the last survey (see note_erased); relaxed, a heuristic.
+  typename store::template cell<std::size_t> erased_since_tighten_{0};
 };
 
 }  // namespace cknn::detail

@@ -88,6 +88,21 @@ class reclaimer {
     free_list(to_free);  // outside the lock
   }
 
+  /// Makes two reclaim attempts now, so that a burst of retirements (a rebuild retires a whole
+  /// subtree at once) is freed without waiting for 2 * batch later ones. Call outside a guard:
+  /// the caller's own membership would hold back the second attempt. Never waits, never throws.
+  void collect() noexcept {
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      retired_link* to_free = nullptr;
+      {
+        std::lock_guard lock(retired_lock_);
+        since_attempt_ = 0;
+        to_free = try_advance();
+      }
+      free_list(to_free);  // outside the lock
+    }
+  }
+
   /// Frees everything retired. Only when no operation runs (destruction, clear).
   void drain() noexcept {
     free_list(previous_);
@@ -172,6 +187,7 @@ struct no_reclaimer {
     explicit guard(no_reclaimer&) noexcept {}
   };
   static constexpr void drain() noexcept {}
+  static constexpr void collect() noexcept {}
   static constexpr std::size_t pending() noexcept { return 0; }
 };
 
