@@ -24,7 +24,7 @@ list(FILTER cknn_bench_ompl_includes EXCLUDE REGEX "^/usr/include/?$")
 # (and Debian may not have installed); libompl itself, the first entry, is all it links.
 list(GET OMPL_LIBRARIES 0 cknn_bench_ompl_library)
 
-add_executable(cknn-bench main.cpp report.cpp bench_r3.cpp bench_so3.cpp bench_se3.cpp)
+add_executable(cknn-bench main.cpp report.cpp bench_r3.cpp bench_so3.cpp bench_se3.cpp churn.cpp)
 target_include_directories(cknn-bench PRIVATE ${PROJECT_SOURCE_DIR}/baselines)
 target_include_directories(cknn-bench SYSTEM PRIVATE ${cknn_bench_ompl_includes})
 if(NOT CKNN_BENCH_FLANN_INCLUDE MATCHES "^/usr/include/?$")

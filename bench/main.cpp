@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "churn.hpp"
 #include "report.hpp"
 #include "suite.hpp"
 
@@ -83,7 +84,7 @@ int main(int argc, char** argv) {
     usage("a numeric argument is not a number");
   }
   for (const auto& w : opt.workloads)
-    if (w != "r3" && w != "so3" && w != "se3" && w != "planner") usage("unknown workload " + w);
+    if (w != "r3" && w != "so3" && w != "se3" && w != "planner" && w != "churn") usage("unknown workload " + w);
   if (opt.quick) {
     opt.sizes = {1000, 10000};
     opt.repeats = 2, opt.query_pool = 1000, opt.samples = 16, opt.budget_ms = 10;
@@ -110,6 +111,7 @@ int main(int argc, char** argv) {
   if (opt.wants_workload("r3")) cknn_bench::run_r3(opt, res);
   if (opt.wants_workload("so3")) cknn_bench::run_so3(opt, res);
   if (opt.wants_workload("se3") || opt.wants_workload("planner")) cknn_bench::run_se3(opt, res);
+  if (opt.wants_workload("churn")) cknn_bench::run_churn(opt, res);  // only when named (bench/churn.hpp)
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const std::string csv = opt.out_dir + "/results.csv";

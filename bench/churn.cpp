@@ -1,0 +1,358 @@
+// bench/churn.cpp -- the churn workload (see churn.hpp).
+#include "churn.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <functional>
+#include <mutex>
+#include <shared_mutex>
+#include <thread>
+
+#include "peers.hpp"
+
+namespace cknn_bench {
+namespace {
+
+enum class pattern { window, random };
+
+/// Keys by id: ids [0, total) are the values in insert order, [total, total + queries) the
+/// current query points (rewritten between measurements, never while a structure reads them).
+template <class Keys>
+struct churn_keys {
+  using keys_type = Keys;
+  using space_type = typename Keys::space_type;
+  using key_type = typename Keys::key_type;
+  churn_keys(pattern p, std::size_t live, std::size_t ids, std::size_t query_count, std::uint64_t seed)
+      : space(Keys::space()), n(live), total(ids), queries(query_count), rng(seed) {
+    keys.reserve(total + queries);
+    for (std::size_t i = 0; i < total; ++i) {
+      key_type k = Keys::draw(rng);
+      if (p == pattern::window) first(k).x() = double(i) / double(n);  // the front advances along x
+      keys.push_back(k);
+    }
+    keys.resize(total + queries);
+  }
+  static Eigen::Vector3d& first(Eigen::Vector3d& k) { return k; }
+  static Eigen::Vector3d& first(std::tuple<Eigen::Vector3d, Eigen::Quaterniond>& k) { return std::get<0>(k); }
+  /// Query points like the live values: for a window, x within the live span ending at `front`.
+  void draw_queries(pattern p, std::size_t front) {
+    for (std::size_t i = 0; i < queries; ++i) {
+      key_type k = Keys::draw(rng);
+      if (p == pattern::window)
+        first(k).x() = (double(front) - double(n) * std::uniform_real_distribution<double>(0, 1)(rng)) / double(n);
+      keys[total + i] = k;
+    }
+  }
+  id_t query(std::size_t i) const { return static_cast<id_t>(total + i % queries); }
+  const key_type& key(id_t i) const { return keys[i]; }
+  double distance(id_t a, id_t b) const { return space.distance(keys[a], keys[b]); }
+  space_type space;
+  std::size_t n, total, queries;
+  std::mt19937_64 rng;
+  std::vector<key_type> keys;
+};
+
+// ---- structures with erase ------------------------------------------------------------------------
+
+template <class W>
+class cknn_churn {
+ public:
+  static constexpr const char* name = "cknn-concurrent";
+  cknn_churn(const W& w, std::size_t) : w_(w), tree_(w.space, key_of_id<W>{&w}) {}
+  void insert(id_t i) { tree_.insert(i); }
+  void erase(id_t i) { tree_.erase(i); }
+  void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
+    thread_local std::vector<cknn::neighbor<id_t, double>> found;
+    tree_.nearest(w_.key(q), k, found);
+    out.clear();
+    for (const auto& f : found) out.push_back(f.distance);
+  }
+  shape_info shape() const {
+    const cknn::tree_stats s = tree_.stats();
+    return {double(s.depth), s.mean_leaf_fill, double(s.bytes)};
+  }
+
+ private:
+  const W& w_;
+  cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>> tree_;
+};
+
+/// A structure that is not thread-safe, behind a reader/writer lock (queries exclusive where the
+/// structure writes inside them).
+template <class Inner, bool SharedQueries>
+class locked_churn {
+ public:
+  static constexpr const char* name = Inner::name;
+  template <class W>
+  locked_churn(const W& w, std::size_t capacity) : inner_(w, capacity) {}
+  void insert(id_t i) {
+    std::unique_lock l(m_);
+    inner_.insert(i);
+  }
+  void erase(id_t i) {
+    std::unique_lock l(m_);
+    inner_.erase(i);
+  }
+  void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
+    if constexpr (SharedQueries) {
+      std::shared_lock l(m_);
+      inner_.nearest_k(q, k, out);
+    } else {
+      std::unique_lock l(m_);
+      inner_.nearest_k(q, k, out);
+    }
+  }
+  shape_info shape() const { return {}; }
+
+ private:
+  mutable std::shared_mutex m_;
+  Inner inner_;
+};
+
+/// nanoflann's dynamic index with removePoint (lazy deletion: the point stays in its tree, marked).
+template <class W>
+class nanoflann_churn_inner {
+  struct cloud {
+    const W* w;
+    std::vector<id_t> ids;  // slot -> key id
+    std::size_t kdtree_get_point_count() const { return ids.size(); }
+    double kdtree_get_pt(id_t slot, std::size_t d) const { return w->keys[ids[slot]][static_cast<Eigen::Index>(d)]; }
+    template <class Box>
+    bool kdtree_get_bbox(Box&) const {
+      return false;
+    }
+  };
+  using metric = nanoflann::L2_Simple_Adaptor<double, cloud, double, id_t>;
+  using index = nanoflann::KDTreeSingleIndexDynamicAdaptor<metric, cloud, 3, id_t>;
+
+ public:
+  static constexpr const char* name = "nanoflann-dynamic";
+  nanoflann_churn_inner(const W& w, std::size_t capacity)
+      : w_(w), cloud_{&w, {}}, slot_of_(w.total, 0),
+        index_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf), std::max<std::size_t>(capacity, 2)) {
+    cloud_.ids.reserve(capacity);
+  }
+  void insert(id_t i) {
+    const auto slot = static_cast<id_t>(cloud_.ids.size());
+    cloud_.ids.push_back(i);
+    slot_of_[i] = slot;
+    index_.addPoints(slot, slot);
+  }
+  void erase(id_t i) { index_.removePoint(slot_of_[i]); }
+  void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
+    thread_local std::vector<id_t> slots;
+    thread_local std::vector<double> d2;
+    slots.resize(k), d2.resize(k);
+    nanoflann::KNNResultSet<double, id_t> set(k);
+    set.init(slots.data(), d2.data());
+    index_.findNeighbors(set, w_.key(q).data(), nanoflann::SearchParams());
+    out.clear();
+    for (std::size_t j = 0; j < set.size(); ++j) out.push_back(std::sqrt(d2[j]));
+  }
+
+ private:
+  const W& w_;
+  cloud cloud_;
+  std::vector<id_t> slot_of_;
+  index index_;
+};
+
+/// OMPL's GNAT with remove.
+template <class W>
+class gnat_churn_inner {
+ public:
+  static constexpr const char* name = "ompl-gnat";
+  gnat_churn_inner(const W& w, std::size_t) : w_(w) {
+    const W* wp = &w;
+    nn_.setDistanceFunction([wp](const id_t& a, const id_t& b) { return wp->distance(a, b); });
+  }
+  void insert(id_t i) { nn_.add(i); }
+  void erase(id_t i) { nn_.remove(i); }
+  void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
+    thread_local std::vector<id_t> buf;
+    nn_.nearestK(q, k, buf);
+    out.clear();
+    for (id_t i : buf) out.push_back(w_.distance(i, q));
+  }
+
+ private:
+  const W& w_;
+  mutable ompl::NearestNeighborsGNAT<id_t> nn_;  // GNAT writes inside its const queries
+};
+
+// ---- the run ------------------------------------------------------------------------------------
+
+/// The live values of one churning thread: a ring for the window, a vector for random churn.
+struct live_set {
+  std::vector<id_t> ids;
+  std::size_t head = 0;  // window: the oldest
+  id_t take(pattern p, std::mt19937_64& rng) {
+    if (p == pattern::window) return ids[head];
+    return ids[std::uniform_int_distribution<std::size_t>(0, ids.size() - 1)(rng)];
+  }
+  void replace(pattern p, id_t old_id, id_t new_id) {
+    if (p == pattern::window) {
+      ids[head] = new_id, head = (head + 1) % ids.size();
+      return;
+    }
+    *std::find(ids.begin(), ids.end(), old_id) = new_id;
+  }
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+template <class S, class W>
+void churn_one(const options& opt, results& res, W& w, pattern p, const std::string& workload,
+               const std::vector<std::size_t>& checkpoints, const std::string& mode) {
+  const std::size_t n = w.n, churners = mode == "2c" ? 2 : 1;
+  std::vector<live_set> live(churners);
+  for (std::size_t t = 0; t < churners; ++t) live[t].ids.reserve(n / churners + 1);
+  std::mt19937_64 pick(opt.seed + 7);
+  const double heap0 = heap_in_use();
+  auto churned = std::make_unique<S>(w, w.total);
+  for (id_t i = 0; i < n; ++i) churned->insert(i), live[i % churners].ids.push_back(i);
+  std::size_t next = n;  // next id to insert; thread t inserts ids next + t, next + t + churners, ...
+  std::size_t done_windows = 0;
+  std::atomic<bool> stop_queries{false};
+  for (std::size_t cp : checkpoints) {
+    // Churn up to cp windows, timed per thread.
+    const std::size_t steps = (cp - done_windows) * n;
+    std::vector<double> busy(churners, 0);
+    std::atomic<std::size_t> queried{0};
+    std::atomic<double> query_ns{0};
+    stop_queries.store(false);
+    std::thread reader;
+    if (mode == "2q")
+      reader = std::thread([&] {
+        std::vector<double> out;
+        std::size_t q = 0;
+        const auto t0 = clock_type::now();
+        while (!stop_queries.load(std::memory_order_relaxed)) churned->nearest_k(w.query(q++), 1, out);
+        query_ns.store(ns_since(t0));
+        queried.store(q);
+      });
+    std::vector<std::thread> pool;
+    for (std::size_t t = 0; t < churners; ++t)
+      pool.emplace_back([&, t] {
+        std::mt19937_64 rng(opt.seed + 100 * t + cp);
+        const auto t0 = clock_type::now();
+        for (std::size_t s = t; s < steps; s += churners) {
+          const id_t old_id = live[t].take(p, rng), new_id = static_cast<id_t>(next + s);
+          churned->erase(old_id);
+          churned->insert(new_id);
+          live[t].replace(p, old_id, new_id);
+        }
+        busy[t] = ns_since(t0);
+      });
+    for (auto& th : pool) th.join();
+    stop_queries.store(true);
+    if (reader.joinable()) reader.join();
+    next += steps, done_windows = cp;
+    const double churned_bytes = heap_in_use() - heap0;
+
+    // A fresh structure holding the same live values, built by inserts in random order.
+    std::vector<id_t> values;
+    for (const auto& l : live) values.insert(values.end(), l.ids.begin(), l.ids.end());
+    std::shuffle(values.begin(), values.end(), pick);
+    const double heap1 = heap_in_use();
+    auto fresh = std::make_unique<S>(w, w.total);
+    const auto tf = clock_type::now();
+    for (id_t v : values) fresh->insert(v);
+    const double insert_ns = ns_since(tf) / double(values.size());
+    const double fresh_bytes = heap_in_use() - heap1;
+
+    // Queries on both, interleaved; answers compared (distances of the 16 nearest).
+    w.draw_queries(p, next);
+    std::size_t checked = 0, errors = 0;
+    std::vector<double> a, b;
+    for (std::size_t q = 0; q < w.queries; q += 16) {
+      churned->nearest_k(w.query(q), k_query, a);
+      fresh->nearest_k(w.query(q), k_query, b);
+      ++checked;
+      if (a != b) {
+        if (errors++ < 3) res.errors.push_back(std::string(S::name) + " " + workload + " " + mode + " w" + std::to_string(cp) + ": churned and fresh answers differ");
+      }
+    }
+    const std::size_t repeats = std::max<std::size_t>(opt.repeats, 3);
+    for (std::size_t k : {std::size_t{1}, k_query}) {
+      std::vector<double> tc, tfr;
+      for (std::size_t r = 0; r < repeats; ++r)
+        for (int which = 0; which < 2; ++which) {
+          const S& s = which ? *fresh : *churned;
+          const auto t0 = clock_type::now();
+          for (std::size_t q = 0; q < w.queries; ++q) s.nearest_k(w.query(q), k, a);
+          (which ? tfr : tc).push_back(ns_since(t0) / double(w.queries));
+        }
+      for (int which = 0; which < 2; ++which) {
+        const auto& t = which ? tfr : tc;
+        row r;
+        r.structure = S::name, r.workload = workload, r.size = n, r.threads = churners + (mode == "2q" ? 1 : 0);
+        r.op = mode + "/w" + std::to_string(cp) + "/nearest-" + std::to_string(k) + (which ? "/fresh" : "/churned");
+        r.locking = std::string(S::name) == "cknn-concurrent" ? "concurrent" : "locked (bench rwlock)";
+        r.k = k, r.repeats = repeats, r.ops = w.queries * repeats;
+        r.ns_min = *std::min_element(t.begin(), t.end()), r.ns_median = median(t), r.ns_max = *std::max_element(t.begin(), t.end());
+        r.bytes_per_value = (which ? fresh_bytes : churned_bytes) / double(values.size());
+        const shape_info sh = (which ? *fresh : *churned).shape();
+        r.structure_bytes_per_value = sh.bytes / double(values.size());
+        r.depth = sh.depth, r.mean_leaf_fill = sh.mean_leaf_fill;
+        if (k == 1 && !which) r.checked = checked, r.errors = errors;
+        res.rows.push_back(r);
+      }
+    }
+    row ch;
+    ch.structure = S::name, ch.workload = workload, ch.size = n, ch.threads = churners + (mode == "2q" ? 1 : 0);
+    ch.locking = std::string(S::name) == "cknn-concurrent" ? "concurrent" : "locked (bench rwlock)";
+    ch.repeats = 1, ch.ops = steps;
+    ch.op = mode + "/w" + std::to_string(cp) + "/erase+insert";
+    const double churn_ns = *std::max_element(busy.begin(), busy.end()) * double(churners) / double(steps);
+    ch.ns_min = ch.ns_median = ch.ns_max = churn_ns;
+    res.rows.push_back(ch);
+    ch.op = mode + "/w" + std::to_string(cp) + "/insert-fresh";
+    ch.ops = values.size();
+    ch.ns_min = ch.ns_median = ch.ns_max = insert_ns;
+    res.rows.push_back(ch);
+    if (mode == "2q" && queried.load()) {
+      ch.op = mode + "/w" + std::to_string(cp) + "/nearest-1/during-churn";
+      ch.k = 1, ch.ops = queried.load();
+      ch.ns_min = ch.ns_median = ch.ns_max = query_ns.load() / double(queried.load());
+      res.rows.push_back(ch);
+    }
+    std::fprintf(stderr, "churn: %s %s n=%zu %s w%zu: erase+insert %.0f ns, insert %.0f ns; bytes %.0f vs %.0f\n",
+                 S::name, workload.c_str(), n, mode.c_str(), cp, churn_ns, insert_ns, churned_bytes / double(values.size()),
+                 fresh_bytes / double(values.size()));
+  }
+}
+
+template <class Keys, bool WithNanoflann>
+void churn_pattern(const options& opt, results& res, pattern p, const std::string& workload) {
+  for (std::size_t n : opt.sizes) {
+    if (n < 1000) continue;
+    // Windows measured; at most 2 * 10^7 keys are generated, so large n stop earlier (>= 10).
+    std::vector<std::size_t> checkpoints;
+    for (std::size_t cp : opt.quick ? std::vector<std::size_t>{1, 2} : std::vector<std::size_t>{1, 5, 10, 20, 40})
+      if (cp <= 10 || n * (cp + 1) <= 20000000) checkpoints.push_back(cp);
+    const std::size_t total = n * (checkpoints.back() + 1);
+    churn_keys<Keys> w(p, n, total, opt.quick ? 256 : 2000, opt.seed);
+    for (const std::string mode : {"1", "2q", "2c"}) {
+      if (opt.wants("cknn-concurrent")) churn_one<cknn_churn<churn_keys<Keys>>>(opt, res, w, p, workload, checkpoints, mode);
+      if constexpr (WithNanoflann)
+        if (opt.wants("nanoflann-dynamic"))
+          churn_one<locked_churn<nanoflann_churn_inner<churn_keys<Keys>>, true>>(opt, res, w, p, workload, checkpoints, mode);
+      if (opt.wants("ompl-gnat"))
+        churn_one<locked_churn<gnat_churn_inner<churn_keys<Keys>>, false>>(opt, res, w, p, workload, checkpoints, mode);
+    }
+  }
+}
+
+}  // namespace
+
+void run_churn(const options& opt, results& res) {
+  churn_pattern<r3_keys, true>(opt, res, pattern::window, "churn-r3-window");
+  churn_pattern<se3_keys, false>(opt, res, pattern::random, "churn-se3-random");
+}
+
+}  // namespace cknn_bench
