@@ -65,6 +65,8 @@ def main():
     for r in rows:
         by_workload[r["workload"]].append(r)
     for workload, wrows in by_workload.items():
+        if workload.startswith("churn-"):  # ratios against windows of churn: scripts/plot_churn.py
+            continue
         ops = [(op, title) for op, title in OPS if any(r["op"] == op for r in wrows)]
         threads = sorted({int(r["threads"]) for r in wrows})
         width = max(4.2 * len(ops), 8.0)
@@ -108,3 +110,7 @@ def main():
 
 if __name__ == "__main__":
     main()
+    if any(r["workload"].startswith("churn-") for r in read(sys.argv[1])):
+        import plot_churn  # noqa: E402  (beside this script)
+
+        plot_churn.main()

@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # Sanitizer builds, each in its own folder:
-#   ThreadSanitizer (clang): the concurrency and stress tests, at a reduced stress scale;
+#   ThreadSanitizer (clang): the concurrency, stress and churn tests, at a reduced stress scale;
 #   AddressSanitizer + UndefinedBehaviorSanitizer (gcc): the whole test suite.
 # Any report fails the run (halt_on_error / -fno-sanitize-recover). No suppressions.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="$(nproc)"
 
-echo "== ThreadSanitizer: concurrency and stress tests"
+echo "== ThreadSanitizer: concurrency, stress and churn tests"
 cmake --preset tsan -DCKNN_BUILD_BENCH=OFF -DCKNN_BUILD_PLANNER=OFF -DCKNN_BUILD_EXAMPLES=OFF >/dev/null
-cmake --build --preset tsan -j "$jobs" --target concurrency_test stress_test
+cmake --build --preset tsan -j "$jobs" --target concurrency_test stress_test churn_test
 TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" CKNN_STRESS_SCALE=0.1 \
-  ctest --preset tsan -j "$jobs" -R '^(concurrent_use|concurrent_erase|stress)\.'
+  ctest --preset tsan -j "$jobs" -R '^(concurrent_use|concurrent_erase|stress|churn_stress|churn_differential)\.'
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the whole suite"
 cmake --preset asan >/dev/null

@@ -119,7 +119,7 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
 
   EXPECT_EQ(wrong.load(), 0u);
   std::size_t inserted = 0, erased = 0;
-  for (int t = 0; t < churners; ++t) inserted += doomed_inserted[t], erased += doomed_erased[t];
+  for (std::size_t t = 0; t < churners; ++t) inserted += doomed_inserted[t], erased += doomed_erased[t];
   // Every doomed value left exactly once, by erase or by erase_if.
   EXPECT_EQ(inserted, erased + removed_by_erase_if.load());
   std::vector<std::uint32_t> expected, got;

@@ -9,11 +9,13 @@
 // region's lower bound cannot beat the results so far.
 //
 // Thread contract (Policy = concurrent, the default):
-//   - insert, erase, nearest, within, for_each, size and empty may all overlap, from any threads.
+//   - insert, erase, erase_if, nearest, within, for_each, size and empty may all overlap, from any
+//     threads.
 //   - Queries are wait-free: no lock, no retry loop; entering and leaving the reclamation phase
 //     (detail/reclaim.hpp) is a fixed handful of atomic operations. An insert or erase waits only
 //     while another writer holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4), or
-//     while a rebuild of a too-deep subtree (sorted input) holds that subtree's leaves.
+//     while a rebuild of a too-deep subtree (sorted input) or of one that erases left sparse holds
+//     that subtree's leaves; erase_if also waits for a running rebuild to finish.
 //   - Visibility: once insert(v) has returned in thread A, every query that happens after that
 //     return (e.g. after A published it with a release store that B acquired) can find v; a value
 //     a query has found, every later query of the same thread finds (Lemma 3). A query never
