@@ -186,17 +186,15 @@ class gnat_churn_inner {
 /// The live values of one churning thread: a ring for the window, a vector for random churn.
 struct live_set {
   std::vector<id_t> ids;
-  std::size_t head = 0;  // window: the oldest
+  std::size_t head = 0;  // window: the oldest; random: the slot taken last
   id_t take(pattern p, std::mt19937_64& rng) {
-    if (p == pattern::window) return ids[head];
-    return ids[std::uniform_int_distribution<std::size_t>(0, ids.size() - 1)(rng)];
+    if (p == pattern::random) head = std::uniform_int_distribution<std::size_t>(0, ids.size() - 1)(rng);
+    return ids[head];
   }
-  void replace(pattern p, id_t old_id, id_t new_id) {
-    if (p == pattern::window) {
-      ids[head] = new_id, head = (head + 1) % ids.size();
-      return;
-    }
-    *std::find(ids.begin(), ids.end(), old_id) = new_id;
+  /// Puts new_id where take() found the erased one.
+  void replace(pattern p, id_t new_id) {
+    ids[head] = new_id;
+    if (p == pattern::window) head = (head + 1) % ids.size();
   }
 };
 
@@ -244,7 +242,7 @@ void churn_one(const options& opt, results& res, W& w, pattern p, const std::str
           const id_t old_id = live[t].take(p, rng), new_id = static_cast<id_t>(next + s);
           churned->erase(old_id);
           churned->insert(new_id);
-          live[t].replace(p, old_id, new_id);
+          live[t].replace(p, new_id);
         }
         busy[t] = ns_since(t0);
       });
