@@ -37,7 +37,7 @@ else()
   message(STATUS "cknn-bench: nigh not found in ${CKNN_NIGH_DIR} (set CKNN_NIGH_DIR): its rows are left out")
 endif()
 
-add_executable(cknn-bench main.cpp report.cpp bench_r3.cpp bench_so3.cpp bench_se3.cpp)
+add_executable(cknn-bench main.cpp report.cpp bench_r3.cpp bench_so3.cpp bench_se3.cpp churn.cpp)
 if(cknn_bench_nigh)
   # SYSTEM: nigh's headers trip -Wuninitialized and friends; its warnings are not ours.
   target_include_directories(cknn-bench SYSTEM PRIVATE "${CKNN_NIGH_DIR}/src")

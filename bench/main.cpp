@@ -70,10 +70,10 @@ void parse(int argc, char** argv, options& opt, request& req) {
       ->delimiter(',')
       ->type_name("N,...")
       ->check(CLI::Range(std::size_t{1}, std::size_t{0xffffffffu}));
-  app.add_option("--workloads", opt.workloads, "which workloads (default all six)")
+  app.add_option("--workloads", opt.workloads, "which workloads (default all six; churn only when named)")
       ->delimiter(',')
       ->type_name("NAME,...")
-      ->check(CLI::IsMember({"r3", "so3", "se3", "planner", "se3-unit", "planner-unit"}));
+      ->check(CLI::IsMember({"r3", "so3", "se3", "planner", "se3-unit", "planner-unit", "churn"}));
   app.add_option("--structures", opt.structures, "only these structures (names as in docs/benchmarks.md; default all)")
       ->delimiter(',')
       ->type_name("NAME,...");
@@ -135,6 +135,7 @@ int main(int argc, char** argv) {
   if (opt.wants_workload("se3") || opt.wants_workload("planner") || opt.wants_workload("se3-unit") ||
       opt.wants_workload("planner-unit"))
     cknn_bench::run_se3(opt, res);
+  if (opt.wants_workload("churn")) cknn_bench::run_churn(opt, res);  // only when named (bench/churn.hpp)
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const std::string csv = opt.out_dir + "/results.csv";
