@@ -23,6 +23,9 @@ cknn_test(bad_input_test bad_input_test.cpp)
 cknn_test(concurrency_test concurrency_test.cpp)
 cknn_test(stress_test stress_test.cpp)
 cknn_test(edges_test edges_test.cpp)
+cknn_test(bulk_insert_test bulk_insert_test.cpp)
+cknn_test(batch_test batch_test.cpp)
+cknn_test(approx_test approx_test.cpp)
 cknn_test(alloc_failure_test alloc_failure_test.cpp)  # replaces the global operator new
 
 # A consumer built against an installed copy: proves install(EXPORT) + find_package(cknn) work.

@@ -8,6 +8,7 @@
 //   #include <cknn/cknn.hpp>
 //   cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>> tree;
 //   tree.insert({1, 2, 3}); auto n = tree.nearest({1, 2, 2.5});
+#include "batch.hpp"
 #include "cartesian.hpp"
 #include "kd_tree.hpp"
 #include "linear.hpp"

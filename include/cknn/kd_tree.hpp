@@ -42,6 +42,7 @@
 #include <mutex>
 #include <new>
 #include <optional>
+#include <ranges>
 #include <shared_mutex>
 #include <stdexcept>
 #include <string>
@@ -51,6 +52,7 @@
 #include <vector>
 
 #include "detail/node_store.hpp"
+#include "detail/parallel.hpp"
 #include "detail/rebuild.hpp"
 #include "detail/results.hpp"
 #include "detail/sync.hpp"
@@ -181,13 +183,53 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     detail::scratch<scalar> flat(layout_.dim), rp(layout_.rp);
     space_.encode(std::invoke(key_of_, value), flat.data());  // validates: throws before any change
     space_.to_region_point(flat.data(), rp.data());
-    std::lock_guard guard(structure_lock_);
-    const read_guard reading(reclaimer_);  // the insert reads nodes a split may replace
-    std::vector<link*>& path = path_buffer();
-    insert_encoded(value, flat.data(), rp.data(), path);
-    // [size.count] relaxed: a statistic; nothing is published through it.
-    const std::size_t n = size_.fetch_add(1, std::memory_order_relaxed) + 1;
-    if (path.size() > depth_limit(n)) rebalance(path, root_, n);  // sorted or adversarial input
+    insert_prepared(value, flat.data(), rp.data());
+  }
+
+  /// Inserts a copy of every value of `items` (a sized range of T), on up to `threads` threads
+  /// (0: every hardware thread). Into an empty tree it builds a balanced tree (median splits, full
+  /// leaves) and publishes it with one store, where every value becomes visible at once; into a
+  /// non-empty tree (or one that another insert reaches first) it inserts the values one by one,
+  /// from `threads` threads under concurrent. Thread-safe under concurrent and locked, like insert.
+  /// Throws: std::invalid_argument if any key is invalid (checked before any change: the tree is
+  /// unchanged); std::bad_alloc or std::system_error (a thread that could not start): the tree
+  /// then holds some of the values (none if it was empty).
+  template <std::ranges::input_range R>
+    requires std::ranges::sized_range<R> && std::convertible_to<std::ranges::range_reference_t<R>, const T&> &&
+             (!std::convertible_to<R, const T&>)
+  void insert(R&& items, std::size_t threads = 1) {
+    const std::size_t n = static_cast<std::size_t>(std::ranges::size(items));
+    if (n == 0) return;
+    std::vector<T> copied;  // only when the range is not already an array of T
+    const T* v;
+    if constexpr (std::ranges::contiguous_range<R> && std::is_same_v<std::ranges::range_value_t<R>, T>) {
+      v = std::ranges::data(items);
+    } else {
+      copied.reserve(n);
+      for (auto&& x : items) copied.emplace_back(x);
+      v = copied.data();
+    }
+    std::vector<scalar> flat(n * layout_.dim), rps(n * layout_.rp);
+    detail::parallel_chunks(threads, n, 4096, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        space_.encode(std::invoke(key_of_, v[i]), flat.data() + i * layout_.dim);  // validates
+        space_.to_region_point(flat.data() + i * layout_.dim, rps.data() + i * layout_.rp);
+      }
+    });
+    if (n <= std::numeric_limits<std::uint32_t>::max() && looks_empty()) {
+      std::vector<std::uint32_t> order(n);
+      for (std::uint32_t e = 0; e < order.size(); ++e) order[e] = e;
+      const typename builder::value_input in{v, flat.data(), rps.data()};
+      node* fresh = builder::build(in, order.data(), order.data() + n, root_->context, nullptr,
+                                   detail::thread_count(threads));
+      if (publish_into_empty(fresh, rps.data(), n)) return;
+      free_subtree(fresh);  // never shared
+    }
+    auto one_by_one = [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) insert_prepared(v[i], flat.data() + i * layout_.dim, rps.data() + i * layout_.rp);
+    };
+    if constexpr (std::is_same_v<Policy, concurrent>) detail::parallel_chunks(threads, n, 1024, one_by_one);
+    else one_by_one(0, n);  // locked: inserts exclude each other anyway; single_thread: one thread
   }
 
   /// Number of values whose insert has completed.
@@ -206,10 +248,12 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     search(q.data(), set);
     return set.finish(space_);
   }
-  /// The k nearest values, sorted by distance, into out (cleared first; capacity reused).
-  /// Throws: std::invalid_argument for an invalid key.
-  void nearest(const key_type& key, std::size_t k, std::vector<neighbor_type>& out) const {
-    nearest(key, k, std::numeric_limits<distance_type>::infinity(), out);
+  /// The k nearest values, sorted by distance, into out (cleared first; capacity reused). With
+  /// eps > 0 the search is approximate: the i-th value returned is within (1 + eps) times the
+  /// true i-th nearest distance (its returned distance is exact); eps = 0 is the exact search.
+  /// Throws: std::invalid_argument for an invalid key or a negative or NaN eps.
+  void nearest(const key_type& key, std::size_t k, std::vector<neighbor_type>& out, distance_type eps = 0) const {
+    nearest(key, k, std::numeric_limits<distance_type>::infinity(), out, eps);
   }
   /// k must be an integer: `nearest(q, 0.5, out)` reads like a radius query but would ask for
   /// k = 0 and return nothing, so it does not compile (use within, or give k and a radius).
@@ -217,18 +261,20 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   void nearest(const key_type&, K, std::vector<neighbor_type>&) const = delete;
   template <std::floating_point K>
   void nearest(const key_type&, K, distance_type, std::vector<neighbor_type>&) const = delete;
-  /// The k nearest values at distance <= radius, sorted, into out.
-  /// Throws: std::invalid_argument for an invalid key or a negative or NaN radius.
-  void nearest(const key_type& key, std::size_t k, distance_type radius,
-               std::vector<neighbor_type>& out) const {
+  /// The k nearest values at distance <= radius, sorted, into out; eps as above (the radius
+  /// stays exact: nothing beyond it is returned).
+  /// Throws: std::invalid_argument for an invalid key, a negative or NaN radius or eps.
+  void nearest(const key_type& key, std::size_t k, distance_type radius, std::vector<neighbor_type>& out,
+               distance_type eps = 0) const {
     detail::check_radius(radius);
+    detail::check_eps(eps);
     detail::scratch<scalar> q(layout_.dim);
     space_.encode(key, q.data());
     out.clear();
     if (k == 0) return;
     std::shared_lock guard(structure_lock_);
     const read_guard reading(reclaimer_);
-    detail::k_nearest<Space, T> set{space_, k, radius, out};
+    detail::k_nearest<Space, T> set{space_, k, radius, out, eps};
     search(q.data(), set);
     set.finish();
   }
@@ -311,6 +357,54 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
 
  private:
   // ---- insert (Algorithms 1-3) -----------------------------------------------------------------
+  /// Inserts value with stored key flat and region point rp (both validated).
+  void insert_prepared(const T& value, const scalar* flat, const scalar* rp) {
+    std::lock_guard guard(structure_lock_);
+    const read_guard reading(reclaimer_);  // the insert reads nodes a split may replace
+    std::vector<link*>& path = path_buffer();
+    insert_encoded(value, flat, rp, path);
+    // [size.count] relaxed: a statistic; nothing is published through it.
+    const std::size_t n = size_.fetch_add(1, std::memory_order_relaxed) + 1;
+    if (path.size() > depth_limit(n)) rebalance(path, root_, n);  // sorted or adversarial input
+  }
+
+  /// Whether the root is a leaf without values (a hint: inserts may be running).
+  bool looks_empty() const {
+    std::shared_lock guard(structure_lock_);
+    const read_guard reading(reclaimer_);
+    const node* n = root_->child.load(std::memory_order_acquire);  // [child.read]
+    return n->kind == node_kind::leaf && as_leaf(n).size.load(std::memory_order_acquire) == 0;  // [leaf.read]
+  }
+
+  /// Publishes `fresh`, a built subtree of the n entries with region points rps, as the whole
+  /// tree if the tree is still empty: its root a leaf that holds no value and that no other writer
+  /// holds. Returns false, changing nothing, otherwise. The empty leaf is locked first, so no
+  /// insert can put a value into it meanwhile; it stays locked and is marked replaced, so writers
+  /// waiting on it restart from the root and find `fresh`.
+  bool publish_into_empty(node* fresh, const scalar* rps, std::size_t n) {
+    std::lock_guard guard(structure_lock_);
+    const read_guard reading(reclaimer_);
+    node* old = root_->child.load(std::memory_order_acquire);  // [child.read]
+    if (old->kind != node_kind::leaf) return false;
+    leaf_body& leaf = as_leaf(old);
+    // A leaf that can be locked has not been replaced (replaced leaves stay locked).
+    if (!leaf.lock.try_lock()) return false;  // [lock.acquire]: another writer is inside
+    if (leaf.size.load(std::memory_order_relaxed) != 0) {  // guarded by the lock
+      leaf.lock.unlock();  // [lock.release]
+      return false;
+    }
+    for (std::size_t e = 0; e < n; ++e) grow(*root_, rps + e * layout_.rp);  // [region.grow]
+    // [bulk.publish] release: the built tree (nodes, regions, copied values) and the root region
+    // grown above are complete; pairs with [child.read].
+    root_->child.store(fresh, std::memory_order_release);  // LINEARIZES insert(range) into an empty tree
+    // [leaf.replaced] release: a writer that acquires true restarts from the root and then loads
+    // `fresh` (the store above is sequenced before this one).
+    leaf.replaced.store(true, std::memory_order_release);
+    retire(old);
+    size_.fetch_add(n, std::memory_order_relaxed);  // [size.count]
+    return true;
+  }
+
   /// Algorithm 1. Leaves in `path` the links from the root to the leaf that took the value.
   void insert_encoded(const T& value, const scalar* flat, const scalar* rp, std::vector<link*>& path) {
     link* at_link = root_;
@@ -547,7 +641,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
 
   template <class Set>
   void search(const scalar* q, Set& set) const {
-    if (set.admits(bound(*root_, q, set.cap()))) visit(root_->child.load(std::memory_order_acquire), q, set);  // [child.read]
+    if (set.admits(bound(*root_, q, set.prune_cap()))) visit(root_->child.load(std::memory_order_acquire), q, set);  // [child.read]
   }
 
   template <class Set>
@@ -572,7 +666,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
         // when it is visited.
         const link* l0 = link_of(n, 0);
         const link* l1 = link_of(n, 1);
-        const scalar cap = set.cap();
+        const scalar cap = set.prune_cap();  // bounds only: distances stay capped by set.cap()
         scalar b0 = bound(*l0, q, cap), b1 = bound(*l1, q, cap);
         if (b1 < b0) std::swap(l0, l1), std::swap(b0, b1);  // nearer child first
         if (set.admits(b0)) visit(l0->child.load(std::memory_order_acquire), q, set);  // [child.read]
@@ -582,7 +676,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       }
       case node_kind::volume: {
         std::array<std::pair<scalar, const link*>, 4> kids;
-        const scalar cap = set.cap();
+        const scalar cap = set.prune_cap();
         for (std::size_t v = 0; v < 4; ++v) kids[v] = {bound(*link_of(n, v), q, cap), link_of(n, v)};
         std::sort(kids.begin(), kids.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
         for (const auto& [b, l] : kids)

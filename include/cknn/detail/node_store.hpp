@@ -222,6 +222,15 @@ class node_store {
     leaf.size.store(m + 1, std::memory_order_relaxed);  // published by [branch.publish]
   }
 
+  /// Appends value v with stored key `key` to the unshared leaf `to`.
+  void append_value(node* to, const T& v, const scalar* key) const {
+    leaf_body& leaf = as_leaf(to);
+    const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // `to` is not shared yet
+    ::new (values(to) + m) T(v);
+    std::copy(key, key + layout_.dim, key_at(to, m));
+    leaf.size.store(m + 1, std::memory_order_relaxed);  // published by the store that links `to`
+  }
+
   /// Whether slot i of leaf n was erased.
   bool erased(const node* n, std::uint32_t i) const noexcept {
     // [erase.read] relaxed: an erase that happened before this query set the flag before that,

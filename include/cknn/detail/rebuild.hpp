@@ -2,7 +2,8 @@
 // cknn/detail/rebuild.hpp -- balanced (re)building of kd-tree subtrees under concurrency.
 //
 // `subtree_builder` adds to the node store what rebuilds a subtree: `build` makes a balanced
-// subtree (median splits, full leaves) from a set of stored values, `rebuild` replaces a live
+// subtree (median splits, full leaves) from a set of stored values or of new ones (bulk insert),
+// on one thread or several, `rebuild` replaces a live
 // subtree by a balanced copy of its live values while other threads insert, erase and query, and
 // `rebalance` decides, from an insert's path, which subtree (if any) to rebuild.
 // Thread contract: `build` touches only the nodes it makes (unshared until published);
@@ -15,8 +16,10 @@
 #include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
 #include <memory>
 #include <mutex>
+#include <thread>
 #include <vector>
 
 #include "node_store.hpp"
@@ -34,6 +37,7 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   using typename store::node_kind;
   using typename store::context_t;
   using store::append;
+  using store::append_value;
   using store::arity;
   using store::as_leaf;
   using store::erased;
@@ -181,16 +185,44 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
     }
   }
 
+  /// Entries of a rebuild: entry e is slot index[e] of leaf[e].
   struct build_input {
-    const std::vector<const node*>& leaf;  // entry e: slot index[e] of leaf[e]
+    const std::vector<const node*>& leaf;
     const std::vector<std::uint32_t>& index;
     const std::vector<scalar>& rps;  // entry e's region point at e * layout_.rp
   };
+  /// Entries of a bulk insert: entry e is value[e] with stored key key + e * layout_.dim.
+  struct value_input {
+    const T* value;
+    const scalar* key;
+    const scalar* rps;  // entry e's region point at e * layout_.rp
+  };
+  const scalar* region_point(const build_input& in, std::uint32_t e) const noexcept {
+    return in.rps.data() + std::size_t{e} * layout_.rp;
+  }
+  const scalar* region_point(const value_input& in, std::uint32_t e) const noexcept {
+    return in.rps + std::size_t{e} * layout_.rp;
+  }
+  void append_entry(node* leaf, const build_input& in, std::uint32_t e) const {
+    append(leaf, nullptr, in.leaf[e], in.index[e]);
+  }
+  void append_entry(node* leaf, const value_input& in, std::uint32_t e) const {
+    append_value(leaf, in.value[e], in.key + std::size_t{e} * layout_.dim);
+  }
+
+  /// Entries from which a binary split hands its second half to another thread: below this, a
+  /// thread start costs more than the half it would take.
+  static constexpr std::size_t parallel_build_min = std::size_t{1} << 14;
+
   /// A balanced subtree over entries [b, e) whose link lies in context ctx; grows `into` (if any)
-  /// with the entries. Frees what it made if anything throws.
-  node* build(const build_input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx, link* into) const {
+  /// with the entries. Runs on up to `threads` threads (binary splits of at least
+  /// parallel_build_min entries build their halves at once). Frees what it made if anything
+  /// throws.
+  template <class Input>
+  node* build(const Input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx, link* into,
+              std::size_t threads = 1) const {
     const std::size_t m = static_cast<std::size_t>(e - b);
-    auto rp = [&](std::uint32_t entry) { return in.rps.data() + std::size_t{entry} * layout_.rp; };
+    auto rp = [&](std::uint32_t entry) { return region_point(in, entry); };
     // The entries' region, once, in plain cells (nothing here is shared): it sets `into` and
     // chooses the split.
     const auto cells = std::make_unique<cell<scalar, false>[]>(layout_.region_cells);
@@ -199,13 +231,13 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
       space_.region_clear(cells.get(), scratch.data());
     }
     for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(cells.get(), ctx.data(), rp(*it));
-    if (into)  // unshared until [rebuild.publish]: plain copies of the cells
+    if (into)  // unshared until published: plain copies of the cells
       for (std::size_t c = 0; c < layout_.region_cells; ++c)
         region(into)[c].store(cells[c].load(std::memory_order_relaxed), std::memory_order_relaxed);
     if (m <= rebuilt_fill) {
       node* leaf = make_leaf();
       try {
-        for (std::uint32_t* it = b; it != e; ++it) append(leaf, nullptr, in.leaf[*it], in.index[*it]);
+        for (std::uint32_t* it = b; it != e; ++it) append_entry(leaf, in, *it);
       } catch (...) {
         free_node(leaf);
         throw;
@@ -222,7 +254,7 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
           std::uint32_t* next = std::partition(
               cut, e, [&](std::uint32_t x) { return static_cast<std::size_t>(space_.volume(axis, rp(x))) == v; });
           link* l = link_of(n, v);
-          l->child.store(build(in, cut, next, l->context, l), std::memory_order_relaxed);  // unshared
+          l->child.store(build(in, cut, next, l->context, l, threads), std::memory_order_relaxed);  // unshared
           cut = next;
         }
         return n;
@@ -234,6 +266,32 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
       scalar lo = coord(*b);
       for (std::uint32_t* it = b; it != mid; ++it) lo = std::max(lo, coord(*it));
       n = make_branch(axis, std::clamp(lo + (hi - lo) / 2, lo, hi), ctx);
+      if (threads > 1 && m >= parallel_build_min) {
+        // The second half on a thread of its own; both halves write disjoint, unshared nodes.
+        const std::size_t left_threads = threads / 2;
+        node* right = nullptr;
+        std::exception_ptr right_error;
+        std::thread other([&] {
+          try {
+            right = build(in, mid, e, ctx, link_of(n, 1), threads - left_threads);
+          } catch (...) {
+            right_error = std::current_exception();
+          }
+        });  // if it cannot start, std::system_error propagates before anything was built
+        node* left = nullptr;
+        std::exception_ptr left_error;
+        try {
+          left = build(in, b, mid, ctx, link_of(n, 0), left_threads);
+        } catch (...) {
+          left_error = std::current_exception();
+        }
+        other.join();  // the thread's nodes and region cells happen before this returns
+        link_of(n, 0)->child.store(left, std::memory_order_relaxed);  // unshared
+        link_of(n, 1)->child.store(right, std::memory_order_relaxed);
+        if (left_error) std::rethrow_exception(left_error);
+        if (right_error) std::rethrow_exception(right_error);
+        return n;
+      }
       link_of(n, 0)->child.store(build(in, b, mid, ctx, link_of(n, 0)), std::memory_order_relaxed);  // unshared
       link_of(n, 1)->child.store(build(in, mid, e, ctx, link_of(n, 1)), std::memory_order_relaxed);
       return n;
@@ -242,7 +300,6 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
       throw;
     }
   }
-
 
   spin_lock rebuild_lock_;  // one rebuild at a time (see rebalance)
   typename store::template cell<std::size_t> rebuilds_{0};  // [stats.count]: rebuilt subtrees

@@ -6,7 +6,9 @@
 // not searched for: a k-nearest set that is full only takes strictly closer candidates, so that a
 // million identical keys cost no more than one. `cap()` is a reduced distance beyond which no
 // candidate can enter the set, so a distance may stop accumulating once it exceeds it (see
-// `reduced_distance` below). Radius limits are inclusive (d <= r) and checked on
+// `reduced_distance` below); `prune_cap()` is the cap for lower bounds, below `cap()` when a
+// search is approximate (k_nearest with eps > 0), so that distances stay exact while subtrees
+// are pruned early. Radius limits are inclusive (d <= r) and checked on
 // the true distance, so the reduced comparison only filters.
 // Thread contract: a result set belongs to one query in one thread.
 //
@@ -47,6 +49,14 @@ void check_radius(Scalar radius) {
                                 " is invalid (must be >= 0 and not NaN)");
 }
 
+/// Throws: std::invalid_argument for a NaN or negative approximation factor eps (+inf is allowed:
+/// any k values then do).
+template <class Scalar>
+void check_eps(Scalar eps) {
+  if (!(eps >= 0))
+    throw std::invalid_argument("cknn: eps " + std::to_string(eps) + " is invalid (must be >= 0 and not NaN)");
+}
+
 /// The reduced threshold for a true radius: large enough that no key within the radius is
 /// filtered out by rounding of `reduce`; candidates past the radius are dropped on the true
 /// distance afterwards.
@@ -77,6 +87,7 @@ class nearest_one {
  public:
   bool admits(scalar bound) const noexcept { return bound < best_; }
   scalar cap() const noexcept { return best_; }
+  scalar prune_cap() const noexcept { return best_; }
   void offer(scalar rd, const T& value) {
     if (rd < best_) best_ = rd, value_ = &value;
   }
@@ -91,21 +102,23 @@ class nearest_one {
 };
 
 /// Up to k nearest values within a radius, gathered in `out` used as a max-heap on reduced
-/// distance (so that `out`'s capacity is reused).
+/// distance (so that `out`'s capacity is reused). With eps > 0, once k candidates are held a
+/// subtree is pruned when (1 + eps) times its true lower bound cannot beat the k-th distance
+/// (the threshold `prune_` is the reduced form of kth / (1 + eps)); then the i-th value found is
+/// within (1 + eps) of the true i-th distance. eps = 0 never computes `prune_`.
 template <class Space, class T>
 class k_nearest {
   using scalar = typename Space::scalar;
   using entry = neighbor<T, scalar>;
 
  public:
-  k_nearest(const Space& s, std::size_t k, scalar radius, std::vector<entry>& out)
-      : space_(s), k_(k), radius_(radius), limit_(reduced_limit(s, radius)), out_(out) {
+  k_nearest(const Space& s, std::size_t k, scalar radius, std::vector<entry>& out, scalar eps = 0)
+      : space_(s), k_(k), radius_(radius), limit_(reduced_limit(s, radius)), eps_(eps), out_(out) {
     out_.clear();
   }
-  bool admits(scalar bound) const noexcept {
-    return bound <= limit_ && (out_.size() < k_ || bound < out_.front().distance);
-  }
+  bool admits(scalar bound) const noexcept { return bound <= limit_ && (out_.size() < k_ || bound < kth_prune()); }
   scalar cap() const noexcept { return out_.size() < k_ ? limit_ : std::min(limit_, out_.front().distance); }
+  scalar prune_cap() const noexcept { return out_.size() < k_ ? limit_ : std::min(limit_, kth_prune()); }
   void offer(scalar rd, const T& value) {
     if (!(rd <= limit_)) return;
     const bool full = out_.size() >= k_;
@@ -117,6 +130,7 @@ class k_nearest {
       out_.push_back(entry{value, rd});
       std::push_heap(out_.begin(), out_.end(), by_distance{});
     }
+    if (eps_ > 0 && out_.size() >= k_) prune_ = space_.reduce(space_.unreduce(out_.front().distance) / (1 + eps_));
   }
   void finish() {
     std::sort_heap(out_.begin(), out_.end(), by_distance{});
@@ -145,10 +159,14 @@ class k_nearest {
     }
     out_[hole] = std::move(e);
   }
+  /// The reduced distance a full set's subtrees must beat: the k-th, or its approximate threshold.
+  scalar kth_prune() const noexcept { return eps_ > 0 ? prune_ : out_.front().distance; }
   const Space& space_;
   std::size_t k_;
   scalar radius_;
   scalar limit_;
+  scalar eps_;
+  scalar prune_ = 0;  // with eps > 0 and a full set: reduce(unreduce(k-th) / (1 + eps))
   std::vector<entry>& out_;
 };
 
@@ -165,6 +183,7 @@ class within_radius {
   }
   bool admits(scalar bound) const noexcept { return bound <= limit_; }
   scalar cap() const noexcept { return limit_; }
+  scalar prune_cap() const noexcept { return limit_; }
   void offer(scalar rd, const T& value) {
     if (!(rd <= limit_)) return;
     const scalar d = space_.unreduce(rd);
