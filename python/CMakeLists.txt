@@ -1,0 +1,22 @@
+# The Python module `cknn` (pybind11), built for the interpreter in Python_EXECUTABLE.
+pybind11_add_module(cknn_python cknn_module.cpp)
+set_target_properties(cknn_python PROPERTIES OUTPUT_NAME cknn LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+target_link_libraries(cknn_python PRIVATE cknn::cknn cknn_warnings)
+
+# Where this interpreter finds modules under CMAKE_INSTALL_PREFIX (Debian: lib/python3.11/dist-packages).
+if(NOT CKNN_PYTHON_INSTALL_DIR)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c [=[
+import os, sys, sysconfig
+scheme = sysconfig.get_default_scheme()
+base = sys.prefix + ('/local' if scheme == 'posix_local' else '')
+print(os.path.relpath(sysconfig.get_path('platlib', scheme), base))]=]
+    OUTPUT_VARIABLE cknn_python_rel OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+  set(CKNN_PYTHON_INSTALL_DIR ${cknn_python_rel} CACHE STRING "Install folder of the Python module, relative to the prefix")
+endif()
+install(TARGETS cknn_python LIBRARY DESTINATION ${CKNN_PYTHON_INSTALL_DIR})
+
+if(CKNN_BUILD_TESTS)
+  add_test(NAME python_tests COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+  set_tests_properties(python_tests PROPERTIES LABELS core TIMEOUT 120
+                       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+endif()

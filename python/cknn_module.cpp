@@ -1,0 +1,378 @@
+// The Python module `cknn`: a KDTree over R^n (L1, L2, Linf), SO(2), SO(3), SE(2) and SE(3) that
+// takes and returns numpy arrays, stores int64 ids, and releases the GIL while it works.
+//
+// Each tree is a cknn::kd_tree whose values are ids; the key of id i is row i of an append-only
+// store of rows (the Python layout: so3 (qx, qy, qz, qw), se3 (x, y, z, qx, qy, qz, qw)), which
+// the tree reads through its KeyOf when it inserts or erases. The store's rows never move (chunk c
+// holds 1024 * 2^c rows), so a thread that reads a row while another appends needs no lock.
+// Thread contract: every method may run beside every other from any Python thread (the tree is
+// cknn::concurrent; appends to the store are serialised by a mutex).
+//
+//   t = cknn.KDTree("se3", weights=(1.0, 100.0)); ids = t.insert(poses); d, i = t.query(q, k=4)
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cknn/cknn.hpp>
+
+#include <array>
+#include <atomic>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace py = pybind11;
+
+namespace {
+
+using id_t = std::int64_t;
+
+/// Append-only rows of `width` doubles; row i is id i's key.
+class row_store {
+ public:
+  explicit row_store(std::size_t width) : width_(width) {}
+  row_store(const row_store&) = delete;
+  row_store& operator=(const row_store&) = delete;
+  ~row_store() {
+    for (auto& c : chunks_) delete[] c.load(std::memory_order_relaxed);  // teardown: not shared
+  }
+  /// Appends n rows; returns the id of the first.
+  id_t append(const double* rows, std::size_t n) {
+    const std::lock_guard guard(append_lock_);
+    const std::size_t first = count_.load(std::memory_order_relaxed);  // guarded by append_lock_
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto [c, j] = locate(first + i);
+      double* chunk = chunks_[c].load(std::memory_order_relaxed);  // guarded by append_lock_
+      if (!chunk) {
+        chunk = new double[capacity(c) * width_];
+        // [store.chunk] release: pairs with the acquire in row(); the chunk is allocated.
+        chunks_[c].store(chunk, std::memory_order_release);
+      }
+      std::copy(rows + i * width_, rows + (i + 1) * width_, chunk + j * width_);
+    }
+    // [store.count] release: rows below the count are written; pairs with size().
+    count_.store(first + n, std::memory_order_release);
+    return static_cast<id_t>(first);
+  }
+  std::size_t size() const noexcept { return count_.load(std::memory_order_acquire); }  // [store.count]
+  /// Row i; i < a size() this thread has read, or an id the tree holds (inserted after append).
+  const double* row(std::size_t i) const noexcept {
+    const auto [c, j] = locate(i);
+    return chunks_[c].load(std::memory_order_acquire) + j * width_;  // [store.chunk]
+  }
+
+ private:
+  static constexpr std::size_t first_chunk = 1024;
+  static std::size_t capacity(std::size_t c) noexcept { return first_chunk << c; }
+  static std::pair<std::size_t, std::size_t> locate(std::size_t n) noexcept {
+    const std::size_t c = static_cast<std::size_t>(std::bit_width(n / first_chunk + 1)) - 1;
+    return {c, n - first_chunk * ((std::size_t{1} << c) - 1)};
+  }
+  std::size_t width_;
+  std::array<std::atomic<double*>, 44> chunks_{};
+  std::atomic<std::size_t> count_{0};
+  std::mutex append_lock_;
+};
+
+// ---- keys from rows, per space ---------------------------------------------------------------
+template <class Space>
+struct rows;
+template <int N, class Base>
+struct vector_rows {
+  static std::size_t width(const Base& s) { return s.dimension(); }
+  static typename Base::key_type key(const double* r, const Base& s) {
+    typename Base::key_type k(static_cast<Eigen::Index>(s.dimension()));
+    for (std::size_t i = 0; i < s.dimension(); ++i) k[static_cast<Eigen::Index>(i)] = r[i];
+    return k;
+  }
+};
+template <int N>
+struct rows<cknn::l1<N>> : vector_rows<N, cknn::l1<N>> {};
+template <int N>
+struct rows<cknn::l2<N>> : vector_rows<N, cknn::l2<N>> {};
+template <int N>
+struct rows<cknn::linf<N>> : vector_rows<N, cknn::linf<N>> {};
+template <>
+struct rows<cknn::so2<>> {
+  static std::size_t width(const cknn::so2<>&) { return 1; }
+  static double key(const double* r, const cknn::so2<>&) { return r[0]; }
+};
+inline Eigen::Quaterniond quaternion(const double* r) { return {r[3], r[0], r[1], r[2]}; }  // (w, x, y, z)
+template <>
+struct rows<cknn::so3<>> {
+  static std::size_t width(const cknn::so3<>&) { return 4; }
+  static Eigen::Quaterniond key(const double* r, const cknn::so3<>&) { return quaternion(r); }
+};
+template <>
+struct rows<cknn::se2<>> {
+  static std::size_t width(const cknn::se2<>&) { return 3; }
+  static cknn::se2<>::key_type key(const double* r, const cknn::se2<>&) { return {Eigen::Vector2d(r[0], r[1]), r[2]}; }
+};
+template <>
+struct rows<cknn::se3<>> {
+  static std::size_t width(const cknn::se3<>&) { return 7; }
+  static cknn::se3<>::key_type key(const double* r, const cknn::se3<>&) {
+    return {Eigen::Vector3d(r[0], r[1], r[2]), quaternion(r + 3)};
+  }
+};
+
+/// What KDTree needs from a tree, whatever its space.
+class any_tree {
+ public:
+  virtual ~any_tree() = default;
+  virtual std::size_t width() const = 0;
+  virtual std::size_t size() const = 0;
+  /// Validates every row, then stores and inserts them; returns the first id.
+  virtual id_t insert(const double* r, std::size_t n, std::size_t threads) = 0;
+  virtual void query(const double* x, std::size_t m, std::size_t k, double eps, double radius, std::size_t threads,
+                     double* dist, id_t* idx) const = 0;
+  virtual void ball(const double* x, std::size_t m, double r, std::size_t threads, std::vector<std::size_t>& offsets,
+                    std::vector<id_t>& ids) const = 0;
+  /// Ids must be valid (checked by the caller against size of the store).
+  virtual std::size_t erase(const id_t* ids, std::size_t n) = 0;
+  virtual std::size_t stored() const = 0;  // ids handed out
+};
+
+template <class Space>
+class tree_of final : public any_tree {
+  struct key_of_id {
+    const row_store* store;
+    const Space* space;
+    typename Space::key_type operator()(id_t id) const {
+      return rows<Space>::key(store->row(static_cast<std::size_t>(id)), *space);
+    }
+  };
+  using tree_t = cknn::kd_tree<id_t, Space, key_of_id>;
+
+ public:
+  explicit tree_of(Space s)
+      : space_(std::move(s)), store_(rows<Space>::width(space_)), tree_(space_, key_of_id{&store_, &space_}) {}
+  std::size_t width() const override { return rows<Space>::width(space_); }
+  std::size_t size() const override { return tree_.size(); }
+  std::size_t stored() const override { return store_.size(); }
+
+  id_t insert(const double* r, std::size_t n, std::size_t threads) override {
+    std::vector<typename Space::scalar> flat(space_.dimension());
+    for (std::size_t i = 0; i < n; ++i) {
+      try {
+        space_.encode(rows<Space>::key(r + i * width(), space_), flat.data());
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument("row " + std::to_string(i) + ": " + e.what());
+      }
+    }
+    const id_t first = store_.append(r, n);
+    std::vector<id_t> ids(n);
+    for (std::size_t i = 0; i < n; ++i) ids[i] = first + static_cast<id_t>(i);
+    tree_.insert(ids, threads);
+    return first;
+  }
+
+  std::vector<typename Space::key_type> keys(const double* x, std::size_t m) const {
+    std::vector<typename Space::key_type> q;
+    q.reserve(m);
+    for (std::size_t i = 0; i < m; ++i) q.push_back(rows<Space>::key(x + i * width(), space_));
+    return q;
+  }
+  void query(const double* x, std::size_t m, std::size_t k, double eps, double radius, std::size_t threads,
+             double* dist, id_t* idx) const override {
+    const auto q = keys(x, m);
+    std::vector<cknn::neighbor<id_t, double>> out(m * k);
+    const cknn::neighbor<id_t, double> fill{-1, std::numeric_limits<double>::infinity()};
+    cknn::batch_nearest(tree_, q, k, std::span(out), fill, {.threads = threads, .radius = radius, .eps = eps});
+    for (std::size_t i = 0; i < out.size(); ++i) dist[i] = out[i].distance, idx[i] = out[i].value;
+  }
+  void ball(const double* x, std::size_t m, double r, std::size_t threads, std::vector<std::size_t>& offsets,
+            std::vector<id_t>& ids) const override {
+    const auto q = keys(x, m);
+    std::vector<cknn::neighbor<id_t, double>> values;
+    cknn::batch_within(tree_, q, r, offsets, values, threads);
+    ids.resize(values.size());
+    for (std::size_t i = 0; i < values.size(); ++i) ids[i] = values[i].value;
+    for (std::size_t i = 0; i < m; ++i)
+      std::sort(ids.begin() + static_cast<std::ptrdiff_t>(offsets[i]), ids.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]));
+  }
+  std::size_t erase(const id_t* ids, std::size_t n) override {
+    std::size_t removed = 0;
+    for (std::size_t i = 0; i < n; ++i) removed += tree_.erase(ids[i]) ? 1 : 0;
+    return removed;
+  }
+
+ private:
+  Space space_;
+  row_store store_;
+  tree_t tree_;
+};
+
+std::unique_ptr<any_tree> make_tree(const std::string& space, std::optional<long> dim,
+                                    std::optional<std::pair<double, double>> weights) {
+  const bool vector_space = space == "l1" || space == "l2" || space == "linf";
+  if (!vector_space && space != "so2" && space != "so3" && space != "se2" && space != "se3")
+    throw std::invalid_argument("unknown space '" + space + "' (expected l1, l2, linf, so2, so3, se2 or se3)");
+  if (vector_space && !dim) throw std::invalid_argument("space '" + space + "' needs dim=");
+  if (!vector_space && dim) throw std::invalid_argument("dim= is only for l1, l2 and linf, not '" + space + "'");
+  if (weights && space != "se2" && space != "se3")
+    throw std::invalid_argument("weights= is only for se2 and se3, not '" + space + "'");
+  if (vector_space && *dim < 1) throw std::invalid_argument("dim must be >= 1, got " + std::to_string(*dim));
+  const auto n = static_cast<std::size_t>(vector_space ? *dim : 0);
+  const auto [wp, wr] = weights.value_or(std::pair{1.0, 1.0});
+  if (space == "l2" && n == 3) return std::make_unique<tree_of<cknn::l2<3>>>(cknn::l2<3>{});
+  if (space == "l1") return std::make_unique<tree_of<cknn::l1<Eigen::Dynamic>>>(cknn::l1<Eigen::Dynamic>{n});
+  if (space == "l2") return std::make_unique<tree_of<cknn::l2<Eigen::Dynamic>>>(cknn::l2<Eigen::Dynamic>{n});
+  if (space == "linf") return std::make_unique<tree_of<cknn::linf<Eigen::Dynamic>>>(cknn::linf<Eigen::Dynamic>{n});
+  if (space == "so2") return std::make_unique<tree_of<cknn::so2<>>>(cknn::so2<>{});
+  if (space == "so3") return std::make_unique<tree_of<cknn::so3<>>>(cknn::so3<>{});
+  if (space == "se2") return std::make_unique<tree_of<cknn::se2<>>>(cknn::se2<>{wp, wr});
+  return std::make_unique<tree_of<cknn::se3<>>>(cknn::se3<>{wp, wr});
+}
+
+std::size_t threads_of(int workers) {
+  if (workers == -1) return 0;  // every core
+  if (workers < 1) throw std::invalid_argument("workers must be >= 1 or -1, got " + std::to_string(workers));
+  return static_cast<std::size_t>(workers);
+}
+
+using rows_array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+/// Query rows of x: (d,) -> one row (single = true), (m, d) -> m rows.
+struct query_rows {
+  rows_array a;
+  std::size_t m;
+  bool single;
+};
+query_rows as_rows(const py::object& x, std::size_t d, const char* what) {
+  rows_array a;
+  try {
+    a = rows_array::ensure(x);
+  } catch (const py::error_already_set&) {
+  }
+  if (!a) throw std::invalid_argument(std::string(what) + " must be an array of numbers");
+  if (a.ndim() == 1 && static_cast<std::size_t>(a.shape(0)) == d) return {a, 1, true};
+  if (a.ndim() == 2 && static_cast<std::size_t>(a.shape(1)) == d) return {a, static_cast<std::size_t>(a.shape(0)), false};
+  std::string shape = "(";
+  for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
+  shape += a.ndim() == 1 ? ",)" : ")";
+  throw std::invalid_argument(std::string(what) + " has shape " + shape + "; expected (" + std::to_string(d) +
+                              ",) or (n, " + std::to_string(d) + ")");
+}
+
+class kd_tree_py {
+ public:
+  kd_tree_py(const std::string& space, std::optional<long> dim, std::optional<std::pair<double, double>> weights)
+      : tree_(make_tree(space, dim, weights)) {}
+
+  py::array_t<id_t> insert(const py::object& points, int workers) {
+    const auto r = as_rows(points, tree_->width(), "points");
+    const std::size_t threads = threads_of(workers);
+    id_t first;
+    {
+      py::gil_scoped_release free;
+      first = r.m ? tree_->insert(r.a.data(), r.m, threads) : static_cast<id_t>(tree_->stored());
+    }
+    py::array_t<id_t> ids(static_cast<py::ssize_t>(r.m));
+    for (std::size_t i = 0; i < r.m; ++i) ids.mutable_data()[i] = first + static_cast<id_t>(i);
+    return ids;
+  }
+
+  py::tuple query(const py::object& x, long k, double eps, double distance_upper_bound, int workers) const {
+    const auto r = as_rows(x, tree_->width(), "x");
+    if (k < 1) throw std::invalid_argument("k must be >= 1, got " + std::to_string(k));
+    if (!(eps >= 0)) throw std::invalid_argument("eps must be >= 0, got " + std::to_string(eps));
+    if (!(distance_upper_bound >= 0))
+      throw std::invalid_argument("distance_upper_bound must be >= 0, got " + std::to_string(distance_upper_bound));
+    const std::size_t threads = threads_of(workers);
+    const auto kk = static_cast<std::size_t>(k);
+    std::vector<py::ssize_t> shape;
+    if (!r.single) shape.push_back(static_cast<py::ssize_t>(r.m));
+    if (kk > 1) shape.push_back(static_cast<py::ssize_t>(kk));
+    py::array_t<double> dist(shape);
+    py::array_t<id_t> idx(shape);
+    double* dp = dist.mutable_data();
+    id_t* ip = idx.mutable_data();
+    {
+      py::gil_scoped_release free;
+      // cKDTree returns neighbours strictly closer than the bound; cknn's radius is inclusive.
+      if (distance_upper_bound == 0) {
+        std::fill(dp, dp + r.m * kk, std::numeric_limits<double>::infinity());
+        std::fill(ip, ip + r.m * kk, id_t{-1});
+        tree_->query(r.a.data(), r.m, 0, eps, 0, threads, dp, ip);  // validates the keys
+      } else {
+        const double radius = std::isinf(distance_upper_bound) ? distance_upper_bound : std::nextafter(distance_upper_bound, 0.0);
+        tree_->query(r.a.data(), r.m, kk, eps, radius, threads, dp, ip);
+      }
+    }
+    if (shape.empty()) return py::make_tuple(py::float_(dp[0]), py::int_(ip[0]));
+    return py::make_tuple(dist, idx);
+  }
+
+  py::object query_ball_point(const py::object& x, double r, int workers) const {
+    const auto q = as_rows(x, tree_->width(), "x");
+    if (!(r >= 0)) throw std::invalid_argument("r must be >= 0, got " + std::to_string(r));
+    const std::size_t threads = threads_of(workers);
+    std::vector<std::size_t> offsets;
+    std::vector<id_t> ids;
+    {
+      py::gil_scoped_release free;
+      tree_->ball(q.a.data(), q.m, r, threads, offsets, ids);
+    }
+    auto slice = [&](std::size_t i) {
+      py::array_t<id_t> a(static_cast<py::ssize_t>(offsets[i + 1] - offsets[i]));
+      std::copy(ids.begin() + static_cast<std::ptrdiff_t>(offsets[i]), ids.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]),
+                a.mutable_data());
+      return a;
+    };
+    if (q.single) return slice(0);
+    py::list out;
+    for (std::size_t i = 0; i < q.m; ++i) out.append(slice(i));
+    return out;
+  }
+
+  std::size_t erase(const py::object& ids) {
+    py::array_t<id_t, py::array::c_style> a;
+    const py::array raw = py::array::ensure(ids);
+    if (!raw || (raw.size() > 0 && raw.dtype().kind() != 'i' && raw.dtype().kind() != 'u'))
+      throw std::invalid_argument("ids must be an array of integers");
+    a = py::array_t<id_t, py::array::c_style | py::array::forcecast>::ensure(raw);
+    if (a.ndim() > 1) throw std::invalid_argument("ids must be one-dimensional");
+    const auto n = static_cast<std::size_t>(a.size());
+    const id_t* p = a.data();
+    py::gil_scoped_release free;
+    const auto stored = static_cast<id_t>(tree_->stored());
+    for (std::size_t i = 0; i < n; ++i)
+      if (p[i] < 0 || p[i] >= stored)
+        throw std::invalid_argument("id " + std::to_string(p[i]) + " was never returned by insert (ids are 0.." +
+                                    std::to_string(stored - 1) + ")");
+    return tree_->erase(p, n);
+  }
+
+  std::size_t size() const { return tree_->size(); }
+
+ private:
+  std::unique_ptr<any_tree> tree_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(cknn, m) {
+  m.doc() = "Exact, dynamic, thread-safe nearest neighbours over R^n, SO(2), SO(3), SE(2) and SE(3) (cknn)";
+  py::class_<kd_tree_py>(m, "KDTree")
+      .def(py::init<const std::string&, std::optional<long>, std::optional<std::pair<double, double>>>(),
+           py::arg("space"), py::kw_only(), py::arg("dim") = py::none(), py::arg("weights") = py::none(),
+           "KDTree(space, dim=None, weights=None): space is 'l1', 'l2', 'linf' (with dim), 'so2', 'so3', "
+           "'se2' or 'se3' (weights=(position, rotation), default (1, 1))")
+      .def("insert", &kd_tree_py::insert, py::arg("points"), py::arg("workers") = 1,
+           "Inserts rows (n, d) or one row (d,); returns their int64 ids (0, 1, 2, ... in insertion order)")
+      .def("query", &kd_tree_py::query, py::arg("x"), py::arg("k") = 1, py::arg("eps") = 0.0,
+           py::arg("distance_upper_bound") = std::numeric_limits<double>::infinity(), py::arg("workers") = 1,
+           "(distances, ids) of the k nearest, like scipy.spatial.cKDTree.query; missing: inf, -1")
+      .def("query_ball_point", &kd_tree_py::query_ball_point, py::arg("x"), py::arg("r"), py::arg("workers") = 1,
+           "Sorted int64 ids within distance r (inclusive): an array for x (d,), a list of arrays for x (m, d)")
+      .def("erase", &kd_tree_py::erase, py::arg("ids"), "Removes the given ids; returns how many were present")
+      .def("__len__", &kd_tree_py::size);
+}
