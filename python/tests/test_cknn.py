@@ -1,0 +1,231 @@
+"""cknn's Python module against scipy's cKDTree (R^n) and numpy brute force (rotations, poses)."""
+import threading
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+import cknn
+
+
+def data(kind, n, d, rng):
+    if kind == "random":
+        return rng.uniform(-1, 1, (n, d))
+    if kind == "clustered":
+        centres = rng.uniform(-1, 1, (5, d))
+        return centres[rng.integers(0, 5, n)] + rng.normal(0, 0.01, (n, d))
+    return rng.integers(-2, 3, (n, d)).astype(float)  # duplicate-heavy
+
+
+P = {"l1": 1, "l2": 2, "linf": np.inf}
+
+
+@pytest.mark.parametrize("kind", ["random", "clustered", "duplicates"])
+@pytest.mark.parametrize("metric", ["l1", "l2", "linf"])
+@pytest.mark.parametrize("d", [3, 5])
+def test_rn_equals_ckdtree(kind, metric, d):
+    rng = np.random.default_rng(1)
+    pts = data(kind, 3000, d, rng)
+    q = np.concatenate([data(kind, 150, d, rng), pts[:50]])
+    t = cknn.KDTree(metric, dim=d)
+    assert list(t.insert(pts)) == list(range(len(pts)))
+    assert len(t) == len(pts)
+    ref = cKDTree(pts)
+    p = P[metric]
+    for k in (1, 7):
+        d1, i1 = t.query(q, k=k)
+        d2, i2 = ref.query(q, k=k, p=p)
+        np.testing.assert_allclose(d1, d2, rtol=1e-12, atol=0)
+        # ties may pick other ids: every id must be at its distance
+        np.testing.assert_allclose(np.linalg.norm(pts[i1] - (q if k == 1 else q[:, None]), ord=p, axis=-1), d1, rtol=1e-12)
+    # distance_upper_bound (strict, like cKDTree) and eps
+    ub = np.median(d2[:, -1])
+    d1, i1 = t.query(q, k=7, distance_upper_bound=ub)
+    d2, i2 = ref.query(q, k=7, p=p, distance_upper_bound=ub)
+    np.testing.assert_array_equal(np.isinf(d1), np.isinf(d2))
+    np.testing.assert_allclose(d1[np.isfinite(d1)], d2[np.isfinite(d2)], rtol=1e-12)
+    assert (i1[np.isinf(d1)] == -1).all()
+    exact, _ = ref.query(q, k=7, p=p)
+    for eps in (0.1, 1.0):
+        d1, _ = t.query(q, k=7, eps=eps)
+        assert (d1 <= (1 + eps) * exact * (1 + 1e-12)).all()
+    # single query shapes
+    ds, js = t.query(q[0])
+    assert isinstance(ds, float) and isinstance(js, int)
+    dk, jk = t.query(q[0], k=3)
+    assert dk.shape == (3,) and jk.dtype == np.int64
+    # ball queries
+    r = float(np.median(exact[:, 3]))
+    got = t.query_ball_point(q, r)
+    want = ref.query_ball_point(q, r, p=p)
+    assert len(got) == len(q)
+    for g, w in zip(got, want):
+        assert g.dtype == np.int64
+        np.testing.assert_array_equal(g, sorted(w))
+    np.testing.assert_array_equal(t.query_ball_point(q[0], r), sorted(want[0]))
+
+
+def quats(rng, n):
+    q = rng.normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def brute(space, pts, x, w=(1.0, 1.0)):
+    if space == "so2":
+        a = np.abs(pts[:, 0] - x[0]) % (2 * np.pi)
+        return np.minimum(a, 2 * np.pi - a)
+    if space == "so3":
+        return np.arccos(np.clip(np.abs(pts @ x), 0, 1))
+    if space == "se2":
+        return w[0] * np.linalg.norm(pts[:, :2] - x[:2], axis=1) + w[1] * brute("so2", pts[:, 2:], x[2:])
+    return w[0] * np.linalg.norm(pts[:, :3] - x[:3], axis=1) + w[1] * brute("so3", pts[:, 3:], x[3:])
+
+
+def make(space, n, rng):
+    if space == "so2":
+        return rng.uniform(-np.pi, np.pi, (n, 1))
+    if space == "so3":
+        return quats(rng, n)
+    if space == "se2":
+        return np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+    return np.column_stack([rng.uniform(-1, 1, (n, 3)), quats(rng, n)])
+
+
+@pytest.mark.parametrize("space", ["so2", "so3", "se2", "se3"])
+def test_rotations_and_poses_equal_brute_force(space):
+    rng = np.random.default_rng(2)
+    w = (1.0, 10.0)
+    t = cknn.KDTree(space, weights=w) if space in ("se2", "se3") else cknn.KDTree(space)
+    pts = make(space, 2000, rng)
+    t.insert(pts[:1000])
+    t.insert(pts[1000:])  # into a non-empty tree
+    q = make(space, 60, rng)
+    d, i = t.query(q, k=5)
+    d8, _ = t.query(q, k=5, workers=-1, eps=0.5)
+    r = float(np.median(d[:, 2]))
+    balls = t.query_ball_point(q, r)
+    for j, x in enumerate(q):
+        b = brute(space, pts, x, w)
+        np.testing.assert_allclose(d[j], np.sort(b)[:5], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(b[i[j]], d[j], rtol=1e-9, atol=1e-12)
+        assert (d8[j] <= 1.5 * np.sort(b)[:5] + 1e-12).all()
+        np.testing.assert_array_equal(balls[j], np.flatnonzero(b <= r))
+
+
+def test_workers_all_equal_one():
+    rng = np.random.default_rng(3)
+    t = cknn.KDTree("l2", dim=3)
+    t.insert(rng.uniform(size=(20000, 3)), workers=-1)
+    q = rng.uniform(size=(5000, 3))
+    for a, b in zip(t.query(q, k=4, workers=1), t.query(q, k=4, workers=-1)):
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(t.query_ball_point(q, 0.05, workers=1), t.query_ball_point(q, 0.05, workers=-1)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_erase_removes_ids():
+    rng = np.random.default_rng(4)
+    pts = rng.uniform(size=(3000, 3))
+    t = cknn.KDTree("l2", dim=3)
+    ids = t.insert(pts)
+    gone = ids[::3]
+    assert t.erase(gone) == len(gone)
+    assert t.erase(gone[:10]) == 0
+    assert len(t) == len(pts) - len(gone)
+    keep = np.setdiff1d(ids, gone)
+    ref = cKDTree(pts[keep])
+    q = rng.uniform(size=(200, 3))
+    d1, i1 = t.query(q, k=3)
+    d2, i2 = ref.query(q, k=3)
+    np.testing.assert_allclose(d1, d2, rtol=1e-12)
+    assert not np.isin(i1, gone).any()
+
+
+def test_threads_inserting_and_querying_end_with_exact_set():
+    rng = np.random.default_rng(5)
+    t = cknn.KDTree("se3", weights=(1.0, 100.0))
+    chunks = [make("se3", 4000, np.random.default_rng(10 + c)) for c in range(4)]
+    got = [None] * 4
+    errors = []
+
+    def writer(c):
+        got[c] = t.insert(chunks[c])
+
+    def reader():
+        try:
+            for _ in range(20):
+                d, _ = t.query(make("se3", 200, rng), k=3)
+                assert ((d >= 0) | np.isinf(d)).all()
+        except Exception as e:  # pragma: no cover - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=writer, args=(c,)) for c in range(4)] + [threading.Thread(target=reader) for _ in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors
+    assert len(t) == 16000
+    all_ids = np.concatenate(got)
+    np.testing.assert_array_equal(np.sort(all_ids), np.arange(16000))
+    pts = np.empty((16000, 7))
+    for c in range(4):
+        pts[got[c]] = chunks[c]
+    d, i = t.query(pts, k=1)  # every stored pose finds itself
+    np.testing.assert_array_equal(d, 0)
+    np.testing.assert_array_equal(i, np.arange(16000))
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda t: t.insert(np.ones((2, 4))), "shape"),
+        (lambda t: t.insert([[0, np.nan, 0]]), "nan"),
+        (lambda t: t.insert([[0, 0, np.inf]]), "inf"),
+        (lambda t: t.insert("abc"), "array"),
+        (lambda t: t.query([0, 0], k=1), "shape"),
+        (lambda t: t.query([0, 0, 0], k=0), "k must be"),
+        (lambda t: t.query([0, 0, 0], eps=-1), "eps"),
+        (lambda t: t.query([0, 0, 0], distance_upper_bound=-1), "distance_upper_bound"),
+        (lambda t: t.query([[0, 0, 0], [0, np.nan, 0]]), "query 1"),
+        (lambda t: t.query([0, 0, 0], workers=0), "workers"),
+        (lambda t: t.query_ball_point([0, 0, 0], -0.5), "r must be"),
+        (lambda t: t.query_ball_point([0, 0, 0], np.nan), "r must be"),
+        (lambda t: t.erase([10**6]), "never returned"),
+        (lambda t: t.erase([-1]), "never returned"),
+        (lambda t: t.erase([1.5]), "integers"),
+    ],
+)
+def test_bad_input_raises_value_error_and_changes_nothing(call, message):
+    t = cknn.KDTree("l2", dim=3)
+    t.insert(np.zeros((5, 3)))
+    with pytest.raises(ValueError, match=message):
+        call(t)
+    assert len(t) == 5
+    assert list(t.insert(np.ones(3))) == [5]
+
+
+@pytest.mark.parametrize(
+    "make_tree, message",
+    [
+        (lambda: cknn.KDTree("l3", dim=3), "unknown space"),
+        (lambda: cknn.KDTree("l2"), "needs dim"),
+        (lambda: cknn.KDTree("l2", dim=0), "dim must be"),
+        (lambda: cknn.KDTree("so3", dim=4), "dim= is only"),
+        (lambda: cknn.KDTree("l2", dim=3, weights=(1, 1)), "weights= is only"),
+        (lambda: cknn.KDTree("se3", weights=(1, -1)), "weight"),
+    ],
+)
+def test_bad_construction_raises_value_error(make_tree, message):
+    with pytest.raises(ValueError, match=message):
+        make_tree()
+
+
+def test_quaternion_off_unit_is_rejected_and_tree_unchanged():
+    t = cknn.KDTree("se3")
+    t.insert([0, 0, 0, 0, 0, 0, 1])
+    with pytest.raises(ValueError, match="quaternion"):
+        t.insert([[0, 0, 0, 0, 0, 0, 1], [0, 0, 0, 0, 0, 0, 1.01]])
+    assert len(t) == 1
+    with pytest.raises(ValueError, match="quaternion"):
+        cknn.KDTree("so3").query([0, 0, 0, 2])
