@@ -197,6 +197,26 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
     const scalar* key;
     const scalar* rps;  // entry e's region point at e * layout_.rp
   };
+  /// Entries of a subtree gathered next to each other: entry e is entry from[e] of `outer`,
+  /// with its region point copied to rps + e * layout_.rp (so that the levels below read
+  /// memory that stays in cache instead of the whole input's).
+  template <class Outer>
+  struct gathered_input {
+    const Outer& outer;
+    const std::uint32_t* from;
+    const scalar* rps;
+  };
+  template <class Outer>
+  const scalar* region_point(const gathered_input<Outer>& in, std::uint32_t e) const noexcept {
+    return in.rps + std::size_t{e} * layout_.rp;
+  }
+  template <class Outer>
+  void append_entry(node* leaf, const gathered_input<Outer>& in, std::uint32_t e) const {
+    append_entry(leaf, in.outer, in.from[e]);
+  }
+  /// Entries at and below which a subtree's region points are gathered (a few hundred KiB).
+  static constexpr std::size_t gather_below = std::size_t{1} << 13;
+
   const scalar* region_point(const build_input& in, std::uint32_t e) const noexcept {
     return in.rps.data() + std::size_t{e} * layout_.rp;
   }
@@ -222,6 +242,19 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   node* build(const Input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx, link* into,
               std::size_t threads = 1) const {
     const std::size_t m = static_cast<std::size_t>(e - b);
+    if constexpr (!requires { in.outer; }) {  // gathered once per subtree, never again below
+      if (m <= gather_below && m > rebuilt_fill) {
+        std::vector<std::uint32_t> local(m);
+        std::vector<scalar> rps(m * layout_.rp);
+        for (std::size_t i = 0; i < m; ++i) {
+          const scalar* from = region_point(in, b[i]);
+          std::copy(from, from + layout_.rp, rps.data() + i * layout_.rp);
+          local[i] = static_cast<std::uint32_t>(i);
+        }
+        const gathered_input<Input> near{in, b, rps.data()};
+        return build(near, local.data(), local.data() + m, ctx, into, 1);
+      }
+    }
     auto rp = [&](std::uint32_t entry) { return region_point(in, entry); };
     // The entries' region, once, in plain cells (nothing here is shared): it sets `into` and
     // chooses the split.
