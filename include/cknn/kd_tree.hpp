@@ -10,6 +10,11 @@
 //
 // Thread contract (Policy = concurrent, the default):
 //   - insert, erase, nearest, within, for_each, size and empty may all overlap, from any threads.
+//   - insert(range, threads) into an empty tree builds a balanced tree off to the side and
+//     publishes it with one release store while it holds the empty root leaf's lock: all its
+//     values become visible at once ([bulk.publish]); if another writer got there first it
+//     inserts them one by one. nearest(q, k, [radius,] out, eps) with eps > 0 is approximate
+//     (the i-th result within (1 + eps) of the true i-th distance) and as wait-free as exact.
 //   - Queries are wait-free: no lock, no retry loop; entering and leaving the reclamation phase
 //     (detail/reclaim.hpp) is a fixed handful of atomic operations. An insert or erase waits only
 //     while another writer holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4), or
