@@ -19,6 +19,9 @@ cknn_test(linear_test linear_test.cpp)
 cknn_test(concurrency_test concurrency_test.cpp)
 cknn_test(stress_test stress_test.cpp)
 cknn_test(edges_test edges_test.cpp)
+cknn_test(bulk_insert_test bulk_insert_test.cpp)
+cknn_test(batch_test batch_test.cpp)
+cknn_test(approx_test approx_test.cpp)
 cknn_test(alloc_failure_test alloc_failure_test.cpp)  # replaces the global operator new
 cknn_test(churn_test churn_test.cpp)
 
