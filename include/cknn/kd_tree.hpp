@@ -66,6 +66,7 @@
 #include "detail/node_store.hpp"
 #include "detail/parallel.hpp"
 #include "detail/rebuild.hpp"
+#include "detail/same_value.hpp"
 #include "detail/results.hpp"
 #include "detail/sync.hpp"
 #include "neighbor.hpp"
@@ -73,15 +74,6 @@
 #include "space.hpp"
 
 namespace cknn {
-namespace detail {
-/// Whether values of T can be compared with ==; tuples only if every element can (the standard
-/// tuple's operator== is unconstrained, so the concept alone would say yes for Eigen quaternions).
-template <class T>
-struct comparable : std::bool_constant<std::equality_comparable<T>> {};
-template <class... E>
-struct comparable<std::tuple<E...>> : std::bool_constant<(comparable<E>::value && ...)> {};
-}  // namespace detail
-
 /// Shape of a tree, for tests and benchmarks (taken while no insert runs).
 struct tree_stats {
   std::size_t values = 0;          ///< stored values
@@ -248,7 +240,12 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   }
 
   /// Number of values whose insert has completed.
-  std::size_t size() const noexcept { return size_.load(std::memory_order_relaxed); }  // [size.count]
+  /// An erase can complete before the insert of the value it removes has counted itself (the
+  /// value is visible first), so the count can dip below zero for a moment: size() then says 0.
+  std::size_t size() const noexcept {
+    const std::size_t n = size_.load(std::memory_order_relaxed);  // [size.count]
+    return n > std::numeric_limits<std::size_t>::max() / 2 ? 0 : n;
+  }
   bool empty() const noexcept { return size() == 0; }
   const Space& space() const noexcept { return space_; }
 
@@ -327,8 +324,8 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       do r = erase_below(*root_, q.data(), value);
       while (r == erase_result::retry);  // a leaf on the way was replaced: descend again
       if (r == erase_result::absent) return false;
-      const std::size_t live = size_.fetch_sub(1, std::memory_order_relaxed) - 1;  // [size.count]
-      surveyed = note_erased(1, *root_, live);  // rebuilds decayed subtrees every so many erases
+      size_.fetch_sub(1, std::memory_order_relaxed);  // [size.count]
+      surveyed = note_erased(1, *root_, size());  // rebuilds decayed subtrees every so many erases
     }
     if (surveyed) reclaimer_.collect();  // frees the rebuilt subtrees' old nodes
     return true;
@@ -350,8 +347,8 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     std::lock_guard guard(structure_lock_);
     std::size_t removed = 0;
     auto account = [&] {  // under a read guard
-      const std::size_t live = size_.fetch_sub(removed, std::memory_order_relaxed) - removed;  // [size.count]
-      return note_erased(removed, *root_, live);
+      size_.fetch_sub(removed, std::memory_order_relaxed);  // [size.count]
+      return note_erased(removed, *root_, size());
     };
     bool surveyed = false;
     {
@@ -638,10 +635,6 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   }
 
   // ---- erase -----------------------------------------------------------------------------------
-  static bool same_value(const T& a, const T& b) {
-    if constexpr (detail::comparable<T>::value) return a == b;
-    else return true;  // no operator==: the equal key decides
-  }
   enum class erase_result { erased, absent, retry };
 
   /// Erases one live slot equal to (q, value) below link l. Visits only subtrees whose region
@@ -658,7 +651,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     }
     auto match = [&](std::uint32_t m) -> std::uint32_t {
       for (std::uint32_t i = 0; i < m; ++i)
-        if (!erased(n, i) && std::equal(q, q + layout_.dim, key_at(n, i)) && same_value(values(n)[i], value))
+        if (!erased(n, i) && std::equal(q, q + layout_.dim, key_at(n, i)) && detail::same_value(values(n)[i], value))
           return i;
       return m;
     };
