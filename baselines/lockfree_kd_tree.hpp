@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // baselines/lockfree_kd_tree.hpp -- the paper's prior work: a point-per-node lock-free kd-tree.
 //
 // Every node holds exactly one value and splits space for its children: a binary node at its own

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # cknn-bench: the paper's comparisons against real peers (see docs/benchmarks.md).
 # Peers come from Debian: OMPL (libompl-dev), nanoflann (libnanoflann-dev), FLANN (libflann-dev,
 # used header-only; its serialisation code needs liblz4).

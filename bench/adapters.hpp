@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/adapters.hpp -- every structure behind one small interface, on key ids of a workload.
 //
 // An adapter stores ids (cknn_bench::id_t) of a workload's keys and answers queries by id:

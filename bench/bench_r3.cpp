@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/bench_r3.cpp -- uniform keys in the unit cube of R^3; adds nanoflann (dynamic, behind the
 // bench's rwlock, and static, built once) and FLANN (static), which only search R^n.
 #include "flann_peer.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/bench_se3.cpp -- SE(3), the paper's setting: position uniform in [-250, 250]^3, rotation
 // weight 100. Serves both the static SE(3) workload and the planner-like loop, which inserts the
 // same keys and draws its samples from the query keys (so it needs as many of them as steps).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/bench_so3.cpp -- uniformly random rotations in SO(3).
 #include "suite.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/churn.cpp -- the churn workload (see churn.hpp).
 #include "churn.hpp"
 

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/churn.hpp -- the churn workload (`--workloads churn`): erase and insert for many windows,
 // then compare the churned structure with a fresh one holding the same values.
 //

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/flann_peer.hpp -- FLANN's exact single kd-tree (KDTreeSingleIndex), built once from all n
 // keys: queries only, like nanoflann-static; R^3 only. Same interface as adapters.hpp.
 //

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/harness.hpp -- runs one structure on one workload, size and thread count; times it and
 // checks its answers against the brute-force oracle.
 //

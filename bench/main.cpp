@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/main.cpp -- cknn-bench: the paper's comparisons (Figs. 4a and 5a), measured here.
 //
 //   cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes 1000,10000] [--workloads r3,so3,se3,planner,se3-unit,planner-unit]

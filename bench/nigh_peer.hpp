@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/nigh_peer.hpp -- nigh, the paper authors' own implementation of the concurrent batched
 // kd-tree (KDTreeBatch<8>), as a peer of cknn on every workload. Built only where nigh's source
 // is found at configure time (CKNN_BENCH_HAVE_NIGH; bench/CMakeLists.txt says where it looks).

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/peers.hpp -- adapters for the structures users would pick instead: OMPL's GNAT and linear
 // search, nanoflann's dynamic and static kd-trees (R^n only). Same interface as adapters.hpp.
 //

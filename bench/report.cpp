@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/report.cpp -- results.csv and summary.md.
 #include "report.hpp"
 

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/report.hpp -- what a run leaves in its output folder: results.csv, summary.md, and the
 // environment every number was measured in (compiler, flags, CPU, seed, command line).
 // Thread contract: called from main only.

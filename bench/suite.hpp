@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/suite.hpp -- which structures run on which workload, and the per-workload entry points.
 //
 // Each workload has its own translation unit (bench_r3.cpp, bench_so3.cpp, bench_se3.cpp) so that

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # cknn-bench's command line: --help exits 0 and names every option; each usage error exits 2.
 # Run as cmake -DEXE=<cknn-bench> -P usage_test.cmake.
 execute_process(COMMAND ${EXE} --help RESULT_VARIABLE rc OUTPUT_VARIABLE help)

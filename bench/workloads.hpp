@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // bench/workloads.hpp -- the keys every structure is measured on, and the brute-force oracle.
 //
 // A workload is a space, a vector of keys and a name. Keys [0, data) are the values inserted (a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn-example: fills one SE(3) kd-tree from every core while the same threads query it, then
 // checks a sample of answers against brute force and prints what happened.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn-ompl-example -- OMPL's RRT* on SE(3), once with cknn's adapter and once with OMPL's default
 // nearest-neighbour structure (GNAT), from the same seed and for the same number of iterations.
 //

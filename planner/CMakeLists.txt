@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # cknn_planner: scenes (OMPL.app .cfg + COLLADA via assimp, or the built-in office), FCL collision
 # checking and the PRRT* planner with a run-time choice of nearest-neighbour structure.
 find_package(assimp REQUIRED CONFIG)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # The Python module `cknn` (pybind11), built for the interpreter in Python_EXECUTABLE.
 pybind11_add_module(cknn_python cknn_module.cpp)
 set_target_properties(cknn_python PROPERTIES OUTPUT_NAME cknn LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)

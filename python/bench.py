@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Build and query times of cknn.KDTree against scipy's cKDTree (R^3), and SE(3), which cKDTree
 cannot do. Run with the module on PYTHONPATH:
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The Python module `cknn`: a KDTree over R^n (L1, L2, Linf), SO(2), SO(3), SE(2) and SE(3) that
 // takes and returns numpy arrays, stores int64 ids, and releases the GIL while it works.
 //

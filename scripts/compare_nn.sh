@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # The paper's Figs. 4-5 (b), (c) and the time split of (a) on the planner's workload: PRRT* with
 # each nearest-neighbour structure, same scene, threads, seeds and time. Writes per-run outputs
 # under OUT/<scene>/<nn>/seed<N>/, a Markdown table OUT/summary.md (first solution, best cost at

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # PRRT* (cknn-plan, 1 and 2 threads) against OMPL's own single-threaded RRT* (cknn-plan-ompl:
 # ompl::geometric::RRTstar via SimpleSetup, default GNAT) and, when ../shared/peers/mpt exists, the
 # paper authors' PRRT* (MPT on nigh), on OMPL.app's Home, Cubicles and Easy, with the same metric

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # The main job: installs the Debian packages, builds in Release, and plans with PRRT* (cknn-plan)
 # on the built-in office scene for 30 s on all cores; prints where the outputs went (CSV, path,
 # stats.json, PNG pictures). Run from anywhere inside the repository; extra arguments go to

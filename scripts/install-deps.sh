@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # Installs every Debian 12 package cknn's build, tests, benchmarks, planner and plots need.
 # Run as root (or with sudo available). Safe to run again: apt-get skips what is installed.
 set -euo pipefail

@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: BSD-3-Clause
 """Plots cknn-bench's results.csv in the style of the paper's Figs. 4a and 5a.
 
 usage: /usr/bin/python3 scripts/plot_bench.py RESULTS_CSV OUT_DIR

@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: BSD-3-Clause
 """Plots the churn workload of cknn-bench's results.csv (`--workloads churn`).
 
 usage: /usr/bin/python3 scripts/plot_churn.py RESULTS_CSV OUT_DIR

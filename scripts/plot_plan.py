@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: BSD-3-Clause
 """Draws cknn-plan's outputs: DIR/convergence.png (best cost and tree size against time and
 against samples), DIR/scene.png (top-down view of the environment, the tree and the best path)
 and DIR/scene3d.png (the environment in 3D with the robot drawn at states along the path: the

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # Sanitizer builds, each in its own folder:
 #   ThreadSanitizer (clang): the concurrency, stress and churn tests (kd_tree under concurrent and
 #   locked, linear's concurrent erase), at a reduced stress scale;

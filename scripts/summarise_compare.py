@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: BSD-3-Clause
 """Summarises scripts/compare_ompl.sh's runs: per scene and planner, the median (over seeds) time
 to first solution and best cost at each checkpoint; unsolved runs count as infinite.
 

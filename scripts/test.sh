@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # The test command: installs the Debian packages, builds everything in Release with warnings as
 # errors, and runs the whole ctest suite. Run from the repository root.
 set -euo pipefail

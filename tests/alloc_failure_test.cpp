@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Allocation failure at every allocation of insert (leaf append, split, rebuild of a too-deep
 // subtree, the reclaimer's queue, the insert path) and of erase: each time, the operation either
 // completes or throws std::bad_alloc, and then the tree holds exactly the values it held before

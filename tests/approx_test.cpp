@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Approximate k-nearest (eps > 0) on every space: the i-th neighbour returned is within
 // (1 + eps) of the true i-th distance and at its returned (exact) distance; eps = 0 equals the
 // exact search bit for bit; large eps still returns k distinct stored values.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Bad input gets std::invalid_argument naming the problem, and leaves the structure unchanged:
 // non-finite keys, non-unit quaternions, wrong dynamic sizes, bad radii, bad weights; k == 0
 // returns nothing.

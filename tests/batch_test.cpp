@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Batch queries against brute force on every space: k-nearest (with fill), k-nearest within a
 // radius, radius queries into offsets + values, on 1 and 3 threads, and beside concurrent inserts.
 #include "test_support.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Bulk insert: a balanced build into an empty tree (1 and 2 threads), per-value inserts into a
 // non-empty one, both equal to brute force and verified; bad keys change nothing; a bulk insert
 // racing per-value inserts into an empty tree loses no value.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Churn: long runs of erases and inserts (and erase_if) must leave a tree that answers exactly,
 // holds exactly the live values, and stays as small and shallow as a tree built from them.
 //   churn_stress.*: threads erasing, inserting, querying and calling erase_if on one tree, then an

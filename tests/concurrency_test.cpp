@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Concurrency tests under the concurrent and locked policies: 8 threads on 2 cores insert and
 // query one tree, and afterwards it equals brute force and holds every inserted value exactly once;
 // for_each beside inserts; erase beside inserts and queries, and erase racing the rebuilds that

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The metric's edges and the API's: SO(3) distances at exact angles (0, pi/4, pi/2, q against -q)
 // and radius queries at exactly those distances in so3 and se3; moving trees; a k that is not an
 // integer does not compile.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // kd_tree against brute force under the locked policy: every space.
 #include "kd_tree_vs_brute_force.hpp"
 

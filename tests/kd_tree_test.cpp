@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // kd_tree properties beyond brute-force agreement (that is kd_tree_vs_brute_force.hpp, run per
 // policy): values stored through KeyOf, logarithmic depth under identical and sorted keys,
 // SE(3) keys with both quaternion signs, reuse of the output's capacity, and the lifetime of

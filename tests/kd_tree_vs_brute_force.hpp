@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // kd_tree against brute force, for one policy at a time: every space x query type, on uniform,
 // clustered, duplicate-heavy, grid (on-split-plane), antipodal and volume-border data; invariants
 // after every build; erase interleaved with inserts and queries. A typed-parameterised suite:

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // linear, the brute-force oracle: erase with kd_tree's semantics, moves, and erase beside
 // concurrent inserts and queries.
 #include "test_support.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Properties of every space: d(a, a) = 0, symmetry, triangle inequality, q ~ -q on SO(3), and the
 // region bound never exceeding the true distance to any key in the region (random regions,
 // random queries, both quaternion signs).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Concurrency stress: 2 to 64 threads on 2 cores (oversubscribed on purpose) insert and query one
 // kd_tree over l2<3>, so3<> and se3<>, under the concurrent policy and (fewer cases) the locked
 // one. Checked while running:

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // Test support: random keys for every space in several adversarial shapes, a space factory, and
 // the comparison of a structure's answers with brute force.
 #include <cknn/cknn.hpp>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 find_package(CLI11 REQUIRED CONFIG)          # Debian: libcli11-dev
 find_package(nlohmann_json REQUIRED CONFIG)  # Debian: nlohmann-json3-dev
 

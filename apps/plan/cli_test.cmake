@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # Runs cknn-plan with ARGS (arguments separated by |) and checks its exit status is EXPECT_RC and its output
 # contains EXPECT_TEXT. Used by ctest: cmake -DPLAN=... -DARGS=... -DEXPECT_RC=... -DEXPECT_TEXT=... -P
 string(REPLACE "|" ";" ARGS "${ARGS}")

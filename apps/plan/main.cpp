@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn-plan: plans a rigid-body SE(3) motion with PRRT* and writes what it found.
 //
 //   cknn-plan --scene builtin --time 30 --out out/plan

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn-plan --nn lockfree: the paper's point-per-node lock-free kd-tree
 // (baselines/lockfree_kd_tree.hpp), plugged into PRRT* through prrt_options::make_nn. Its own
 // translation unit so that the compile option in CMakeLists.txt touches nothing else.

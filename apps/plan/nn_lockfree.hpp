@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // nn_lockfree.hpp -- cknn-plan's --nn lockfree (nn_lockfree.cpp), built when the baseline header
 // compiles here (CKNN_PLAN_HAVE_LOCKFREE).
 #include <cknn/planner/nn_index.hpp>

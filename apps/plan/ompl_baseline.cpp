@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn-plan-ompl: OMPL's own single-threaded RRT* (ompl::geometric::RRTstar through SimpleSetup,
 // its default GNAT) on the same scene, metric and collision checker as cknn-plan, for the
 // comparison in docs/planner.md (scripts/compare_ompl.sh).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # cknn-concurrency-bench: memory, reclamation cost, lock waits, degenerate data (issue: concurrency).
 add_executable(cknn-concurrency-bench concurrency_bench.cpp)
 target_link_libraries(cknn-concurrency-bench PRIVATE cknn::cknn cknn_warnings)

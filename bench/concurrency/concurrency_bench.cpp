@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn-concurrency-bench: the measurements of the concurrency issue, on this machine.
 //   memory      bytes per stored value after 10^6 SE(3) inserts: concurrent from 2 threads vs
 //               single_thread from 1 (the reclaimer must keep the ratio under 1.15);

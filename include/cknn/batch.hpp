@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/batch.hpp -- many queries in one call, on several threads, into flat outputs.
 //
 // `batch_nearest` answers the k nearest (optionally within a radius, optionally approximate) for

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/cartesian.hpp -- weighted Cartesian products of spaces, and the se2 / se3 aliases.
 //
 // `cartesian<S...>` has key `std::tuple<S::key_type...>` and distance d = sum_i w_i d_i(a_i, b_i)

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/cknn.hpp -- the umbrella header: every space, the kd_tree and the brute-force linear.
 //
 // cknn is exact nearest-neighbour search over the spaces robots move in (R^n under L1, L2, Linf,

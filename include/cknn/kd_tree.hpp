@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/kd_tree.hpp -- the concurrent batched kd-tree (the paper's Algorithms 1-4).
 //
 // A kd-tree whose leaves batch up to LeafSize values and split at the median of the axis of

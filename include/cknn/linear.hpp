@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/linear.hpp -- brute-force search with kd_tree's interface: the reference the tests trust.
 //
 // Values live in an append-only sequence of chunks that never move (chunk c holds 64 * 2^c

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/lp.hpp -- R^N with a Minkowski metric: l1, l2, linf and lp<N, P> for any integer P >= 1.
 //
 // Keys are `Eigen::Matrix<Scalar, N, 1>`; N may be `Eigen::Dynamic`, in which case the dimension is

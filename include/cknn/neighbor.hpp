@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/neighbor.hpp -- one query result: a stored value and its true distance to the query.
 //
 // Fields are named (never first/second) and `distance` is the space's metric itself, never a

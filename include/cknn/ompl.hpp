@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/ompl.hpp -- cknn's kd_tree as an OMPL nearest-neighbour structure (ompl::NearestNeighbors).
 //
 // Use it to give an OMPL planner exact nearest-neighbour search by cknn instead of OMPL's GNAT:

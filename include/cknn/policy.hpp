@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/policy.hpp -- the three concurrency policies of kd_tree and linear.
 //
 // A policy chooses how the one algorithm synchronises; it never changes what a query returns.

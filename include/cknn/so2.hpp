@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/so2.hpp -- SO(2), planar rotations as angles in radians, with wrap-around.
 //
 // The key is a Scalar angle (any finite value; it is stored reduced to [-pi, pi]). d(a, b) is the

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/so3.hpp -- SO(3), 3-D rotations as unit quaternions, q and -q the same rotation.
 //
 // The key is `Eigen::Quaternion<Scalar>`. Mind the order: Eigen's constructor takes (w, x, y, z)

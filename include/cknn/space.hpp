@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/space.hpp -- what a metric space must provide to be searched by kd_tree and linear.
 //
 // A space has two faces. The public one is `key_type`, `distance_type` and `distance(a, b)`. The

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The built-in office scene (see scene.hpp): made in code so the planner runs without mesh files.
 #include "cknn/planner/scene.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // FCL collision checking (see collision.hpp).
 #include "cknn/planner/collision.hpp"
 

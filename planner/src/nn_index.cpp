@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The run-time choice of nearest-neighbour structure (see nn_index.hpp).
 #include "cknn/planner/nn_index.hpp"
 

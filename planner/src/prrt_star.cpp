@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // PRRT* (see prrt_star.hpp; the concurrency argument is in docs/planner.md).
 #include "cknn/planner/prrt_star.hpp"
 

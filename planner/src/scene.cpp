@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Loading OMPL.app problem files and COLLADA meshes (see scene.hpp).
 #include "cknn/planner/scene.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Path shortcutting and smoothing (see simplify.hpp).
 #include "cknn/planner/simplify.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // FCL collision checking: the metric and interpolation, motions in the built-in office, per-thread
 // contexts, and the valid fractions measured in ../shared/scenarios/omplapp/README.md.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // PRRT*'s convergence per sample, pinned at one thread (where a seed fixes the run):
 // - in an empty scene the best cost is near the straight-line cost (the optimum) and never rises;
 // - on Easy and on the built-in office the cost after a fixed number of samples is no worse than a

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // PRRT*: returned paths re-verified at a finer resolution; no cycles and exact cost consistency
 // after multi-threaded runs with every nearest-neighbour structure; bad options rejected.
 #include <gtest/gtest.h>

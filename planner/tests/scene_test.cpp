@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Scene loading: the built-in office, OMPL.app's Home and Cubicles against the facts measured in
 // ../shared/scenarios/omplapp/README.md (skipped where that folder is absent), and bad files.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Path simplification: the result joins the same start and goal, is shorter, and every motion of it
 // passes the planner's checks (sampled at the planning step; certified, and so valid at a quarter of
 // the step, when certification is on).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """cknn's Python module against scipy's cKDTree (R^n) and numpy brute force (rotations, poses)."""
 import threading
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # The Debian package, installed and used: configures the library alone from SOURCE in WORK/lib,
 # builds the package with `cpack -G DEB`, checks its metadata, unpacks it into the temporary root
 # WORK/root (dpkg-deb -x: no root rights needed), builds tests/consumer against that root once

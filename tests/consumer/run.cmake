@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # Installs cknn from SOURCE into WORK/prefix, then configures, builds and runs tests/consumer
 # against it. Fails on the first step that fails.
 function(step)

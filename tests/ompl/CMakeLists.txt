@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # The OMPL adapter (include/cknn/ompl.hpp): its tests and the RRT* example. Added by the top-level
 # CMakeLists.txt when find_package(ompl) succeeds and CKNN_BUILD_TESTS is on.
 find_package(GTest REQUIRED)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/ompl.hpp against OMPL's brute-force NearestNeighborsLinear, on SE(3) and R^3: results equal
 // in distance element by element, list and size through adds and removals, a random pattern of
 // adds, queries and removals whose removed states are freed at once (run it under ASan), and the

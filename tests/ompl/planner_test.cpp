@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/ompl.hpp inside OMPL planners: RRT, RRTConnect and RRT* take the adapters through
 // setNearestNeighbors<NN>() on SE3StateSpace and RealVectorStateSpace and solve with them, other
 // weights included. (Weights unlike the space's make nearest() throw: adapter_test.cpp checks that

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/detail/node_store.hpp -- the kd-tree's nodes: their layout in memory, allocation, freeing
 // and retirement.
 //

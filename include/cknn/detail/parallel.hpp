@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/detail/parallel.hpp -- run work on a few threads: the fork-join helper behind bulk
 // insert and batch queries.
 //

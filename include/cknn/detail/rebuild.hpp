@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/detail/rebuild.hpp -- balanced (re)building of kd-tree subtrees under concurrency.
 //
 // `subtree_builder` adds to the node store what rebuilds a subtree: `build` makes a balanced

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/detail/reclaim.hpp -- safe reclamation of replaced nodes while readers stay wait-free.
 //
 // A split replaces a leaf that concurrent readers (queries, and inserts waiting on its lock) may

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/detail/results.hpp -- result sets shared by kd_tree and linear, and a small scratch buffer.
 //
 // A result set collects candidates by *reduced* distance (see space.hpp) and decides whether a

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/detail/same_value.hpp -- what `erase(v)` of kd_tree and linear counts as "the same value".
 //
 // erase removes a stored value with v's stored key and, where T has an operator==, one equal to v;

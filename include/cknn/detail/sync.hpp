@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/detail/sync.hpp -- the synchronisation primitives the three policies are built from.
 //
 // `cell<T, Atomic>` is a value that is either a `std::atomic<T>` (concurrent policy) or a plain

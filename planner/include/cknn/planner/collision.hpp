@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/planner/collision.hpp -- FCL collision checking of a rigid robot against a static scene.
 //
 // Both meshes become `fcl::BVHModel<fcl::OBBRSSd>` once (with FCL 0.7 other bounding-volume

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/planner/nn_direct.hpp -- nn_index over a structure that is thread-safe by itself (cknn's
 // concurrent kd_tree and linear, or any structure with their insert/nearest/within/size calls on
 // node* values keyed by node_key): no outer lock, so the lock wait it reports is always zero. This

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/planner/nn_index.hpp -- the nearest-neighbour structure PRRT* shares, chosen at run time.
 //
 // One interface over the structures the paper compares (its Figs. 4-5):

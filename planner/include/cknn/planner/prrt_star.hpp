@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/planner/prrt_star.hpp -- PRRT*, the parallel RRT* of the paper's evaluation.
 //
 // T threads share one motion tree and one nearest-neighbour structure (nn_index.hpp). Each loops:

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/planner/scene.hpp -- a rigid-body SE(3) planning problem: robot and environment triangle
 // meshes, start and goal poses, and the position bounds that states are sampled from.
 //

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/planner/simplify.hpp -- shortening a found path the way OMPL's PathSimplifier does:
 // shortcutting, then smoothing.
 //

@@ -1,4 +1,5 @@
 #pragma once
+// SPDX-License-Identifier: BSD-3-Clause
 // cknn/planner/tree.hpp -- the nodes of PRRT*'s shared motion tree and their lock-free links.
 //
 // A node's parent and cost change together: they live in an immutable `link` record, and a node
