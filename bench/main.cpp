@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "churn.hpp"
 #include "report.hpp"
 #include "suite.hpp"
 
