@@ -139,8 +139,9 @@ void write_summary(const std::string& path, const environment& env, const option
     if (!x || !y || x->ns_median <= 0) return std::nullopt;
     return y->ns_median / x->ns_median;
   };
-  auto target = [&](const std::string& what, std::optional<double> v, double need, bool at_most = false) {
-    out << "| " << what << " | " << (v ? fmt(*v) + "x" : std::string("not run")) << " | "
+  auto target = [&](const std::string& what, std::optional<double> v, double need, bool at_most = false,
+                    const std::string& unit = "x") {
+    out << "| " << what << " | " << (v ? fmt(*v) + unit : std::string("not run")) << " | "
         << (v ? ((at_most ? *v <= need : *v >= need) ? "yes" : "**no**") : "-") << " |\n";
   };
   const std::size_t big = *std::max_element(opt.sizes.begin(), opt.sizes.end());
@@ -177,7 +178,8 @@ void write_summary(const std::string& path, const environment& env, const option
   {
     const row* k = find("cknn-concurrent", "se3", "knn", big, 1);
     target("SE(3) 16-nearest: keys visited per query <= 400" + at,
-           k && !std::isnan(k->keys_per_query) ? std::optional<double>(k->keys_per_query) : std::nullopt, 400, true);
+           k && !std::isnan(k->keys_per_query) ? std::optional<double>(k->keys_per_query) : std::nullopt, 400, true,
+           " keys");
   }
   std::size_t un = 0;
   for (const row& r : res.rows)
