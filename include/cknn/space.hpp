@@ -13,7 +13,10 @@
 // Distances come in a *reduced* form that is monotone in the true distance (the squared distance
 // for L2) so that scans compare without a square root; `unreduce` turns it back, `reduce` goes
 // forward. Optionally a space may offer `rdistance_capped(a, b, cap)`: rdistance, or any value
-// above cap once the distance is known to exceed it (cartesian products stop summing there).
+// above cap once the distance is known to exceed it (cartesian products stop summing there, SO(3)
+// rejects from the chord); `region_rbound_capped(cells, ctx, q, cap)`, the same for bounds; and,
+// as a component of a product, `distance_within(a, b, budget)`: the true distance, or +inf once
+// it exceeds budget. Queries pass their current cut-off as the cap; an accepted distance is exact.
 // Adding a space is one header that satisfies `cknn::space` and one entry in the typed tests.
 //
 //   static_assert(cknn::space<cknn::se3<>>);

@@ -14,6 +14,7 @@
 #include <ompl/util/RandomNumbers.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -375,6 +376,43 @@ TEST(ompl_adapter_se3, weights_must_be_positive_and_finite) {
   EXPECT_THROW(cknn::ompl::se3_nearest_neighbors<state>(1.0, -1.0), std::invalid_argument);
   EXPECT_THROW(cknn::ompl::se3_nearest_neighbors<state>(1.0, std::numeric_limits<double>::infinity()),
                std::invalid_argument);
+}
+
+// Rotations at exact angles from the identity -- 0 (q and -q), pi/4, pi/2 (orthogonal
+// quaternions, the largest SO(3) distance) -- and radius queries at exactly those distances: the
+// adapter includes the state at the radius, as OMPL's linear search with OMPL's distance does.
+TEST(ompl_adapter_se3, radius_queries_include_rotations_at_exactly_the_radius) {
+  ob::SE3StateSpace space;
+  cknn::ompl::se3_nearest_neighbors<state> nn;
+  ompl::NearestNeighborsLinear<state> linear;
+  const auto distance = [&space](const state& a, const state& b) { return space.distance(a, b); };
+  nn.setDistanceFunction(distance);
+  linear.setDistanceFunction(distance);
+  const double h = std::sqrt(0.5);
+  const std::vector<std::array<double, 4>> rotations{{0, 0, 0, 1}, {0, 0, 0, -1}, {h, 0, 0, h}, {1, 0, 0, 0}};
+  std::vector<state> states;
+  for (const auto& q : rotations) {  // (x, y, z, w), all at the origin
+    state s = space.allocState();
+    auto* t = s->as<ob::SE3StateSpace::StateType>();
+    t->setXYZ(0, 0, 0);
+    auto& r = t->rotation();
+    r.x = q[0], r.y = q[1], r.z = q[2], r.w = q[3];
+    states.push_back(s);
+    nn.add(s);
+    linear.add(s);
+  }
+  EXPECT_EQ(nn.distance(states[0], states[1]), 0.0);
+  EXPECT_EQ(nn.distance(states[0], states[3]), std::acos(0.0));
+  EXPECT_EQ(nn.distance(states[0], states[2]), space.distance(states[0], states[2]));
+  for (state p : states) {
+    const double radius = space.distance(states[0], p);
+    std::vector<state> got, want;
+    nn.nearestR(states[0], radius, got);
+    linear.nearestR(states[0], radius, want);
+    EXPECT_EQ(got.size(), want.size()) << "radius " << radius;
+    EXPECT_NE(std::find(got.begin(), got.end(), p), got.end()) << "the state at exactly radius " << radius;
+  }
+  for (state s : states) space.freeState(s);
 }
 
 // OMPL 1.5's SO3StateSpace::distance returns 0 when |q1 . q2| > 1 - 1e-9; cknn returns the true
