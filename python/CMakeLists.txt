@@ -14,7 +14,8 @@ print(os.path.relpath(sysconfig.get_path('platlib', scheme), base))]=]
     OUTPUT_VARIABLE cknn_python_rel OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
   set(CKNN_PYTHON_INSTALL_DIR ${cknn_python_rel} CACHE STRING "Install folder of the Python module, relative to the prefix")
 endif()
-install(TARGETS cknn_python LIBRARY DESTINATION ${CKNN_PYTHON_INSTALL_DIR})
+# OPTIONAL: installing the headers alone from a configured but unbuilt tree must still work.
+install(TARGETS cknn_python LIBRARY DESTINATION ${CKNN_PYTHON_INSTALL_DIR} COMPONENT python OPTIONAL)
 
 if(CKNN_BUILD_TESTS)
   add_test(NAME python_tests COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
