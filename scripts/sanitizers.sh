@@ -16,7 +16,9 @@ TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" CKNN_STRESS_SCALE=0.1 \
   ctest --preset tsan -j "$jobs" -R '^(concurrent_use|concurrent_erase|linear_concurrent|stress|churn_stress|churn_differential)\.'
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the whole suite"
-cmake --preset asan >/dev/null
+# The Python module is left out: an instrumented extension needs the ASan runtime preloaded into
+# /usr/bin/python3; its tests run in the release suite.
+cmake --preset asan -DCKNN_BUILD_PYTHON=OFF >/dev/null
 cmake --build --preset asan -j "$jobs"
 ASAN_OPTIONS="detect_leaks=1 halt_on_error=1" UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1" \
   CKNN_STRESS_SCALE=0.25 ctest --preset asan -j "$jobs"
