@@ -16,9 +16,10 @@ TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" CKNN_STRESS_SCALE=0.1 \
   ctest --preset tsan -j "$jobs" -R '^(concurrent_use|concurrent_erase|linear_concurrent|stress|churn_stress|churn_differential)\.'
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the whole suite"
-# The Python module is left out: an instrumented extension needs the ASan runtime preloaded into
-# /usr/bin/python3; its tests run in the release suite.
-cmake --preset asan -DCKNN_BUILD_PYTHON=OFF >/dev/null
+# Left out here, checked in the release suite instead: the Python module (an instrumented extension
+# needs the ASan runtime preloaded into /usr/bin/python3) and nigh's rows in the bench (a peer's
+# code, not ours, compiled only where its source happens to be beside the checkout).
+cmake --preset asan -DCKNN_BUILD_PYTHON=OFF -DCKNN_NIGH_DIR=/nonexistent >/dev/null
 cmake --build --preset asan -j "$jobs"
 ASAN_OPTIONS="detect_leaks=1 halt_on_error=1" UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1" \
   CKNN_STRESS_SCALE=0.25 ctest --preset asan -j "$jobs"
