@@ -54,7 +54,8 @@ int parse(int argc, char** argv, arguments& a) {
   CLI::App app{"cknn-plan: plans a rigid-body SE(3) motion with PRRT* and writes what it found.\n"
                "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
                "cknn-plan"};
-  app.option_defaults()->always_capture_default();
+  // A later occurrence of an option wins, so scripts/demo.sh's defaults yield to the caller's.
+  app.option_defaults()->always_capture_default()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   const CLI::Validator positive(
       [](std::string& text) {
         double v = 0;

@@ -74,7 +74,8 @@ int main(int argc, char** argv) {
   CLI::App app{"cknn-plan-ompl: OMPL's RRT* on cknn-plan's problem, metric and collision checker.\n"
                "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
                "cknn-plan-ompl"};
-  app.option_defaults()->always_capture_default();
+  // A later occurrence of an option wins, so scripts/demo.sh's defaults yield to the caller's.
+  app.option_defaults()->always_capture_default()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   app.add_option("--scene", scene_arg, "OMPL.app problem file (.cfg), or 'builtin'");
   app.add_option("--time", time_limit, "seconds of planning")->check(CLI::Range(1e-9, 1e9));
   app.add_option("--samples", samples, "stop after this many iterations, or at --time (0: no limit)");
