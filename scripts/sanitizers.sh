@@ -3,7 +3,8 @@
 # Sanitizer builds, each in its own folder:
 #   ThreadSanitizer (clang): the concurrency, stress and churn tests (kd_tree under concurrent and
 #   locked, linear's concurrent erase), at a reduced stress scale;
-#   AddressSanitizer + UndefinedBehaviorSanitizer (gcc): the whole test suite.
+#   AddressSanitizer + UndefinedBehaviorSanitizer (gcc): the test suite (library, planner, OMPL
+#   adapter), without the bench and the examples.
 # Any report fails the run (halt_on_error / -fno-sanitize-recover). No suppressions.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,11 +16,12 @@ cmake --build --preset tsan -j "$jobs" --target concurrency_test stress_test lin
 TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" CKNN_STRESS_SCALE=0.1 \
   ctest --preset tsan -j "$jobs" -R '^(concurrent_use|concurrent_erase|linear_concurrent|stress|churn_stress|churn_differential)\.'
 
-echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the whole suite"
+echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the test suite"
 # Left out here, checked in the release suite instead: the Python module (an instrumented extension
-# needs the ASan runtime preloaded into /usr/bin/python3) and nigh's rows in the bench (a peer's
-# code, not ours, compiled only where its source happens to be beside the checkout).
-cmake --preset asan -DCKNN_BUILD_PYTHON=OFF -DCKNN_NIGH_DIR=/nonexistent >/dev/null
+# needs the ASan runtime preloaded into /usr/bin/python3), and cknn-bench and the examples: timing
+# programs over the library code the tests cover, each compiled with every peer, which keeps CI's
+# time within its budget.
+cmake --preset asan -DCKNN_BUILD_PYTHON=OFF -DCKNN_BUILD_BENCH=OFF -DCKNN_BUILD_EXAMPLES=OFF >/dev/null
 cmake --build --preset asan -j "$jobs"
 ASAN_OPTIONS="detect_leaks=1 halt_on_error=1" UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1" \
   CKNN_STRESS_SCALE=0.25 ctest --preset asan -j "$jobs"
