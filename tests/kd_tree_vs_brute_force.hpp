@@ -156,8 +156,60 @@ TYPED_TEST_P(kd_tree_vs_brute_force, clear_empties_and_tree_is_reusable) {
   EXPECT_EQ(tree.nearest(k)->distance, 0);
 }
 
+// Large k, where the result set gathers candidates in a buffer and selects (k above
+// k_nearest's heap_limit), checked against a full sort of every stored distance rather than
+// against linear, which shares the result set.
+TYPED_TEST_P(kd_tree_vs_brute_force, large_k_matches_a_full_sort) {
+  using space_t = typename TestFixture::space;
+  using scalar_t = typename TestFixture::scalar;
+  constexpr std::size_t heap_limit = cknn::detail::k_nearest<space_t, int>::heap_limit;
+  const space_t s = gen<space_t>::make();
+  rng_t rng(91);
+  for (shape sh : {shape::uniform, shape::duplicates}) {
+    SCOPED_TRACE(name(sh));
+    const std::size_t n = 5 * heap_limit;
+    typename TestFixture::tree_t tree{s};
+    std::vector<typename TestFixture::key> keys;
+    for (std::size_t i = 0; i < n; ++i) keys.push_back(gen<space_t>::key(s, rng, sh)), tree.insert(keys.back());
+    typename TestFixture::result got;
+    for (int query = 0; query < 6; ++query) {
+      const auto q = gen<space_t>::key(s, rng, sh);
+      std::vector<scalar_t> all;
+      for (const auto& k : keys) all.push_back(stored_distance(s, q, k));
+      std::sort(all.begin(), all.end());
+      auto check_prefix = [&](std::size_t expect, scalar_t slack, const char* what) {
+        ASSERT_EQ(got.size(), expect) << what;
+        for (std::size_t i = 0; i < got.size(); ++i) {
+          ASSERT_EQ(stored_distance(s, q, got[i].value), got[i].distance) << what << ", rank " << i;
+          if (i > 0) {
+            ASSERT_LE(got[i - 1].distance, got[i].distance) << what << ", rank " << i;
+          }
+          if (slack == 0) {
+            ASSERT_EQ(got[i].distance, all[i]) << what << ", rank " << i;
+          } else {
+            ASSERT_LE(got[i].distance, (1 + slack) * all[i]) << what << ", rank " << i;
+          }
+        }
+      };
+      for (std::size_t k : {heap_limit + 1, 2 * heap_limit + 7, n - 1, n, n + 5}) {
+        tree.nearest(q, k, got);
+        check_prefix(std::min(k, n), 0, "k nearest");
+      }
+      // Within a radius that holds more than k values, and one that holds fewer.
+      for (std::size_t at : {3 * heap_limit, heap_limit / 2}) {
+        const scalar_t r = all[at];
+        const auto inside = static_cast<std::size_t>(std::upper_bound(all.begin(), all.end(), r) - all.begin());
+        tree.nearest(q, heap_limit + 3, r, got);
+        check_prefix(std::min(heap_limit + 3, inside), 0, "k nearest within r");
+      }
+      tree.nearest(q, 2 * heap_limit, got, scalar_t(0.5));
+      check_prefix(2 * heap_limit, scalar_t(0.5), "approximate k nearest");
+    }
+  }
+}
+
 REGISTER_TYPED_TEST_SUITE_P(kd_tree_vs_brute_force, every_query_matches_on_every_shape, tiny_trees_match,
                             empty_tree_answers_nothing, erase_interleaved_with_inserts_and_queries,
-                            clear_empties_and_tree_is_reusable);
+                            clear_empties_and_tree_is_reusable, large_k_matches_a_full_sort);
 
 }  // namespace cknn_test

@@ -102,39 +102,58 @@ class nearest_one {
   const T* value_ = nullptr;  // points into a node, which outlives the query
 };
 
-/// Up to k nearest values within a radius, gathered in `out` used as a max-heap on reduced
-/// distance (so that `out`'s capacity is reused). With eps > 0, once k candidates are held a
-/// subtree is pruned when (1 + eps) times its true lower bound cannot beat the k-th distance
-/// (the threshold `prune_` is the reduced form of kth / (1 + eps)); then the i-th value found is
-/// within (1 + eps) of the true i-th distance. eps = 0 never computes `prune_`.
+/// Up to k nearest values within a radius, gathered in `out` (so that its capacity is reused).
+/// For small k, `out` is a max-heap on reduced distance and the cut-off is its top, exact at
+/// every step. For k above heap_limit a heap's log k sift per accepted candidate dominates the
+/// query, so `out` is instead an unsorted buffer of up to 2k candidates: when it fills, a
+/// selection keeps the k nearest and their largest distance becomes the cut-off. That cut-off is
+/// never below the current k-th distance (it is the k-th of a subset of what is held), so
+/// pruning stays exact; it is only looser between selections. With eps > 0, once k candidates
+/// are held a subtree is pruned when (1 + eps) times its true lower bound cannot beat the k-th
+/// distance (the threshold `prune_` is the reduced form of kth / (1 + eps)); then the i-th value
+/// found is within (1 + eps) of the true i-th distance. eps = 0 never computes `prune_`.
 template <class Space, class T>
 class k_nearest {
   using scalar = typename Space::scalar;
   using entry = neighbor<T, scalar>;
 
  public:
+  /// The largest k kept in a heap.
+  static constexpr std::size_t heap_limit = 256;
+
   k_nearest(const Space& s, std::size_t k, scalar radius, std::vector<entry>& out, scalar eps = 0)
-      : space_(s), k_(k), radius_(radius), limit_(reduced_limit(s, radius)), eps_(eps), out_(out) {
+      : space_(s), k_(k), radius_(radius), limit_(reduced_limit(s, radius)), eps_(eps), buffered_(k > heap_limit),
+        out_(out) {
     out_.clear();
   }
-  bool admits(scalar bound) const noexcept { return bound <= limit_ && (out_.size() < k_ || bound < kth_prune()); }
-  scalar cap() const noexcept { return out_.size() < k_ ? limit_ : std::min(limit_, out_.front().distance); }
-  scalar prune_cap() const noexcept { return out_.size() < k_ ? limit_ : std::min(limit_, kth_prune()); }
+  bool admits(scalar bound) const noexcept { return bound <= limit_ && (!full() || bound < kth_prune()); }
+  scalar cap() const noexcept { return full() ? std::min(limit_, kth()) : limit_; }
+  scalar prune_cap() const noexcept { return full() ? std::min(limit_, kth_prune()) : limit_; }
   void offer(scalar rd, const T& value) {
     if (!(rd <= limit_)) return;
-    const bool full = out_.size() >= k_;
-    if (full && !(rd < out_.front().distance)) return;
+    const bool was_full = full();
+    if (was_full && !(rd < kth())) return;
     if (radius_ < std::numeric_limits<scalar>::infinity() && space_.unreduce(rd) > radius_) return;
-    if (full) {
+    if (buffered_) {
+      out_.push_back(entry{value, rd});
+      if (out_.size() >= 2 * k_) select();
+      return;
+    }
+    if (was_full) {
       replace_top(entry{value, rd});
     } else {
       out_.push_back(entry{value, rd});
       std::push_heap(out_.begin(), out_.end(), by_distance{});
     }
-    if (eps_ > 0 && out_.size() >= k_) prune_ = space_.reduce(space_.unreduce(out_.front().distance) / (1 + eps_));
+    if (eps_ > 0 && full()) prune_ = space_.reduce(space_.unreduce(kth()) / (1 + eps_));
   }
   void finish() {
-    std::sort_heap(out_.begin(), out_.end(), by_distance{});
+    if (buffered_) {
+      if (out_.size() > k_) select();
+      std::sort(out_.begin(), out_.end(), by_distance{});
+    } else {
+      std::sort_heap(out_.begin(), out_.end(), by_distance{});
+    }
     for (auto& e : out_) e.distance = space_.unreduce(e.distance);
   }
 
@@ -145,6 +164,19 @@ class k_nearest {
   struct by_distance {
     bool operator()(const entry& a, const entry& b) const noexcept { return a.distance < b.distance; }
   };
+  /// Whether a cut-off is known: k candidates are held (heap), or a selection has run (buffer).
+  bool full() const noexcept { return buffered_ ? selected_ : out_.size() >= k_; }
+  /// The current cut-off: the heap's top, or the k-th distance of the last selection.
+  scalar kth() const noexcept { return buffered_ ? kth_ : out_.front().distance; }
+  /// Keeps the k nearest of the buffer (which holds more than k); their largest distance is the
+  /// new cut-off.
+  void select() {
+    std::nth_element(out_.begin(), out_.begin() + static_cast<std::ptrdiff_t>(k_ - 1), out_.end(), by_distance{});
+    out_.resize(k_);
+    kth_ = out_[k_ - 1].distance;
+    selected_ = true;
+    if (eps_ > 0) prune_ = space_.reduce(space_.unreduce(kth_) / (1 + eps_));
+  }
   /// Replaces the heap's largest entry by e, which is smaller, and sifts it down: one pass where
   /// pop_heap + push_heap take two.
   void replace_top(entry e) {
@@ -161,13 +193,16 @@ class k_nearest {
     out_[hole] = std::move(e);
   }
   /// The reduced distance a full set's subtrees must beat: the k-th, or its approximate threshold.
-  scalar kth_prune() const noexcept { return eps_ > 0 ? prune_ : out_.front().distance; }
+  scalar kth_prune() const noexcept { return eps_ > 0 ? prune_ : kth(); }
   const Space& space_;
   std::size_t k_;
   scalar radius_;
   scalar limit_;
   scalar eps_;
-  scalar prune_ = 0;  // with eps > 0 and a full set: reduce(unreduce(k-th) / (1 + eps))
+  bool buffered_;
+  bool selected_ = false;  // buffered: a selection has set kth_
+  scalar kth_ = 0;         // buffered: the k-th distance at the last selection
+  scalar prune_ = 0;       // with eps > 0 and a full set: reduce(unreduce(k-th) / (1 + eps))
   std::vector<entry>& out_;
 };
 
