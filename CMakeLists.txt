@@ -100,6 +100,8 @@ if(CKNN_BUILD_PYTHON)
   find_package(pybind11 CONFIG QUIET)
   if(pybind11_FOUND)
     add_subdirectory(python)
+  else()
+    message(STATUS "cknn: pybind11 not found (Debian: pybind11-dev); the Python module and its tests are not built")
   endif()
 endif()
 # OMPL adapter (include/cknn/ompl.hpp): its tests and example need OMPL (Debian: libompl-dev).

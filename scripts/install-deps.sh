@@ -9,6 +9,7 @@ packages=(
   libompl-dev libfcl-dev libassimp-dev libnanoflann-dev libflann-dev libtbb-dev libboost-dev
   libcli11-dev nlohmann-json3-dev  # cknn-plan's command line and stats.json
   python3-matplotlib
+  pybind11-dev python3-pybind11 python3-numpy python3-scipy python3-pytest  # the Python module and its tests
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -195,8 +195,8 @@ struct so3 {
     // Largest violation of any half-space, for x (sq) and for -x (snq).
     Scalar sq = std::max(-x[v], Scalar(0));  // half-space p_v >= 0
     Scalar snq = std::max(x[v], Scalar(0));
-    for (int j = 0; j < 4; ++j) {
-      if (j == v) continue;
+    for (int t = 1; t < 4; ++t) {
+      const int j = (v + t) & 3;  // the three axes other than v, without a branch on v
       // relaxed: see kd_tree.hpp [region.read].
       const Scalar lo = c[j].load(std::memory_order_relaxed);
       const Scalar hi = c[4 + j].load(std::memory_order_relaxed);

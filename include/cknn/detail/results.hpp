@@ -110,8 +110,8 @@ class nearest_one {
 /// never below the current k-th distance (it is the k-th of a subset of what is held), so
 /// pruning stays exact; it is only looser between selections. With eps > 0, once k candidates
 /// are held a subtree is pruned when (1 + eps) times its true lower bound cannot beat the k-th
-/// distance (the threshold `prune_` is the reduced form of kth / (1 + eps)); then the i-th value
-/// found is within (1 + eps) of the true i-th distance. eps = 0 never computes `prune_`.
+/// distance (the threshold `kth_prune_` is the reduced form of kth / (1 + eps)); then the i-th value
+/// found is within (1 + eps) of the true i-th distance. With eps = 0 the threshold is the k-th.
 template <class Space, class T>
 class k_nearest {
   using scalar = typename Space::scalar;
@@ -126,26 +126,25 @@ class k_nearest {
         out_(out) {
     out_.clear();
   }
-  bool admits(scalar bound) const noexcept { return bound <= limit_ && (!full() || bound < kth_prune()); }
-  scalar cap() const noexcept { return full() ? std::min(limit_, kth()) : limit_; }
-  scalar prune_cap() const noexcept { return full() ? std::min(limit_, kth_prune()) : limit_; }
+  bool admits(scalar bound) const noexcept { return bound <= limit_ && bound < kth_prune_; }
+  scalar cap() const noexcept { return std::min(limit_, kth_); }
+  scalar prune_cap() const noexcept { return std::min(limit_, kth_prune_); }
   void offer(scalar rd, const T& value) {
-    if (!(rd <= limit_)) return;
-    const bool was_full = full();
-    if (was_full && !(rd < kth())) return;
+    if (!(rd <= limit_ && rd < kth_)) return;
     if (radius_ < std::numeric_limits<scalar>::infinity() && space_.unreduce(rd) > radius_) return;
     if (buffered_) {
       out_.push_back(entry{value, rd});
       if (out_.size() >= 2 * k_) select();
       return;
     }
-    if (was_full) {
+    if (out_.size() >= k_) {
       replace_top(entry{value, rd});
     } else {
       out_.push_back(entry{value, rd});
       std::push_heap(out_.begin(), out_.end(), by_distance{});
+      if (out_.size() < k_) return;
     }
-    if (eps_ > 0 && full()) prune_ = space_.reduce(space_.unreduce(kth()) / (1 + eps_));
+    cut_at(out_.front().distance);
   }
   void finish() {
     if (buffered_) {
@@ -164,18 +163,17 @@ class k_nearest {
   struct by_distance {
     bool operator()(const entry& a, const entry& b) const noexcept { return a.distance < b.distance; }
   };
-  /// Whether a cut-off is known: k candidates are held (heap), or a selection has run (buffer).
-  bool full() const noexcept { return buffered_ ? selected_ : out_.size() >= k_; }
-  /// The current cut-off: the heap's top, or the k-th distance of the last selection.
-  scalar kth() const noexcept { return buffered_ ? kth_ : out_.front().distance; }
   /// Keeps the k nearest of the buffer (which holds more than k); their largest distance is the
   /// new cut-off.
   void select() {
     std::nth_element(out_.begin(), out_.begin() + static_cast<std::ptrdiff_t>(k_ - 1), out_.end(), by_distance{});
     out_.resize(k_);
-    kth_ = out_[k_ - 1].distance;
-    selected_ = true;
-    if (eps_ > 0) prune_ = space_.reduce(space_.unreduce(kth_) / (1 + eps_));
+    cut_at(out_[k_ - 1].distance);
+  }
+  /// The k-th distance is now kth (the heap's top, or the k-th of a selection).
+  void cut_at(scalar kth) {
+    kth_ = kth;
+    kth_prune_ = eps_ > 0 ? space_.reduce(space_.unreduce(kth) / (1 + eps_)) : kth;
   }
   /// Replaces the heap's largest entry by e, which is smaller, and sifts it down: one pass where
   /// pop_heap + push_heap take two.
@@ -192,17 +190,17 @@ class k_nearest {
     }
     out_[hole] = std::move(e);
   }
-  /// The reduced distance a full set's subtrees must beat: the k-th, or its approximate threshold.
-  scalar kth_prune() const noexcept { return eps_ > 0 ? prune_ : kth(); }
   const Space& space_;
   std::size_t k_;
   scalar radius_;
   scalar limit_;
   scalar eps_;
   bool buffered_;
-  bool selected_ = false;  // buffered: a selection has set kth_
-  scalar kth_ = 0;         // buffered: the k-th distance at the last selection
-  scalar prune_ = 0;       // with eps > 0 and a full set: reduce(unreduce(k-th) / (1 + eps))
+  // +inf until k candidates are held (heap) or a selection ran (buffer); then the k-th reduced
+  // distance, the cut-off for candidates, and what a subtree's bound must beat: the same or, with
+  // eps > 0, its approximate threshold reduce(unreduce(kth_) / (1 + eps)).
+  scalar kth_ = std::numeric_limits<scalar>::infinity();
+  scalar kth_prune_ = std::numeric_limits<scalar>::infinity();
   std::vector<entry>& out_;
 };
 
