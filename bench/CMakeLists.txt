@@ -56,6 +56,16 @@ endif()
 target_link_libraries(cknn-bench PRIVATE cknn::cknn cknn_warnings nanoflann::nanoflann
   ${cknn_bench_ompl_library} ${CKNN_BENCH_LZ4} CLI11::CLI11)
 target_compile_options(cknn-bench PRIVATE ${cknn_bench_default_opt})
+# FLANN runs its batch searches on SearchParams::cores threads through OpenMP; without it (or under
+# ThreadSanitizer, which does not see OpenMP's synchronisation) flann-static's batch rows run on one
+# thread only and are left out above one. Only bench_r3.cpp, which holds FLANN, is compiled with it.
+find_package(OpenMP COMPONENTS CXX)
+if(OpenMP_CXX_FOUND AND NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize=thread")
+  separate_arguments(cknn_bench_omp UNIX_COMMAND "${OpenMP_CXX_FLAGS}")
+  set_property(SOURCE bench_r3.cpp APPEND PROPERTY COMPILE_OPTIONS ${cknn_bench_omp})
+  target_link_libraries(cknn-bench PRIVATE ${OpenMP_CXX_LIBRARIES})
+  target_link_options(cknn-bench PRIVATE ${cknn_bench_omp})
+endif()
 target_compile_definitions(cknn-bench PRIVATE
   CKNN_BENCH_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}"
   CKNN_BENCH_FLAGS="${cknn_bench_flags}"

@@ -8,6 +8,12 @@
 //   static constexpr bool thread_safe  (false: only one thread at a time, see rw_locked)
 //   lock_wait_ns()                     (time spent waiting for the bench's lock; 0 if none)
 //   shape()                            (depth, leaf fill, structure bytes where the structure says)
+// A static index (inserts == false) has build(n, threads) instead of insert; one that answers
+// batches of queries in one call also has
+//   batch_k(first, count, k, threads); batch_r(first, count, r, threads)  -- query keys
+//                                      [first, first + count) on `threads` threads, answers kept
+//   batch_hits(i, out)                 (query first + i's answer in the last batch)
+//   static constexpr bool batch_parallel (false: its batches run on one thread whatever asked)
 // A hit carries the distance the structure reported, or NaN where it reports none (OMPL); the
 // checker recomputes every distance from the id anyway. rw_locked<A> puts any adapter behind a
 // std::shared_mutex (insert exclusive, queries shared unless A says otherwise) and accounts for the
@@ -21,7 +27,10 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <numeric>
 #include <shared_mutex>
+#include <span>
+#include <thread>
 #include <vector>
 
 #include <cknn/cknn.hpp>
@@ -58,6 +67,19 @@ void copy_hits(const std::vector<N>& in, std::vector<hit>& out) {
   for (const auto& n : in) out.push_back(hit{n.value, n.distance});
 }
 
+/// Calls f(b, e) on `threads` contiguous blocks of [0, count), one block per thread (the caller
+/// takes the first): how a user would split a loop of queries over threads.
+template <class F>
+void split_across(std::size_t threads, std::size_t count, F f) {
+  const std::size_t per = (count + threads - 1) / std::max<std::size_t>(threads, 1);
+  std::vector<std::jthread> pool;
+  for (std::size_t t = 1; t < threads; ++t) {
+    const std::size_t b = std::min(count, t * per), e = std::min(count, b + per);
+    if (b < e) pool.emplace_back([&f, b, e] { f(b, e); });
+  }
+  f(0, std::min(count, per));
+}  // the jthreads join here
+
 // ---- cknn ------------------------------------------------------------------------------------
 
 /// cknn::kd_tree or cknn::linear (Structure) over ids.
@@ -83,6 +105,15 @@ class cknn_adapter {
     s_.within(w_.key(q), r, buf);
     copy_hits(buf, out);
   }
+  /// The approximate k nearest (eps > 0: the i-th within (1 + eps) of the true i-th distance).
+  void nearest_k_approx(id_t q, std::size_t k, double eps, std::vector<hit>& out) const
+    requires requires(const Structure& s, const typename W::key_type& key,
+                      std::vector<typename Structure::neighbor_type>& b) { s.nearest(key, k, b, eps); }
+  {
+    thread_local std::vector<typename Structure::neighbor_type> buf;
+    s_.nearest(w_.key(q), k, buf, eps);
+    copy_hits(buf, out);
+  }
   std::uint64_t lock_wait_ns() const { return 0; }
   shape_info shape() const {
     shape_info s;
@@ -93,7 +124,7 @@ class cknn_adapter {
     return s;
   }
 
- private:
+ protected:
   Structure s_;
   const W& w_;
 };
@@ -138,6 +169,54 @@ struct counting_space : Space {
 template <class W, class Policy, std::size_t LeafSize = cknn::default_leaf_size>
 using cknn_tree = cknn_adapter<W, cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>, Policy, LeafSize>,
                                !std::is_same_v<Policy, cknn::single_thread>>;
+/// cknn's concurrent tree as a static index: build(n, threads) is one insert(range, threads) of
+/// the first n ids into the empty tree (the balanced bulk build); batches go through
+/// cknn::batch_nearest and cknn::batch_within.
+template <class W>
+class cknn_bulk : public cknn_tree<W, cknn::concurrent> {
+  using base = cknn_tree<W, cknn::concurrent>;
+  using tree_type = cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>>;
+  using neighbor_type = typename tree_type::neighbor_type;
+
+ public:
+  static constexpr bool inserts = false;
+  static constexpr bool batch_parallel = true;
+  using base::base;
+  void build(std::size_t n, std::size_t threads) {
+    std::vector<id_t> ids(n);
+    std::iota(ids.begin(), ids.end(), id_t{0});
+    this->s_.insert(ids, threads);
+  }
+  void batch_k(id_t first, std::size_t count, std::size_t k, std::size_t threads) {
+    knn_.resize(count * k);
+    k_ = k, radius_batch_ = false;
+    cknn::batch_nearest(this->s_, queries(first, count), k, std::span(knn_), missing, {.threads = threads});
+  }
+  void batch_r(id_t first, std::size_t count, double r, std::size_t threads) {
+    radius_batch_ = true;
+    cknn::batch_within(this->s_, queries(first, count), r, offsets_, values_, threads);
+  }
+  void batch_hits(std::size_t i, std::vector<hit>& out) const {
+    out.clear();
+    if (radius_batch_) {
+      for (std::size_t j = offsets_[i]; j < offsets_[i + 1]; ++j) out.push_back(hit{values_[j].value, values_[j].distance});
+      return;
+    }
+    for (std::size_t j = i * k_; j < (i + 1) * k_ && knn_[j].value != missing.value; ++j)
+      out.push_back(hit{knn_[j].value, knn_[j].distance});
+  }
+
+ private:
+  static constexpr neighbor_type missing{std::numeric_limits<id_t>::max(), std::numeric_limits<double>::infinity()};
+  std::span<const typename W::key_type> queries(id_t first, std::size_t count) const {
+    return {this->w_.keys.data() + first, count};
+  }
+  std::vector<neighbor_type> knn_, values_;
+  std::vector<std::size_t> offsets_;
+  std::size_t k_ = 0;
+  bool radius_batch_ = false;
+};
+
 /// cknn-concurrent on the counting space: run only to count what queries visit.
 template <class W>
 using cknn_counted = cknn_adapter<W, cknn::kd_tree<id_t, counting_space<typename W::space_type>, key_of_id<W>>, true>;
@@ -230,7 +309,7 @@ class rw_locked {
     std::lock_guard g(lock_);
     inner_.insert(i);
   }
-  void build(std::size_t n) { inner_.build(n); }
+  void build(std::size_t n, std::size_t threads) { inner_.build(n, threads); }
   void nearest(id_t q, std::vector<hit>& out) const { query([&] { inner_.nearest(q, out); }); }
   void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
     query([&] { inner_.nearest_k(q, k, out); });

@@ -12,6 +12,12 @@
 // step, insert(key) then a 1-nearest and a k-nearest with k = ceil(e (1 + 1/d) ln size) from a
 // fresh sample. After each build (and after each loop) the structure answers the oracle's sample
 // queries; any difference from brute force is recorded as an error.
+// A static index is built by one build(n, threads) call; a "build" row is that call's wall time
+// over n. One that answers batches (cknn-bulk, nanoflann-static, flann-static) also times one batch
+// of every query key per op ("batch-*" rows: the call's wall time over the queries) and answers the
+// oracle's queries as a batch. cknn-concurrent with one thread also times approximate k-nearest
+// queries ("nearest-eps*", "knn-eps*"): their speed-up over eps = 0 timed in the same repeat, their
+// recall, and the (1 + eps) bound of every checked answer (a violation is a mismatch).
 // Thread contract: one run at a time; a run starts and joins its own threads.
 #include <malloc.h>
 
@@ -83,6 +89,11 @@ struct row {
   // cknn-concurrent only, over the oracle's queries: key distances and region bounds evaluated
   double keys_per_query = std::numeric_limits<double>::quiet_NaN();
   double bounds_per_query = std::numeric_limits<double>::quiet_NaN();
+  // approximate k-nearest rows only: eps, time at eps = 0 over time at eps (median over repeats),
+  // and recall (mean over the checked queries of the share of the true k nearest returned)
+  double eps = std::numeric_limits<double>::quiet_NaN();
+  double speedup = std::numeric_limits<double>::quiet_NaN();
+  double recall = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct results {
@@ -160,12 +171,12 @@ phase run_threads(std::size_t threads, std::size_t count, double budget_ns, Body
 
 inline bool close(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
 
-/// Compares one answer (ids) with the oracle's distances; returns "" when they agree.
+/// The true distances of an answer's ids to query q, ascending, into d; returns "" when every id
+/// was inserted, appears once and carries its true distance (where it reports one).
 template <class W>
-std::string compare(const W& w, id_t q, std::size_t n, const std::vector<hit>& got,
-                    const std::vector<double>& want, double radius) {
-  std::vector<double> d;
+std::string true_distances(const W& w, id_t q, std::size_t n, const std::vector<hit>& got, std::vector<double>& d) {
   std::vector<id_t> seen;
+  d.clear();
   for (const hit& h : got) {
     if (h.id >= n) return "returned id " + std::to_string(h.id) + ", which was never inserted";
     const double true_d = w.distance(h.id, q);
@@ -178,6 +189,15 @@ std::string compare(const W& w, id_t q, std::size_t n, const std::vector<hit>& g
   std::sort(seen.begin(), seen.end());
   if (std::adjacent_find(seen.begin(), seen.end()) != seen.end()) return "returned an id twice";
   std::sort(d.begin(), d.end());
+  return "";
+}
+
+/// Compares one answer (ids) with the oracle's distances; returns "" when they agree.
+template <class W>
+std::string compare(const W& w, id_t q, std::size_t n, const std::vector<hit>& got,
+                    const std::vector<double>& want, double radius) {
+  std::vector<double> d;
+  if (std::string why = true_distances(w, q, n, got, d); !why.empty()) return why;
   std::vector<double> expect = want;
   if (std::isfinite(radius)) {  // keys within rounding of the radius may fall either way
     const double slack = 1e-9 * std::max(1.0, radius);
@@ -192,6 +212,29 @@ std::string compare(const W& w, id_t q, std::size_t n, const std::vector<hit>& g
     if (!close(d[i], expect[i]))
       return "result " + std::to_string(i) + " at distance " + std::to_string(d[i]) + ", brute force " +
              std::to_string(expect[i]);
+  return "";
+}
+
+/// Checks one approximate k-nearest answer against the oracle's k smallest distances `want`: as
+/// many results, the i-th (ascending) within (1 + eps) of the true i-th distance. Returns "" when it
+/// holds; `recall` gets the share of results within the true k-th distance (ties count as found).
+template <class W>
+std::string compare_approx(const W& w, id_t q, std::size_t n, const std::vector<hit>& got,
+                           const std::vector<double>& want, double eps, double& recall) {
+  std::vector<double> d;
+  recall = 0;
+  if (std::string why = true_distances(w, q, n, got, d); !why.empty()) return why;
+  if (d.size() != want.size())
+    return "returned " + std::to_string(d.size()) + " results, brute force finds " + std::to_string(want.size());
+  std::size_t found = 0;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    const double bound = (1 + eps) * want[i];
+    if (d[i] > bound + 1e-9 * std::max(1.0, bound))
+      return "result " + std::to_string(i) + " at distance " + std::to_string(d[i]) + ", beyond (1 + " +
+             std::to_string(eps) + ") x the true " + std::to_string(want[i]);
+    if (d[i] <= want.back() || close(d[i], want.back())) ++found;
+  }
+  recall = want.empty() ? 1 : double(found) / double(want.size());
   return "";
 }
 
@@ -277,14 +320,73 @@ std::array<std::pair<double, double>, 3> count_visits(const W& w, const oracle& 
   return per_query;
 }
 
+/// The approximation factors of the approximate k-nearest rows, with their names in op names.
+inline constexpr std::array<std::pair<double, const char*>, 3> approx_eps{{{0.1, "0.1"}, {0.5, "0.5"}, {1.0, "1"}}};
+/// k of the approximate rows (and of the batch k-nearest rows): 1 and k_query.
+inline constexpr std::array<std::size_t, 2> approx_k{1, k_query};
+
+/// Times one call of f (a build or a batch of `ops` operations): busy time = wall time.
+template <class F>
+phase time_call(std::size_t ops, F&& f) {
+  const auto t0 = clock_type::now();
+  f();
+  phase p;
+  p.busy_ns = p.wall_ns = ns_since(t0), p.ops = ops;
+  return p;
+}
+
+/// Asks s the oracle's queries (those numbered contiguously from the first) as batches of
+/// 1-nearest, k-nearest and radius queries on `threads` threads; returns mismatches.
+template <class W, class A>
+std::vector<std::string> check_batches(const W& w, A& s, const oracle& o, std::size_t threads) {
+  std::vector<std::string> bad;
+  if (o.answers.empty()) return bad;
+  const id_t first = o.answers.front().query;
+  std::size_t count = 0;
+  while (count < o.answers.size() && o.answers[count].query == first + count) ++count;
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<hit> out;
+  for (int op = 0; op < 3; ++op) {
+    if (op < 2) s.batch_k(first, count, approx_k[std::size_t(op)], threads);
+    else s.batch_r(first, count, o.radius, threads);
+    for (std::size_t i = 0; i < count; ++i) {
+      const oracle_answer& a = o.answers[i];
+      s.batch_hits(i, out);
+      const std::string why = op == 0   ? compare(w, a.query, o.n, out, {a.nearest}, inf)
+                              : op == 1 ? compare(w, a.query, o.n, out, a.k_nearest, inf)
+                                        : compare(w, a.query, o.n, out, a.within, o.radius);
+      if (!why.empty())
+        bad.push_back(std::string(op == 0 ? "batch 1-nearest" : op == 1 ? "batch k-nearest" : "batch radius") +
+                      " query " + std::to_string(a.query) + ": " + why);
+    }
+  }
+  return bad;
+}
+
 /// Builds A from the first n keys and times the three queries; appends four rows (insert or
-/// build, nearest, knn, radius).
+/// build, nearest, knn, radius), three batch rows where A answers batches, and the approximate
+/// k-nearest rows for cknn-concurrent with one thread.
 template <class A, class W>
 void run_static(run_context& ctx, const std::string& name, locking l, const W& w, const oracle& o,
                 std::size_t n, std::size_t threads) {
   const options& opt = ctx.opt;
   const bool counted = l == locking::bench_lock;
+  constexpr bool batches = requires(A& a, std::vector<hit>& out) {
+    a.batch_k(id_t{}, std::size_t{}, std::size_t{}, std::size_t{});
+    a.batch_r(id_t{}, std::size_t{}, 0.0, std::size_t{});
+    a.batch_hits(std::size_t{}, out);
+  };
+  constexpr bool approximates = requires(const A& a, std::vector<hit>& out) {
+    a.nearest_k_approx(id_t{}, std::size_t{}, 0.0, out);
+  };
+  bool batch_here = false;
+  if constexpr (batches) batch_here = A::batch_parallel || threads == 1;
+  const bool approx_here = approximates && name == "cknn-concurrent" && threads == 1;
   std::vector<phase> build_p, near_p, knn_p, radius_p;
+  std::array<std::vector<phase>, 3> batch_p;  // 1-nearest, k-nearest, radius
+  // [k index][0: eps = 0, 1 + i: approx_eps[i]]
+  std::array<std::array<std::vector<phase>, approx_eps.size() + 1>, approx_k.size()> approx_p;
+  std::array<std::array<double, approx_eps.size() + 1>, approx_k.size()> recall{};
   shape_info shape;
   double bytes = 0;
   std::size_t checked = 0, errors = 0;
@@ -297,11 +399,7 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
                                     [&](std::size_t i) { s->insert(static_cast<id_t>(i)); }));
       build_p.back().wait_ns = double(s->lock_wait_ns());
     } else {
-      const auto t0 = clock_type::now();
-      s->build(n);
-      phase p;
-      p.busy_ns = p.wall_ns = ns_since(t0), p.ops = n;
-      build_p.push_back(p);
+      build_p.push_back(time_call(n, [&] { s->build(n, threads); }));
     }
     bytes = (heap_in_use() - heap0) / double(n);
     shape = s->shape();
@@ -322,6 +420,48 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
     near_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->nearest(q, out); }));
     knn_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->nearest_k(q, k_query, out); }));
     radius_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->within(q, o.radius, out); }));
+    if constexpr (batches) {
+      if (batch_here) {
+        const id_t first = w.query(0);
+        const std::size_t count = w.queries;
+        for (std::size_t i = 0; i < approx_k.size(); ++i)
+          batch_p[i].push_back(time_call(count, [&] { s->batch_k(first, count, approx_k[i], threads); }));
+        batch_p[2].push_back(time_call(count, [&] { s->batch_r(first, count, o.radius, threads); }));
+        if (rep == 0) {
+          const auto bad = check_batches(w, *s, o, threads);
+          checked += o.answers.size() * 3, errors += bad.size();
+          record_errors(ctx, name + " " + ctx.workload + " batch n=" + std::to_string(n) + " threads=" + std::to_string(threads), bad);
+        }
+      }
+    }
+    if constexpr (approximates) {
+      if (approx_here) {
+        for (std::size_t ki = 0; ki < approx_k.size(); ++ki)
+          for (std::size_t ei = 0; ei <= approx_eps.size(); ++ei) {
+            const std::size_t k = approx_k[ki];
+            const double eps = ei == 0 ? 0.0 : approx_eps[ei - 1].first;
+            approx_p[ki][ei].push_back(
+                time_queries([&](id_t q, std::vector<hit>& out) { s->nearest_k_approx(q, k, eps, out); }));
+            if (rep != 0) continue;
+            std::vector<std::string> bad;
+            std::vector<hit> out;
+            double sum = 0;
+            for (const oracle_answer& a : o.answers) {
+              s->nearest_k_approx(a.query, k, eps, out);
+              double r = 0;
+              const std::string why = compare_approx(w, a.query, o.n, out, k == 1 ? std::vector<double>{a.nearest}
+                                                                                  : a.k_nearest, eps, r);
+              if (!why.empty())
+                bad.push_back(std::to_string(k) + "-nearest, eps " + std::to_string(eps) + ", query " +
+                              std::to_string(a.query) + ": " + why);
+              sum += r;
+            }
+            recall[ki][ei] = o.answers.empty() ? 1 : sum / double(o.answers.size());
+            checked += o.answers.size(), errors += bad.size();
+            record_errors(ctx, name + " " + ctx.workload + " approximate n=" + std::to_string(n), bad);
+          }
+      }
+    }
   }
   auto add = [&](const std::string& op, const std::vector<phase>& reps, bool lock) {
     row r = make_row(name, ctx.workload, op, l, n, threads, reps, lock && counted);
@@ -329,8 +469,8 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
     r.structure_bytes_per_value = shape.bytes / double(n);
     r.depth = shape.depth, r.mean_leaf_fill = shape.mean_leaf_fill;
     r.checked = checked, r.errors = errors;
-    if (op == "knn") r.k = k_query;
-    if (op == "radius") r.radius = o.radius;
+    if (op == "knn" || op == "batch-knn") r.k = k_query;
+    if (op == "radius" || op == "batch-radius") r.radius = o.radius;
     ctx.res.rows.push_back(r);
   };
   add(A::inserts ? "insert" : "build", build_p, A::inserts);
@@ -344,6 +484,25 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
       r.keys_per_query = visits[i].first, r.bounds_per_query = visits[i].second;
     }
   }
+  if (batch_here) {
+    add("batch-nearest", batch_p[0], false);
+    add("batch-knn", batch_p[1], false);
+    add("batch-radius", batch_p[2], false);
+  }
+  if (approx_here)
+    for (std::size_t ki = 0; ki < approx_k.size(); ++ki)
+      for (std::size_t ei = 1; ei <= approx_eps.size(); ++ei) {
+        add(std::string(approx_k[ki] == 1 ? "nearest" : "knn") + "-eps" + approx_eps[ei - 1].second,
+            approx_p[ki][ei], false);
+        row& r = ctx.res.rows.back();
+        r.k = approx_k[ki], r.eps = approx_eps[ei - 1].first, r.recall = recall[ki][ei];
+        std::vector<double> up;
+        for (std::size_t rep = 0; rep < approx_p[ki][ei].size(); ++rep) {
+          const double exact = approx_p[ki][0][rep].ns_per_op(), approx = approx_p[ki][ei][rep].ns_per_op();
+          if (approx > 0) up.push_back(exact / approx);
+        }
+        if (!up.empty()) r.speedup = median_of(up);
+      }
 }
 
 /// k of the planner-like loop: ceil(e (1 + 1/d) ln size), at least 1 (RRT*'s k-nearest).

@@ -95,6 +95,12 @@ void parse(int argc, char** argv, options& opt, request& req) {
       ->check(whole_positive);
   bool no_plots = false;
   app.add_flag("--no-plots", no_plots, "skip the PNGs");
+  app.footer("Operations (the CSV's op column): insert, build (static build; cknn-bulk is one insert(range, "
+             "threads) into an empty tree), nearest, knn (k = 16), radius, step (planner loop), batch-nearest, "
+             "batch-knn, batch-radius (one batch of every query key: cknn-bulk through cknn::batch_nearest / "
+             "batch_within, flann-static through FLANN's batch search, nanoflann-static in a loop split across "
+             "threads), nearest-eps0.1 ... knn-eps1 (cknn-concurrent, 1 thread, approximate with eps = 0.1, "
+             "0.5, 1: speed-up over eps = 0 and recall).");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

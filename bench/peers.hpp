@@ -7,7 +7,9 @@
 // writes a member (offset_) inside its const queries, so its queries take the lock exclusively;
 // sharing a reader lock there would be a data race. OMPL's distance function is the workload's
 // cknn space distance, the same metric every other structure uses. nanoflann reports squared L2
-// distances; the adapter takes the square root so that hits carry true distances.
+// distances; the adapter takes the square root so that hits carry true distances. The static
+// nanoflann index answers batches as a user would: a plain loop of its queries, split across
+// threads in contiguous blocks (nanoflann has no batch call).
 // Thread contract: not thread-safe (wrap in rw_locked); the static nanoflann index is read-only
 // after build() and safe for concurrent queries.
 #include <cmath>
@@ -163,7 +165,8 @@ class nanoflann_dynamic {
 };
 
 /// KDTreeSingleIndexAdaptor built once from all n keys: queries only, the best a static tree can
-/// do. Read-only after build(), so queries from many threads need no lock.
+/// do. Read-only after build(), so queries from many threads need no lock. nanoflann 1.4 builds
+/// on one thread whatever `threads` asks.
 template <class W>
 class nanoflann_static {
   static constexpr int dim = W::keys_type::dimension;
@@ -174,8 +177,9 @@ class nanoflann_static {
   static constexpr bool inserts = false;
   static constexpr bool thread_safe = true;
   static constexpr bool shared_queries = true;
+  static constexpr bool batch_parallel = true;
   nanoflann_static(const W& w, std::size_t) : w_(w), cloud_{&w, {}} {}
-  void build(std::size_t n) {
+  void build(std::size_t n, std::size_t) {
     cloud_.ids.resize(n);
     for (std::size_t i = 0; i < n; ++i) cloud_.ids[i] = static_cast<id_t>(i);
     index_ = std::make_unique<index>(dim, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf));
@@ -186,6 +190,34 @@ class nanoflann_static {
     queries::nearest_k(w_, *index_, cloud_, q, k, out);
   }
   void within(id_t q, double r, std::vector<hit>& out) const { queries::within(w_, *index_, cloud_, q, r, out); }
+  void batch_k(id_t first, std::size_t count, std::size_t k, std::size_t threads) {
+    slots_.resize(count * k), d2_.resize(count * k), found_.resize(count);
+    k_ = k, radius_batch_ = false;
+    split_across(threads, count, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        nanoflann::KNNResultSet<double, id_t> set(k);
+        set.init(slots_.data() + i * k, d2_.data() + i * k);
+        index_->findNeighbors(set, w_.key(static_cast<id_t>(first + i)).data(), nanoflann::SearchParams());
+        found_[i] = set.size();
+      }
+    });
+  }
+  void batch_r(id_t first, std::size_t count, double r, std::size_t threads) {
+    matches_.resize(count);
+    radius_batch_ = true;
+    split_across(threads, count, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i)  // sorted by distance (SearchParams' default)
+        index_->radiusSearch(w_.key(static_cast<id_t>(first + i)).data(), r * r, matches_[i], nanoflann::SearchParams());
+    });
+  }
+  void batch_hits(std::size_t i, std::vector<hit>& out) const {
+    out.clear();
+    if (radius_batch_) {
+      for (const auto& [slot, d2] : matches_[i]) out.push_back(hit{cloud_.ids[slot], std::sqrt(d2)});
+      return;
+    }
+    for (std::size_t j = i * k_; j < i * k_ + found_[i]; ++j) out.push_back(hit{cloud_.ids[slots_[j]], std::sqrt(d2_[j])});
+  }
   std::uint64_t lock_wait_ns() const { return 0; }
   shape_info shape() const { return {}; }
 
@@ -193,6 +225,13 @@ class nanoflann_static {
   const W& w_;
   nanoflann_cloud<W> cloud_;
   std::unique_ptr<index> index_;
+  // the last batch's answers: k-nearest rows of k slots (found_[i] of them valid), or radius lists
+  std::vector<id_t> slots_;
+  std::vector<double> d2_;
+  std::vector<std::size_t> found_;
+  std::vector<std::vector<std::pair<id_t, double>>> matches_;
+  std::size_t k_ = 0;
+  bool radius_batch_ = false;
 };
 
 }  // namespace cknn_bench

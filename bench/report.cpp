@@ -57,9 +57,21 @@ std::map<key, const row*> index_rows(const results& res) {
   return m;
 }
 
+/// Approximate k-nearest rows (op "nearest-eps<e>", "knn-eps<e>") carry their eps.
+bool approximate(const row& r) { return !std::isnan(r.eps); }
+
+/// The structure a row's time is compared with: build and batch rows with cknn-bulk (the bulk
+/// build and its batches), every other row with cknn-concurrent.
+const char* base_structure(const std::string& op) {
+  return op == "build" || op.rfind("batch-", 0) == 0 ? "cknn-bulk" : "cknn-concurrent";
+}
+
 const char* op_title(const std::string& op) {
   if (op == "insert") return "insert";
   if (op == "build") return "static build (per value)";
+  if (op == "batch-nearest") return "batch 1-nearest (wall time per query)";
+  if (op == "batch-knn") return "batch k-nearest, k = 16 (wall time per query)";
+  if (op == "batch-radius") return "batch radius, ~16 results (wall time per query)";
   if (op == "nearest") return "1-nearest";
   if (op == "knn") return "k-nearest, k = 16";
   if (op == "radius") return "radius (~16 results)";
@@ -92,7 +104,8 @@ void write_csv(const std::string& path, const environment& env, const results& r
       << " hardware threads)\n# seed: " << env.seed << "\n# mode: " << env.mode << "\n";
   out << "structure,workload,size,threads,op,locking,ns_per_op_min,ns_per_op_median,ns_per_op_max,"
          "throughput_ops_per_s,lock_wait_share,repeats,ops,k,radius,bytes_per_value,"
-         "structure_bytes_per_value,depth,mean_leaf_fill,keys_per_query,bounds_per_query,checked,errors,seed\n";
+         "structure_bytes_per_value,depth,mean_leaf_fill,keys_per_query,bounds_per_query,checked,errors,seed,"
+         "eps,speedup,recall\n";
   for (const row& r : res.rows)
     out << csv_field(r.structure) << ',' << r.workload << ',' << r.size << ',' << r.threads << ',' << r.op
         << ',' << csv_field(r.locking) << ',' << fmt(r.ns_min, 6) << ',' << fmt(r.ns_median, 6) << ','
@@ -101,7 +114,7 @@ void write_csv(const std::string& path, const environment& env, const results& r
         << ',' << fmt(r.bytes_per_value, 5) << ',' << fmt(r.structure_bytes_per_value, 5) << ','
         << fmt(r.depth, 4) << ',' << fmt(r.mean_leaf_fill, 4) << ',' << fmt(r.keys_per_query, 5) << ','
         << fmt(r.bounds_per_query, 5) << ',' << r.checked << ',' << r.errors << ','
-        << env.seed << '\n';
+        << env.seed << ',' << fmt(r.eps, 3) << ',' << fmt(r.speedup, 4) << ',' << fmt(r.recall, 4) << '\n';
 }
 
 void write_summary(const std::string& path, const environment& env, const options& opt, const results& res,
@@ -128,7 +141,9 @@ void write_summary(const std::string& path, const environment& env, const option
   out << "Times are medians of " << opt.repeats << " repeats (1 at n >= " << opt.big_size
       << ", and for the planner-like loop at n >= " << opt.planner_max << ") in time per operation per calling thread, lock waits included; the ratio in brackets is that "
          "time over cknn-concurrent's in the same workload, size and thread count (above 1: cknn-concurrent "
-         "is faster).\n\n";
+         "is faster); for static builds and batches, over cknn-bulk's (the tree built by one "
+         "insert(range, threads)). Build and batch times are the wall time of one call over the values "
+         "built or the queries answered; nanoflann and FLANN build on one thread at every thread count.\n\n";
 
   // ---- targets from the issue ----
   out << "## Targets\n\n| target | measured | met |\n|---|---|---|\n";
@@ -168,6 +183,10 @@ void write_summary(const std::string& path, const environment& env, const option
              ratio("cknn-concurrent", "nigh-concurrent", w, op, big, 1), 2);
   target("R^3, 1 thread: nanoflann-static 1-nearest time / cknn-concurrent's >= 1" + at,
          ratio("cknn-concurrent", "nanoflann-static", "r3", "nearest", big, 1), 1);
+  target("R^3 static build, 1 thread: nanoflann-static build time / cknn-bulk's >= 1" + at,
+         ratio("cknn-bulk", "nanoflann-static", "r3", "build", big, 1), 1);
+  target("R^3 static build, 2 threads: nanoflann-static build time / cknn-bulk's > 1" + at,
+         ratio("cknn-bulk", "nanoflann-static", "r3", "build", big, 2), std::nextafter(1.0, 2.0));
   for (const char* w : {"se3", "so3", "r3"}) {
     const auto st = ratio("cknn-concurrent", "cknn-single_thread", w, "insert", big, 1);
     target(std::string(w) + ", 1 thread: cknn-concurrent insert time / single_thread's <= 1.2" + at,
@@ -223,7 +242,7 @@ void write_summary(const std::string& path, const environment& env, const option
       if (r.workload != w) continue;
       if (std::find(structures.begin(), structures.end(), r.structure) == structures.end())
         structures.push_back(r.structure);
-      if (std::find(ops.begin(), ops.end(), r.op) == ops.end()) ops.push_back(r.op);
+      if (!approximate(r) && std::find(ops.begin(), ops.end(), r.op) == ops.end()) ops.push_back(r.op);
       sizes.insert(r.size);
     }
     for (const auto& op : ops) {
@@ -238,12 +257,12 @@ void write_summary(const std::string& path, const environment& env, const option
           std::string line = "| " + s + " | " + std::to_string(t) + " |";
           for (std::size_t n : sizes) {
             const row* r = find(s, w, op, n, t);
-            const row* base = find("cknn-concurrent", w, op == "build" ? "nearest" : op, n, t);
+            const row* base = find(base_structure(op), w, op, n, t);
             std::string cell;
             if (r) {
               any = true;
               cell = fmt_time(r->ns_median);
-              if (op != "build" && base && base->ns_median > 0)
+              if (base && base->ns_median > 0)
                 cell += " (" + fmt(r->ns_median / base->ns_median, 3) + "x)";
               if (!std::isnan(r->lock_wait_share) && r->threads > 1)
                 cell += ", " + fmt(100 * r->lock_wait_share, 2) + "% waiting";
@@ -267,11 +286,27 @@ void write_summary(const std::string& path, const environment& env, const option
             << fmt(r->mean_leaf_fill, 3) << " |\n";
       }
     out << "\n";
+    // approximate k-nearest: time, speed-up over eps = 0 in the same run, recall
+    bool header = false;
+    for (const row& r : res.rows) {
+      if (r.workload != w || !approximate(r)) continue;
+      if (!header)
+        out << "### approximate k-nearest (" << r.structure << ", " << r.threads << " thread)\n\n"
+            << "| k | eps | n | time per query | speed-up over eps = 0 | recall |\n|---|---|---|---|---|---|\n";
+      header = true;
+      out << "| " << r.k << " | " << fmt(r.eps) << " | " << r.size << " | " << fmt_time(r.ns_median) << " | "
+          << fmt(r.speedup) << "x | " << fmt(r.recall) << " |\n";
+    }
+    if (header) out << "\n";
   }
   out << "Heap bytes per value: growth of the allocator's bytes in use while the structure was built, "
          "over n (it includes a structure's own copy of the keys; OMPL and nanoflann store ids only and "
          "read the keys from the workload, which is not counted). Structure bytes: what the structure "
-         "reports of itself (cknn: tree_stats::bytes, retired leaves included; lockfree-kd: its nodes).\n";
+         "reports of itself (cknn: tree_stats::bytes, retired leaves included; lockfree-kd: its nodes).\n\n"
+         "Approximate k-nearest: the i-th result within (1 + eps) of the true i-th distance, checked on every "
+         "checked query; speed-up is the time per query at eps = 0 over that at eps, timed in the same "
+         "repeat; recall is the share of the true k nearest returned (a result within the true k-th "
+         "distance counts as found), averaged over the checked queries.\n";
 }
 
 }  // namespace cknn_bench

@@ -47,8 +47,8 @@ void maybe_run(run_context& ctx, const std::string& name, locking l, const W& w,
                threads, ns_since(t0) * 1e-9);
 }
 
-/// Structures that every workload has (cknn, the lock-free baseline, OMPL, and nigh where its
-/// source was found). The rwlocked cknn
+/// Structures that every workload has (cknn, the bulk-built cknn tree on static workloads, the
+/// lock-free baseline, OMPL, and nigh where its source was found). The rwlocked cknn
 /// tree runs only with several threads: with one it is cknn-single_thread plus a free lock.
 template <class W>
 void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, std::size_t threads, bool planner) {
@@ -60,6 +60,8 @@ void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, st
   // The same tree with the paper's leaves of 8 instead of the default 32 (a template parameter).
   maybe_run<cknn_tree<W, cknn::concurrent, 8>>(ctx, "cknn-concurrent-leaf8", locking::concurrent, w, o, n, threads,
                                                planner);
+  // The same concurrent tree built by one insert(range, threads) into the empty tree; also batches.
+  if (!planner) maybe_run<cknn_bulk<W>>(ctx, "cknn-bulk", locking::concurrent, w, o, n, threads, planner);
   if (threads > 1)
     maybe_run<rw_locked<cknn_tree<W, cknn::single_thread>>>(ctx, "cknn-rwlock", locking::bench_lock, w, o, n,
                                                             threads, planner);

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-# cknn-bench's command line: --help exits 0 and names every option; each usage error exits 2.
+# cknn-bench's command line: --help exits 0 and names every option and operation; each usage error
+# exits 2.
 # Run as cmake -DEXE=<cknn-bench> -P usage_test.cmake.
 execute_process(COMMAND ${EXE} --help RESULT_VARIABLE rc OUTPUT_VARIABLE help)
 if(NOT rc EQUAL 0)
@@ -10,6 +11,12 @@ foreach(o --quick --out --threads --sizes --workloads --structures --repeats --b
   string(FIND "${help}" "${o}" at)
   if(at LESS 0)
     message(FATAL_ERROR "--help does not list ${o}")
+  endif()
+endforeach()
+foreach(op insert build nearest knn radius step batch-nearest batch-knn batch-radius nearest-eps0.1 knn-eps1)
+  string(FIND "${help}" " ${op}" at)
+  if(at LESS 0)
+    message(FATAL_ERROR "--help does not name the operation ${op}")
   endif()
 endforeach()
 foreach(bad "--bogus" "--sizes;0" "--sizes;4294967296" "--threads;0" "--threads;1.5" "--workloads;r4"
