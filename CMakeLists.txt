@@ -102,6 +102,20 @@ if(CKNN_BUILD_PYTHON)
     add_subdirectory(python)
   endif()
 endif()
+# The Python module installed (component python) into a temporary root and imported from there by
+# Python_EXECUTABLE; skipped where this build has no module.
+if(CKNN_BUILD_TESTS)
+  if(TARGET cknn_python)
+    set(cknn_python_install_args -DMODULE=$<TARGET_FILE_NAME:cknn_python> -DDIR=${CKNN_PYTHON_INSTALL_DIR}
+        -DPYTHON=${Python_EXECUTABLE})
+  endif()
+  add_test(NAME python_install
+    COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DWORK=${PROJECT_BINARY_DIR}/tests/python_install
+            -DCHECK=${PROJECT_SOURCE_DIR}/tests/consumer/check.py ${cknn_python_install_args}
+            -P ${PROJECT_SOURCE_DIR}/tests/consumer/python_install.cmake)
+  set_tests_properties(python_install PROPERTIES LABELS core TIMEOUT 120
+                       SKIP_REGULAR_EXPRESSION "python_install: skipped")
+endif()
 # OMPL adapter (include/cknn/ompl.hpp): its tests and example need OMPL (Debian: libompl-dev).
 find_package(ompl QUIET)
 if(ompl_FOUND AND CKNN_BUILD_TESTS)
