@@ -14,7 +14,7 @@
 // queries; any difference from brute force is recorded as an error.
 // A static index is built by one build(n, threads) call; a "build" row is that call's wall time
 // over n. One that answers batches (cknn-bulk, nanoflann-static, flann-static) also times one batch
-// of every query key per op ("batch-*" rows: the call's wall time over the queries) and answers the
+// of the first batch_queries query keys per op ("batch-*" rows: the call's wall time over the queries) and answers the
 // oracle's queries as a batch. cknn-concurrent with one thread also times approximate k-nearest
 // queries ("nearest-eps*", "knn-eps*"): their speed-up over eps = 0 timed in the same repeat, their
 // recall, and the (1 + eps) bound of every checked answer (a violation is a mismatch).
@@ -55,6 +55,7 @@ struct options {
   std::size_t planner_max = 100000;  // the planner-like loop stops at this size, runs it once
   std::size_t linear_planner_max = 10000;  // cknn-linear's planner loop is O(n^2)
   std::size_t query_pool = 10000;  // distinct query keys per static workload
+  std::size_t batch_queries = 10000;  // queries per timed batch (the first query keys)
   std::size_t samples = 32;        // oracle queries checked per run
   double budget_ms = 100;          // per op and repeat, per thread
   std::string out_dir = "bench-out";
@@ -423,7 +424,7 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
     if constexpr (batches) {
       if (batch_here) {
         const id_t first = w.query(0);
-        const std::size_t count = w.queries;
+        const std::size_t count = std::min(w.queries, opt.batch_queries);
         for (std::size_t i = 0; i < approx_k.size(); ++i)
           batch_p[i].push_back(time_call(count, [&] { s->batch_k(first, count, approx_k[i], threads); }));
         batch_p[2].push_back(time_call(count, [&] { s->batch_r(first, count, o.radius, threads); }));

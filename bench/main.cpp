@@ -60,7 +60,7 @@ void parse(int argc, char** argv, options& opt, request& req) {
   CLI::App app{"cknn-bench: cknn and its peers on R^3, SO(3), SE(3) and a planner-like loop, every "
                "answer checked against brute force (exit status 1 on a mismatch, 2 on a usage error)",
                "cknn-bench"};
-  app.add_flag("--quick", opt.quick, "sizes 10^3, 10^4; 2 repeats; 1,000 query keys; 16 checked queries; 10 ms budget");
+  app.add_flag("--quick", opt.quick, "sizes 10^3, 10^4; 2 repeats; 1,000 query keys; batches of 256; 16 checked queries; 10 ms budget");
   app.add_option("--out", opt.out_dir, "where results.csv, summary.md and the PNGs go")
       ->type_name("DIR")
       ->capture_default_str();
@@ -97,7 +97,7 @@ void parse(int argc, char** argv, options& opt, request& req) {
   app.add_flag("--no-plots", no_plots, "skip the PNGs");
   app.footer("Operations (the CSV's op column): insert, build (static build; cknn-bulk is one insert(range, "
              "threads) into an empty tree), nearest, knn (k = 16), radius, step (planner loop), batch-nearest, "
-             "batch-knn, batch-radius (one batch of every query key: cknn-bulk through cknn::batch_nearest / "
+             "batch-knn, batch-radius (one batch of query keys: cknn-bulk through cknn::batch_nearest / "
              "batch_within, flann-static through FLANN's batch search, nanoflann-static in a loop split across "
              "threads), nearest-eps0.1 ... knn-eps1 (cknn-concurrent, 1 thread, approximate with eps = 0.1, "
              "0.5, 1: speed-up over eps = 0 and recall).");
@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   if (opt.quick) {
     opt.sizes = {1000, 10000};
-    opt.repeats = 2, opt.query_pool = 1000, opt.samples = 16, opt.budget_ms = 10;
+    opt.repeats = 2, opt.query_pool = 1000, opt.batch_queries = 256, opt.samples = 16, opt.budget_ms = 10;
     opt.linear_planner_max = 1000, opt.planner_max = 10000;
   } else {
     opt.sizes = {1000, 10000, 100000, 1000000};
