@@ -316,15 +316,17 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
     const std::size_t m = static_cast<std::size_t>(e - b);
     if constexpr (!requires { in.outer; }) {  // gathered once per subtree, never again below
       if (m <= gather_below && m > rebuilt_fill) {
-        std::vector<std::uint32_t> local(m);
-        std::vector<scalar> rps(m * layout_.rp);
+        // Uninitialised: every element is written below (zeroing them was a measurable share of
+        // a bulk build, 2% of its instructions on 10^6 R^3 keys).
+        const auto local = std::make_unique_for_overwrite<std::uint32_t[]>(m);
+        const auto rps = std::make_unique_for_overwrite<scalar[]>(m * layout_.rp);
         for (std::size_t i = 0; i < m; ++i) {
           const scalar* from = region_point(in, b[i]);
-          std::copy(from, from + layout_.rp, rps.data() + i * layout_.rp);
+          std::copy(from, from + layout_.rp, rps.get() + i * layout_.rp);
           local[i] = static_cast<std::uint32_t>(i);
         }
-        const gathered_input<Input> near{in, b, rps.data()};
-        return build(near, local.data(), local.data() + m, ctx, into, 1);
+        const gathered_input<Input> near{in, b, rps.get()};
+        return build(near, local.get(), local.get() + m, ctx, into, 1);
       }
     }
     auto rp = [&](std::uint32_t entry) { return region_point(in, entry); };
