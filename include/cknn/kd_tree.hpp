@@ -217,24 +217,28 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       for (auto&& x : items) copied.emplace_back(x);
       v = copied.data();
     }
-    std::vector<scalar> flat(n * layout_.dim), rps(n * layout_.rp);
+    // Not zero-filled: every element is written below before it is read.
+    const auto flat_store = std::make_unique_for_overwrite<scalar[]>(n * layout_.dim);
+    const auto rps_store = std::make_unique_for_overwrite<scalar[]>(n * layout_.rp);
+    scalar* const flat = flat_store.get();
+    scalar* const rps = rps_store.get();
     detail::parallel_chunks(threads, n, 4096, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
-        space_.encode(std::invoke(key_of_, v[i]), flat.data() + i * layout_.dim);  // validates
-        space_.to_region_point(flat.data() + i * layout_.dim, rps.data() + i * layout_.rp);
+        space_.encode(std::invoke(key_of_, v[i]), flat + i * layout_.dim);  // validates
+        space_.to_region_point(flat + i * layout_.dim, rps + i * layout_.rp);
       }
     });
     if (n <= std::numeric_limits<std::uint32_t>::max() && looks_empty()) {
       std::vector<std::uint32_t> order(n);
       for (std::uint32_t e = 0; e < order.size(); ++e) order[e] = e;
-      const typename builder::value_input in{v, flat.data(), rps.data()};
+      const typename builder::value_input in{v, flat, rps};
       node* fresh = builder::build(in, order.data(), order.data() + n, root_->context, nullptr,
                                    detail::thread_count(threads));
-      if (publish_into_empty(fresh, rps.data(), n)) return;
+      if (publish_into_empty(fresh, rps, n)) return;
       free_subtree(fresh);  // never shared
     }
     auto one_by_one = [&](std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) insert_prepared(v[i], flat.data() + i * layout_.dim, rps.data() + i * layout_.rp);
+      for (std::size_t i = b; i < e; ++i) insert_prepared(v[i], flat + i * layout_.dim, rps + i * layout_.rp);
     };
     if constexpr (std::is_same_v<Policy, concurrent>) detail::parallel_chunks(threads, n, 1024, one_by_one);
     else one_by_one(0, n);  // locked: inserts exclude each other anyway; single_thread: one thread
