@@ -129,11 +129,20 @@ bool collision_checker::motion_certified(context& ctx, const pose& a, const pose
 
 bool collision_checker::motion_valid(context& ctx, const pose& a, const pose& b, double step) const {
   if (!(step > 0)) throw std::invalid_argument("cknn::planner::motion_valid: step must be positive");
-  if (!valid(ctx, b)) return false;
+  return valid(ctx, b) && interior_valid(ctx, a, b, step);
+}
+
+bool collision_checker::interior_valid(context& ctx, const pose& a, const pose& b, double step) const {
+  if (!(step > 0)) throw std::invalid_argument("cknn::planner::interior_valid: step must be positive");
   const double d = distance(weights_, a, b);
   const auto segments = static_cast<long>(std::ceil(d / step));
-  for (long i = 1; i < segments; ++i)
-    if (!valid(ctx, interpolate(a, b, double(i) / double(segments)))) return false;
+  // Index i = stride x odd, for the strides 2^j from the largest below segments down to 1: every
+  // interior index 1 .. segments - 1 exactly once, coarse to fine.
+  long top = 1;
+  while (2 * top < segments) top *= 2;
+  for (long stride = top; stride >= 1; stride /= 2)
+    for (long i = stride; i < segments; i += 2 * stride)
+      if (!valid(ctx, interpolate(a, b, double(i) / double(segments)))) return false;
   return true;
 }
 

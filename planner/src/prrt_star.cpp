@@ -24,8 +24,11 @@ std::int64_t ns_since(clock_type::time_point t0) {
 
 se3_key key_of(const pose& p) { return {p.position, p.orientation}; }
 
-/// A neighbour of the new state: the edge length to it, the cost through it, and whether the
-/// motion between them is valid (-1: not checked yet).
+/// A neighbour of the new state: the distance to it, the cost through it, and whether the motion
+/// between them is valid (-1: not checked yet). The distance is the one the nearest-neighbour
+/// structure returned: the planner's metric, but computed from the structure's stored keys, so it
+/// may differ from edge_length in the last bits. It orders and screens the candidates; every cost
+/// a link records is computed from edge_length (invariant COST and check_tree need those bits).
 struct candidate {
   node* n;
   double d;
@@ -51,6 +54,7 @@ struct prrt_star::worker {
   std::deque<child_entry> entries;
   std::vector<nn_neighbor> near, far;
   std::vector<candidate> candidates;
+  std::vector<std::size_t> rewire;  // indices into candidates
   std::vector<node*> stack;
   link* spare_link = nullptr;  // an allocated, never-published link (from a failed CAS) to reuse
   time_split split;
@@ -190,10 +194,14 @@ void prrt_star::neighbours(worker& w, const pose& x) {
     nn_->nearest_r(key_of(x), range_, w.near, wait);
     while (!w.near.empty() && !(w.near.back().distance < range_)) w.near.pop_back();
     if (w.near.size() > k) w.near.resize(k);
+    // With at least k_far nodes closer than the range, the k_far nearest are all among them
+    // (k_far < k), so the second query would add nothing: it runs only when fewer lie within.
     const auto k_far = static_cast<std::size_t>(std::ceil(k_rrg_ * std::log(double(n + 1))));
-    nn_->nearest_k(key_of(x), k_far, w.far, wait);
-    for (const nn_neighbor& f : w.far)
-      if (!(f.distance < range_)) w.near.push_back(f);  // still sorted: these are >= range
+    if (w.near.size() < k_far) {
+      nn_->nearest_k(key_of(x), k_far, w.far, wait);
+      for (const nn_neighbor& f : w.far)
+        if (!(f.distance < range_)) w.near.push_back(f);  // still sorted: these are >= range
+    }
   }
   w.split.nn_ns += ns_since(t) - wait, w.split.lock_wait_ns += wait;
 }
@@ -201,10 +209,10 @@ void prrt_star::neighbours(worker& w, const pose& x) {
 bool prrt_star::reparent(worker& w, node* c) {
   neighbours(w, c->state);
   w.candidates.clear();
-  for (const nn_neighbor& nb : w.near) {
-    if (nb.value == c) continue;
-    const double d = edge_length(nb.value, c);
-    w.candidates.push_back({nb.value, d, nb.value->cost() + d, -1});
+  const double current = c->cost();
+  for (const nn_neighbor& nb : w.near) {  // only a neighbour that is cheaper through can be chosen
+    const double through = nb.value->cost() + nb.distance;
+    if (nb.value != c && through < current) w.candidates.push_back({nb.value, nb.distance, through, -1});
   }
   std::sort(w.candidates.begin(), w.candidates.end(),
             [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
@@ -212,11 +220,11 @@ bool prrt_star::reparent(worker& w, node* c) {
     if (!(p.cost < c->cost())) break;  // sorted: nothing cheaper follows
     if (p.n == c->parent()) continue;
     const auto t = clock_type::now();
-    bool ok = checker_.motion_valid(w.ctx, p.n->state, c->state);
+    bool ok = checker_.interior_valid(w.ctx, p.n->state, c->state);  // both ends are tree nodes
     if (ok && options_.certify_edges)
       ok = checker_.motion_certified(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
     w.split.collision_ns += ns_since(t);
-    if (ok && try_rewire(w, c, p.n, p.d)) {  // COST rules out p below c: p would cost more than c
+    if (ok && try_rewire(w, c, p.n, edge_length(p.n, c))) {  // COST rules out p below c: p would cost more than c
       ++w.rewires;
       return true;
     }
@@ -293,10 +301,9 @@ void prrt_star::run_worker(worker& w) {
     w.candidates.clear();
     bool duplicate = false, has_nearest = false;
     for (const nn_neighbor& nb : w.near) {
-      const double d = edge_length(nb.value, x);
-      duplicate = duplicate || d < min_edge;
+      duplicate = duplicate || nb.distance < min_edge;
       has_nearest = has_nearest || nb.value == nearest;
-      w.candidates.push_back({nb.value, d, nb.value->cost() + d, nb.value == nearest ? known : -1});
+      w.candidates.push_back({nb.value, nb.distance, nb.value->cost() + nb.distance, nb.value == nearest ? known : -1});
     }
     if (duplicate) {  // the state is already in the tree
       w.nodes.pop_back();
@@ -307,16 +314,16 @@ void prrt_star::run_worker(worker& w) {
       const double d = edge_length(nearest, x);
       w.candidates.push_back({nearest, d, nearest->cost() + d, known});
     }
-    std::sort(w.candidates.begin(), w.candidates.end(),
-              [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
 
     // Whether the edge between c and x may be linked: the sampled check at the planning
     // resolution, then (certify_edges) the continuous one. c.valid: -1 unchecked, 0 no, 1 yes,
-    // 2 sampled check passed, certification pending.
-      auto linkable = [&](candidate& c, const node* from, const node* to) {
+    // 2 sampled check passed, certification pending. Both ends are known to be valid (x passed
+    // as the end of the motion from the nearest node, c is in the tree), so the sampled check
+    // needs only the interior poses.
+    auto linkable = [&](candidate& c, const node* from, const node* to) {
       if (c.valid < 0 || c.valid == 2) {
         t = clock_type::now();
-        bool ok = c.valid == 2 || checker_.motion_valid(w.ctx, from->state, to->state);
+        bool ok = c.valid == 2 || checker_.interior_valid(w.ctx, from->state, to->state);
         if (ok && options_.certify_edges)
           ok = checker_.motion_certified(w.ctx, from->state, to->state, from->clearance, to->clearance);
         c.valid = ok ? 1 : 0;
@@ -324,26 +331,35 @@ void prrt_star::run_worker(worker& w) {
       }
       return c.valid == 1;
     };
-    candidate* parent = nullptr;  // the cheapest neighbour with a linkable edge
-    for (candidate& c : w.candidates)
+    // The parent: the cheapest candidate with a linkable edge. The candidates form a min-heap on
+    // the cost through them (linear to build) and are popped cheapest first until one is
+    // linkable -- without certification the nearest node ends the search at the latest -- so
+    // only the few candidates tried pay the logarithmic pop, not all of them a sort.
+    const auto costlier = [](const candidate& a, const candidate& b) { return a.cost > b.cost; };
+    std::make_heap(w.candidates.begin(), w.candidates.end(), costlier);
+    node* parent = nullptr;
+    for (auto end = w.candidates.end(); end != w.candidates.begin(); --end) {
+      std::pop_heap(w.candidates.begin(), end, costlier);
+      candidate& c = *(end - 1);
       if (linkable(c, c.n, x)) {
-        parent = &c;
+        parent = c.n;
         break;
       }
+    }
     if (!parent) {  // only when certification rejected every candidate, the nearest included
       w.nodes.pop_back();
       finish();
       continue;
     }
-    const double pc = parent->n->cost();
-    const double cost = pc + parent->d;
+    const double pc = parent->cost();
+    const double cost = pc + edge_length(parent, x);
     if (!(cost > pc)) {  // an edge too short to add to the cost: COST needs a strict increase
       w.nodes.pop_back();
       finish();
       continue;
     }
-    x->current.store(new_link(w, parent->n, cost), std::memory_order_relaxed);  // published by the push
-    push_child(w, parent->n, x);
+    x->current.store(new_link(w, parent, cost), std::memory_order_relaxed);  // published by the push
+    push_child(w, parent, x);
     wait = 0;
     t = clock_type::now();
     nn_->insert(x, wait);
@@ -362,12 +378,27 @@ void prrt_star::run_worker(worker& w) {
       }
     }
     // The parent's cost may have fallen since we read it (see try_rewire).
-    if (relax_child(w, parent->n, x)) relax_subtree(w, x);
+    if (relax_child(w, parent, x)) relax_subtree(w, x);
 
-    // Rewire: neighbours that get cheaper through x.
-    for (candidate& c : w.candidates) {
-      if (c.n == parent->n || !(x->cost() + c.d < c.n->cost())) continue;
-      if (linkable(c, x, c.n) && try_rewire(w, c.n, x, c.d)) ++w.rewires;
+    // Rewire: the neighbours that get cheaper through x, cheapest through them first (when a
+    // neighbour and one of its descendants both qualify, the ancestor goes first, and the
+    // descendant is then judged at its lowered cost). The screen reads the costs once: a neighbour
+    // it leaves out cannot qualify later in this loop from anything this thread does, since
+    // rewiring only lowers the neighbours' costs and x, whose ancestors all cost less than it,
+    // is in none of the subtrees rewired under it. The few that pass are sorted, and each is
+    // tested again when its turn comes (an earlier rewire may have lowered it).
+    w.rewire.clear();
+    const double x_cost = x->cost();
+    for (std::size_t i = 0; i < w.candidates.size(); ++i) {
+      const candidate& c = w.candidates[i];
+      if (c.n != parent && x_cost + c.d < c.n->cost()) w.rewire.push_back(i);
+    }
+    std::sort(w.rewire.begin(), w.rewire.end(),
+              [&](std::size_t a, std::size_t b) { return w.candidates[a].cost < w.candidates[b].cost; });
+    for (const std::size_t i : w.rewire) {
+      candidate& c = w.candidates[i];
+      if (!(x->cost() + c.d < c.n->cost())) continue;
+      if (linkable(c, x, c.n) && try_rewire(w, c.n, x, edge_length(x, c.n))) ++w.rewires;
     }
     finish();
   }

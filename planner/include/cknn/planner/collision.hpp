@@ -63,12 +63,22 @@ class collision_checker {
   /// Whether the robot at p lies in bounds and touches nothing.
   bool valid(context& ctx, const pose& p) const;
   /// Whether every pose on the motion from a to b, sampled at the planning resolution, is valid;
-  /// a is assumed valid (OMPL's convention), b is checked first.
+  /// a is assumed valid (OMPL's convention), b is checked first, then the interior poses as in
+  /// interior_valid.
   bool motion_valid(context& ctx, const pose& a, const pose& b) const {
     return motion_valid(ctx, a, b, resolution_);
   }
   /// The same at a given step length (in metric units), e.g. finer to re-verify a path.
   bool motion_valid(context& ctx, const pose& a, const pose& b, double step) const;
+  /// motion_valid for a motion whose two ends are both known to be valid: only the ceil(d / step)
+  /// - 1 interior poses are checked, coarse to fine (the midpoint first, then the quarter points,
+  /// and so on, as OMPL's DiscreteMotionValidator bisects), so that a blocked motion is usually
+  /// rejected after a few checks. The answer is motion_valid's; only the order of the checks
+  /// differs from a sweep.
+  bool interior_valid(context& ctx, const pose& a, const pose& b) const {
+    return interior_valid(ctx, a, b, resolution_);
+  }
+  bool interior_valid(context& ctx, const pose& a, const pose& b, double step) const;
 
   /// A lower bound on the distance between the robot at p and the environment, at least 0.8 of it
   /// (an approximate FCL distance query; 0 when touching).
