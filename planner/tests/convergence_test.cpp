@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // PRRT*'s convergence per sample, pinned at one thread (where a seed fixes the run):
-// - in an empty scene the best cost is near the straight-line cost (the optimum) and never rises;
+// - in an empty scene the tree's excess over the straight-line costs falls at RRT*'s rate, and
+//   the best cost never rises;
 // - on Easy and on the built-in office the cost after a fixed number of samples is no worse than a
 //   recorded reference.
 // All bounds are per sample, so machine load does not move them.
@@ -48,33 +49,52 @@ double median(std::vector<double> v) {
   return v.size() % 2 ? v[v.size() / 2] : (v[v.size() / 2 - 1] + v[v.size() / 2]) / 2;
 }
 
+/// The tree's excess in free space, where the optimal cost-to-come of a node v is the straight
+/// line d(start, v): the median over the nodes of (cost(v) - d(start, v)) / d(start, v).
+double median_excess(const prrt_star& planner, const scene& s, const metric_weights& w) {
+  std::vector<double> excess;
+  for (const node* v : planner.nodes()) {
+    const double d = distance(w, s.start, v->state);
+    if (d > 0) excess.push_back((v->cost() - d) / d);
+  }
+  return median(excess);
+}
+
 }  // namespace
 
-// In free space the first goal samples steer straight from the tree towards the goal, so RRT*'s
-// best cost starts close to the optimum c* (the straight line, |dp| + 100 angle = 217.1 here) and
-// can only fall. The bound tested: over seeds 1-5, the median relative excess (c - c*) / c* after
-// 1000 samples is below 6% (measured: 4.9%), no run is below c*, and no run's cost at 2000
-// samples exceeds its cost at 1000 (one thread and a seed fix the run, so the 1000-sample run is
-// the first half of the other).
-TEST(prrt_star_convergence, empty_scene_is_near_the_straight_line_and_never_worsens) {
+// RRT*'s rate in free space. The expected excess of a cost-to-come over the optimum falls like
+// (ln n / n)^(1/d) with n samples (d = 6 for SE(3)), so from n = 1000 to n = 4000 the tree's
+// median excess (median_excess) must shrink at least by the factor
+// ((ln 4000 / 4000) / (ln 1000 / 1000))^(1/6) = 0.818. Tested per seed (1-3); measured 0.66-0.70.
+// The neighbourhood decides it: with only the k_rrg ln n nearest (about 25-30 here) the excess
+// grows instead (0.058 -> 0.066, ratio 1.14). The rotation weight is 1 so that a few thousand
+// samples already fill the space densely enough for the rate to show (with weight 100 the
+// excess stays at 0.14-0.15 up to 8000 samples, and so does the goal's cost). Besides: no goal
+// cost is below the straight line, none rises from 1000 to 4000 samples (one thread and a seed
+// fix the run, so the shorter run is the start of the longer), and the trees are exact.
+TEST(prrt_star_convergence, empty_scene_excess_falls_at_the_rrt_star_rate) {
   const scene s = empty_scene();
-  const metric_weights w = prrt_options{}.weights;
-  const double optimum = distance(w, s.start, s.goal);
-  std::vector<double> excess;
-  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-    double cost_at[2] = {0, 0};
-    for (const std::uint64_t n : {1000, 2000}) {
-      prrt_star planner{s, one_thread(n, seed)};
+  const std::uint64_t n1 = 1000, n2 = 4000;
+  const double bound = std::pow((std::log(double(n2)) / double(n2)) / (std::log(double(n1)) / double(n1)), 1.0 / 6);
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    double excess[2] = {0, 0}, goal[2] = {0, 0};
+    for (const int i : {0, 1}) {
+      prrt_options o = one_thread(i ? n2 : n1, seed);
+      o.weights.rotation = 1;
+      prrt_star planner{s, o};
       const prrt_result r = planner.solve();
-      ASSERT_TRUE(r.solved) << "seed " << seed << ", " << n << " samples";
-      EXPECT_GE(r.best_cost, optimum * (1 - 1e-12)) << "seed " << seed << ": below the straight line";
+      ASSERT_TRUE(r.solved) << "seed " << seed;
       EXPECT_EQ(planner.check_tree(), "");
-      cost_at[n == 2000] = r.best_cost;
+      const double optimum = distance(o.weights, s.start, s.goal);
+      EXPECT_GE(r.best_cost, optimum * (1 - 1e-12)) << "seed " << seed << ": below the straight line";
+      excess[i] = median_excess(planner, s, o.weights);
+      goal[i] = r.best_cost;
     }
-    EXPECT_LE(cost_at[1], cost_at[0]) << "seed " << seed;
-    excess.push_back((cost_at[0] - optimum) / optimum);
+    EXPECT_LE(goal[1], goal[0]) << "seed " << seed;
+    EXPECT_GT(excess[0], 0) << "seed " << seed;
+    EXPECT_LE(excess[1], bound * excess[0]) << "seed " << seed << ": median excess " << excess[0] << " at " << n1
+                                            << " samples, " << excess[1] << " at " << n2;
   }
-  EXPECT_LT(median(excess), 0.06) << "median excess over the straight line after 1000 samples";
 }
 
 // Easy (OMPL.app), 20000 samples, one thread, --no-certify: the per-sample comparison with OMPL's
@@ -92,16 +112,23 @@ TEST(prrt_star_convergence, easy_cost_at_20000_samples_is_no_worse_than_recorded
   EXPECT_LE(r.best_cost, 242.3 * 1.03);
 }
 
-// The built-in office, 30000 samples (its first solution needs about 20000 at one thread), one
-// thread, --no-certify. Recorded: 442.0 (seed 1) and 336.5 (seed 2); tolerance 3% as above.
-TEST(prrt_star_convergence, builtin_office_cost_at_30000_samples_is_no_worse_than_recorded) {
+// The built-in office, 45000 samples (its first solution needs 20000-40000 at one thread), one
+// thread, --no-certify. Recorded: 365.36 (seed 4) and 435.67 (seed 5). With only the k_rrg ln n
+// nearest as neighbours the same runs give 372.68 and 446.26 (2.0% and 2.4% more): the office's
+// nodes are sparse for the range, so the two neighbourhoods agree on most samples (both are the
+// k_rrg ln n nearest when fewer than that lie within the range), and seeds 1-3 give equal costs
+// up to 30000 samples. Hence the tolerance is 1%, not 3%: the run is fixed for a build, and 1%
+// absorbs floating-point differences between compilers and libraries but not the old
+// neighbourhood.
+TEST(prrt_star_convergence, builtin_office_cost_at_45000_samples_is_no_worse_than_recorded) {
   const scene s = builtin_scene();
-  const double reference[] = {442.0, 336.5};
-  for (std::uint64_t seed = 1; seed <= 2; ++seed) {
-    prrt_star planner{s, one_thread(30000, seed)};
+  const std::uint64_t seeds[] = {4, 5};
+  const double reference[] = {365.36, 435.67};
+  for (int i = 0; i < 2; ++i) {
+    prrt_star planner{s, one_thread(45000, seeds[i])};
     const prrt_result r = planner.solve();
-    ASSERT_TRUE(r.solved) << "seed " << seed;
-    EXPECT_EQ(r.samples, 30000u);
-    EXPECT_LE(r.best_cost, reference[seed - 1] * 1.03) << "seed " << seed;
+    ASSERT_TRUE(r.solved) << "seed " << seeds[i];
+    EXPECT_EQ(r.samples, 45000u);
+    EXPECT_LE(r.best_cost, reference[i] * 1.01) << "seed " << seeds[i];
   }
 }
