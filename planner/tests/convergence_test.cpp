@@ -69,7 +69,7 @@ double median_excess(const prrt_star& planner, const scene& s, const metric_weig
 // The neighbourhood decides it: with only the k_rrg ln n nearest (about 25-30 here) the excess
 // grows instead (0.058 -> 0.066, ratio 1.14). The rotation weight is 1 so that a few thousand
 // samples already fill the space densely enough for the rate to show (with weight 100 the
-// excess stays at 0.14-0.15 up to 8000 samples, and so does the goal's cost). Besides: no goal
+// excess stays at 0.14-0.16 up to 8000 samples, and so does the goal's cost). Besides: no goal
 // cost is below the straight line, none rises from 1000 to 4000 samples (one thread and a seed
 // fix the run, so the shorter run is the start of the longer), and the trees are exact.
 TEST(prrt_star_convergence, empty_scene_excess_falls_at_the_rrt_star_rate) {
