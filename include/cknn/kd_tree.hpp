@@ -309,20 +309,22 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// Once it has returned true, no query returns the removed value and size() counts it out; its
   /// slot is reclaimed when its leaf next fills up (the leaf is compacted or split without it) or
   /// when its subtree is rebuilt: every size() / 4 erases, one erase surveys the tree and rebuilds
-  /// the subtrees that erases left less than half full or too deep (detail/rebuild.hpp), so memory,
+  /// the subtrees that erases left less than a third full or too deep (detail/rebuild.hpp), so memory,
   /// depth and query time stay those of a tree of the live values.
-  /// Expected cost: one descent, plus one leaf lock; amortised, a survey and rebuild share of
+  /// Expected cost: one descent by the splits, as an insert's, one scan of the leaf and one leaf
+  /// lock; amortised, a survey and rebuild share of
   /// O(log n). An erase that runs the survey waits for writers holding the leaves it rebuilds.
   /// Throws: std::invalid_argument for an invalid key (the tree is unchanged).
   bool erase(const T& value) {
-    detail::scratch<scalar> q(layout_.dim);
+    detail::scratch<scalar> q(layout_.dim), rp(layout_.rp);
     space_.encode(std::invoke(key_of_, value), q.data());
+    space_.to_region_point(q.data(), rp.data());
     std::lock_guard guard(structure_lock_);
     bool surveyed = false;
     {
       const read_guard reading(reclaimer_);
       erase_result r;
-      do r = erase_below(*root_, q.data(), value);
+      do r = erase_below(*root_, q.data(), rp.data(), value);
       while (r == erase_result::retry);  // a leaf on the way was replaced: descend again
       if (r == erase_result::absent) return false;
       size_.fetch_sub(1, std::memory_order_relaxed);  // [size.count]
@@ -638,37 +640,52 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   // ---- erase -----------------------------------------------------------------------------------
   enum class erase_result { erased, absent, retry };
 
-  /// Erases one live slot equal to (q, value) below link l. Visits only subtrees whose region
-  /// may hold q (bound 0).
-  erase_result erase_below(link& l, const scalar* q, const T& value) {
-    if (!(bound(l, q, 0) <= 0)) return erase_result::absent;  // capped at 0: only "may hold q" matters
-    node* n = l.child.load(std::memory_order_acquire);  // [child.read]
-    if (n->kind != node_kind::leaf) {
-      for (std::size_t c = 0; c < arity(n); ++c) {
-        const erase_result r = erase_below(*link_of(n, c), q, value);
-        if (r != erase_result::absent) return r;
+  /// Erases one live slot equal to (q, value) below link l; rp is q's region point. Follows the
+  /// splits as insert does: a stored key lies on its side of every split above it (ties on
+  /// either side, so both children are searched) and below its SO(3) volume, so the descent
+  /// reads no region and reaches one leaf unless the key's coordinate equals a split.
+  erase_result erase_below(link& l, const scalar* q, const scalar* rp, const T& value) {
+    link* at = &l;
+    node* n = at->child.load(std::memory_order_acquire);  // [child.read]
+    while (n->kind != node_kind::leaf) {
+      std::size_t c;
+      if (n->kind == node_kind::volume) {
+        c = static_cast<std::size_t>(space_.volume(as_volume(n).axis, rp));
+      } else {
+        const scalar x = space_.coordinate(as_branch(n).axis, rp);
+        if (x == as_branch(n).split) {  // a tie: insert sent it to a random side
+          const erase_result r = erase_below(*link_of(n, 0), q, rp, value);
+          if (r != erase_result::absent) return r;
+          c = 1;
+        } else {
+          c = x < as_branch(n).split ? 0 : 1;
+        }
       }
-      return erase_result::absent;
+      at = link_of(n, c);
+      n = at->child.load(std::memory_order_acquire);  // [child.read]
     }
-    auto match = [&](std::uint32_t m) -> std::uint32_t {
-      for (std::uint32_t i = 0; i < m; ++i)
-        if (!erased(n, i) && std::equal(q, q + layout_.dim, key_at(n, i)) && detail::same_value(values(n)[i], value))
+    auto match = [&](std::uint32_t from, std::uint32_t m) -> std::uint32_t {
+      for (std::uint32_t i = from; i < m; ++i)
+        if (std::equal(q, q + layout_.dim, key_at(n, i)) && !erased(n, i) && detail::same_value(values(n)[i], value))
           return i;
       return m;
     };
     leaf_body& leaf = as_leaf(n);
     std::uint32_t m = leaf.size.load(std::memory_order_acquire);  // [leaf.read]
-    if (match(m) == m) return erase_result::absent;
+    std::uint32_t i = match(0, m);  // slots below m never change: only the marks may
+    if (i == m) return erase_result::absent;
     // Lock the leaf so that no split copies it while a slot is marked. A replaced leaf stays
     // locked forever; the link then no longer holds it, and the caller descends again.
     while (!leaf.lock.try_lock()) {  // [lock.acquire]
-      if (l.child.load(std::memory_order_acquire) != n ||  // [child.read]: split
-          leaf.replaced.load(std::memory_order_acquire))   // [leaf.replaced]: rebuilt
+      if (at->child.load(std::memory_order_acquire) != n ||  // [child.read]: split
+          leaf.replaced.load(std::memory_order_acquire))     // [leaf.replaced]: rebuilt
         return erase_result::retry;
       detail::cpu_relax();
     }
-    m = leaf.size.load(std::memory_order_relaxed);  // guarded by the lock
-    const std::uint32_t i = match(m);               // again: another erase may have taken it
+    if (erased(n, i)) {  // guarded by the lock: another erase took slot i; look for another copy
+      m = leaf.size.load(std::memory_order_relaxed);  // guarded by the lock
+      i = match(i + 1, m);
+    }
     if (i < m) {
       // [erase.mark] relaxed: queries that happen after this erase returns see it by coherence;
       // the next lock holder (a split or another erase) sees it through [lock.release].
