@@ -309,7 +309,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// Once it has returned true, no query returns the removed value and size() counts it out; its
   /// slot is reclaimed when its leaf next fills up (the leaf is compacted or split without it) or
   /// when its subtree is rebuilt: every size() / 4 erases, one erase surveys the tree and rebuilds
-  /// the subtrees that erases left less than a third full or too deep (detail/rebuild.hpp), so memory,
+  /// the subtrees that erases left less than half full or too deep (detail/rebuild.hpp), so memory,
   /// depth and query time stay those of a tree of the live values.
   /// Expected cost: one descent by the splits, as an insert's, one scan of the leaf and one leaf
   /// lock; amortised, a survey and rebuild share of

@@ -170,35 +170,27 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   // leaves, branches and regions. Every `live / tighten_period` erases (counted tree-wide by
   // note_erased), one erase surveys the tree and rebuilds -- with `rebuild`, so under the same
   // locks, publication and retry protocol as a too-deep subtree -- every maximal subtree that has
-  // decayed: fewer than a third of its leaves' slots live (min_fill), or more than deep_slack
-  // levels deeper than a balanced tree of its live values. The rebuilt subtree holds only live
-  // values in full leaves, with regions tight around them below its link (the link itself keeps
-  // its region: an insert may be growing it). Cost: a survey reads every leaf's size and marks
-  // once per live / tighten_period erases, and each rebuilt subtree had lost two thirds of its
-  // slots to erases or empty leaves, or had grown deep, since it was built, so both are amortised
-  // over the erases and inserts that caused them.
+  // decayed: fewer than min_fill of its leaves' slots live, or deeper than depth_limit allows for
+  // its live values. The rebuilt subtree holds only live values in full leaves, with regions
+  // tight around them below its link (the link itself keeps its region: an insert may be growing
+  // it). Cost: a survey reads every leaf's size and marks once per live / tighten_period erases,
+  // and each rebuilt subtree had lost at least half its slots to erases or empty leaves since it
+  // was built, so both are amortised over the erases that caused them.
 
   /// A survey visits the tree once every live / tighten_period erases.
   static constexpr std::size_t tighten_period = 4;
   /// A subtree of several leaves is rebuilt once fewer than min_fill_num / min_fill_den of its
-  /// slots hold live values. A tree grown by inserts alone fills about 0.7 of them, and a leaf
-  /// just split by a median fills 0.5, so a threshold of 1/2 rebuilt the healthy frontier
-  /// subtrees of a sliding window again and again.
-  static constexpr std::size_t min_fill_num = 1, min_fill_den = 3;
-  /// A subtree is also rebuilt once it is more than deep_slack levels deeper than a balanced tree
-  /// of its live values (a tree grown by random inserts is about 2 deeper): the frontier of a
-  /// sliding window is a sorted insert stream, which deepens it until a survey rebuilds it.
-  static constexpr std::size_t deep_slack = 5;
+  /// slots hold live values (a tree grown by inserts alone fills about 0.7 of them).
+  static constexpr std::size_t min_fill_num = 1, min_fill_den = 2;
 
   struct shape {
     std::size_t live = 0, leaves = 0, height = 0;  // height in nodes
   };
   static bool decayed(const shape& s) noexcept {
     const bool sparse = s.live * min_fill_den < s.leaves * LeafSize * min_fill_num;
-    // Sorted insert streams (a sliding window) deepen a subtree without any erase; rebalance
-    // only repairs what passes depth_limit, twice the balanced height, so the survey also
-    // restores the depth of a fresh tree.
-    const bool deep = s.height > log2_ceil(s.live / rebuilt_fill + 1) + 1 + deep_slack;
+    // As deep as depth_limit lets an insert go below a subtree of this size: sorted insert
+    // streams (a sliding window) reach that depth without any erase, and rebalance repairs them.
+    const bool deep = s.height > 2 * (log2_ceil(s.live / rebuilt_fill + 1) + 1) + 4;
     return s.leaves > 1 && (sparse || deep);
   }
 
