@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <fstream>
 #include <functional>
 #include <mutex>
 #include <shared_mutex>
@@ -204,10 +205,39 @@ double median(std::vector<double> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
+/// Where finished rows go: into the results and, flushed at once, into the run's churn.csv, so
+/// that a run stopped early keeps every row it measured.
+struct churn_sink {
+  results& res;
+  const environment& env;
+  std::ofstream csv;
+  void add(const row& r) {
+    res.rows.push_back(r);
+    write_csv_row(csv, env, r);
+    csv.flush();
+  }
+};
+
+/// The k nearest distances from query q among the live values, by brute force (sorted).
+template <class W>
+std::vector<double> brute_force_k(const W& w, const std::vector<live_set>& live, id_t q, std::size_t k) {
+  std::vector<double> d;
+  for (const auto& l : live)
+    for (id_t v : l.ids) d.push_back(w.distance(v, q));
+  k = std::min(k, d.size());
+  std::partial_sort(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(k), d.end());
+  d.resize(k);
+  return d;
+}
+
 template <class S, class W>
-void churn_one(const options& opt, results& res, W& w, pattern p, const std::string& workload,
+void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std::string& workload,
                const std::vector<std::size_t>& checkpoints, const std::string& mode) {
+  results& res = sink.res;
   const std::size_t n = w.n, churners = mode == "2c" ? 2 : 1;
+  const auto run_start = clock_type::now();
+  const double budget_ns = opt.churn_budget_s * 1e9;
+  std::fprintf(stderr, "churn: %s %s n=%zu threads %s: started\n", S::name, workload.c_str(), n, mode.c_str());
   std::vector<live_set> live(churners);
   for (std::size_t t = 0; t < churners; ++t) live[t].ids.reserve(n / churners + 1);
   std::mt19937_64 pick(opt.seed + 7);
@@ -221,6 +251,7 @@ void churn_one(const options& opt, results& res, W& w, pattern p, const std::str
     // Churn up to cp windows, timed per thread.
     const std::size_t steps = (cp - done_windows) * n;
     std::vector<double> busy(churners, 0);
+    std::atomic<bool> over_budget{false};  // relaxed: a stop request, publishes nothing
     std::atomic<std::size_t> queried{0};
     std::atomic<double> query_ns{0};
     stop_queries.store(false);
@@ -239,7 +270,11 @@ void churn_one(const options& opt, results& res, W& w, pattern p, const std::str
       pool.emplace_back([&, t] {
         std::mt19937_64 rng(opt.seed + 100 * t + cp);
         const auto t0 = clock_type::now();
-        for (std::size_t s = t; s < steps; s += churners) {
+        for (std::size_t s = t, done = 0; s < steps; s += churners, ++done) {
+          if ((done & 1023) == 0 && (over_budget.load(std::memory_order_relaxed) || ns_since(run_start) > budget_ns)) {
+            over_budget.store(true, std::memory_order_relaxed);
+            break;
+          }
           const id_t old_id = live[t].take(p, rng), new_id = static_cast<id_t>(next + s);
           churned->erase(old_id);
           churned->insert(new_id);
@@ -250,6 +285,12 @@ void churn_one(const options& opt, results& res, W& w, pattern p, const std::str
     for (auto& th : pool) th.join();
     stop_queries.store(true);
     if (reader.joinable()) reader.join();
+    if (over_budget.load()) {  // the checkpoint is incomplete: nothing of it is reported
+      std::fprintf(stderr, "churn: %s %s n=%zu threads %s: stopped during window %zu of %zu, past the %.0f s "
+                   "budget (--churn-budget-s)\n", S::name, workload.c_str(), n, mode.c_str(), done_windows + 1, cp,
+                   opt.churn_budget_s);
+      return;
+    }
     next += steps, done_windows = cp;
     const double churned_bytes = heap_in_use() - heap0;
 
@@ -264,16 +305,27 @@ void churn_one(const options& opt, results& res, W& w, pattern p, const std::str
     const double insert_ns = ns_since(tf) / double(values.size());
     const double fresh_bytes = heap_in_use() - heap1;
 
-    // Queries on both, interleaved; answers compared (distances of the 16 nearest).
+    // Queries on both, interleaved; answers compared (distances of the 16 nearest), and every
+    // 128th query's against brute force over the live values.
     w.draw_queries(p, next);
     std::size_t checked = 0, errors = 0;
     std::vector<double> a, b;
+    auto mismatch = [&](const char* what) {
+      if (errors++ < 3)
+        res.errors.push_back(std::string(S::name) + " " + workload + " n=" + std::to_string(n) + " " + mode + " w" +
+                             std::to_string(cp) + ": " + what);
+    };
     for (std::size_t q = 0; q < w.queries; q += 16) {
       churned->nearest_k(w.query(q), k_query, a);
       fresh->nearest_k(w.query(q), k_query, b);
       ++checked;
-      if (a != b) {
-        if (errors++ < 3) res.errors.push_back(std::string(S::name) + " " + workload + " " + mode + " w" + std::to_string(cp) + ": churned and fresh answers differ");
+      if (a != b) mismatch("churned and fresh answers differ");
+      if (q % 128 == 0) {
+        const std::vector<double> want = brute_force_k(w, live, w.query(q), k_query);
+        bool same = a.size() == want.size();
+        for (std::size_t j = 0; same && j < a.size(); ++j) same = close(a[j], want[j]);
+        ++checked;
+        if (!same) mismatch("churned answer differs from brute force");
       }
     }
     const std::size_t repeats = std::max<std::size_t>(opt.repeats, 3);
@@ -299,7 +351,7 @@ void churn_one(const options& opt, results& res, W& w, pattern p, const std::str
         r.structure_bytes_per_value = sh.bytes / double(values.size());
         r.depth = sh.depth, r.mean_leaf_fill = sh.mean_leaf_fill;
         if (k == 1 && !which) r.checked = checked, r.errors = errors;
-        res.rows.push_back(r);
+        sink.add(r);
       }
     }
     row ch;
@@ -309,49 +361,55 @@ void churn_one(const options& opt, results& res, W& w, pattern p, const std::str
     ch.op = mode + "/w" + std::to_string(cp) + "/erase+insert";
     const double churn_ns = *std::max_element(busy.begin(), busy.end()) * double(churners) / double(steps);
     ch.ns_min = ch.ns_median = ch.ns_max = churn_ns;
-    res.rows.push_back(ch);
+    sink.add(ch);
     ch.op = mode + "/w" + std::to_string(cp) + "/insert-fresh";
     ch.ops = values.size();
     ch.ns_min = ch.ns_median = ch.ns_max = insert_ns;
-    res.rows.push_back(ch);
+    sink.add(ch);
     if (mode == "2q" && queried.load()) {
       ch.op = mode + "/w" + std::to_string(cp) + "/nearest-1/during-churn";
       ch.k = 1, ch.ops = queried.load();
       ch.ns_min = ch.ns_median = ch.ns_max = query_ns.load() / double(queried.load());
-      res.rows.push_back(ch);
+      sink.add(ch);
     }
-    std::fprintf(stderr, "churn: %s %s n=%zu %s w%zu: erase+insert %.0f ns, insert %.0f ns; bytes %.0f vs %.0f\n",
-                 S::name, workload.c_str(), n, mode.c_str(), cp, churn_ns, insert_ns, churned_bytes / double(values.size()),
-                 fresh_bytes / double(values.size()));
+    std::fprintf(stderr, "churn: %s %s n=%zu threads %s w%zu (%.0f s): erase+insert %.0f ns, insert %.0f ns; bytes %.0f vs %.0f\n",
+                 S::name, workload.c_str(), n, mode.c_str(), cp, ns_since(run_start) * 1e-9, churn_ns, insert_ns,
+                 churned_bytes / double(values.size()), fresh_bytes / double(values.size()));
   }
 }
 
 template <class Keys, bool WithNanoflann>
-void churn_pattern(const options& opt, results& res, pattern p, const std::string& workload) {
+void churn_pattern(const options& opt, churn_sink& sink, pattern p, const std::string& workload) {
   for (std::size_t n : opt.sizes) {
     if (n < 1000) continue;
-    // Windows measured; at most 2 * 10^7 keys are generated, so large n stop earlier (>= 10).
+    // Windows measured; at most 2.2 * 10^7 keys are generated, so 10^6 stops after 20 windows.
     std::vector<std::size_t> checkpoints;
     for (std::size_t cp : opt.quick ? std::vector<std::size_t>{1, 2} : std::vector<std::size_t>{1, 5, 10, 20, 40})
-      if (cp <= 10 || n * (cp + 1) <= 20000000) checkpoints.push_back(cp);
+      if (cp <= 10 || n * (cp + 1) <= 22000000) checkpoints.push_back(cp);
     const std::size_t total = n * (checkpoints.back() + 1);
     churn_keys<Keys> w(p, n, total, opt.quick ? 256 : 2000, opt.seed);
     for (const std::string mode : {"1", "2q", "2c"}) {
-      if (opt.wants("cknn-concurrent")) churn_one<cknn_churn<churn_keys<Keys>>>(opt, res, w, p, workload, checkpoints, mode);
+      if (opt.wants("cknn-concurrent")) churn_one<cknn_churn<churn_keys<Keys>>>(opt, sink, w, p, workload, checkpoints, mode);
+      // The peers sit behind one lock, so their 2-thread modes only show that lock; they run at
+      // n <= 10^4, where they finish within the budget.
+      if (mode != "1" && n > 10000) continue;
       if constexpr (WithNanoflann)
         if (opt.wants("nanoflann-dynamic"))
-          churn_one<locked_churn<nanoflann_churn_inner<churn_keys<Keys>>, true>>(opt, res, w, p, workload, checkpoints, mode);
+          churn_one<locked_churn<nanoflann_churn_inner<churn_keys<Keys>>, true>>(opt, sink, w, p, workload, checkpoints, mode);
       if (opt.wants("ompl-gnat"))
-        churn_one<locked_churn<gnat_churn_inner<churn_keys<Keys>>, false>>(opt, res, w, p, workload, checkpoints, mode);
+        churn_one<locked_churn<gnat_churn_inner<churn_keys<Keys>>, false>>(opt, sink, w, p, workload, checkpoints, mode);
     }
   }
 }
 
 }  // namespace
 
-void run_churn(const options& opt, results& res) {
-  churn_pattern<r3_keys, true>(opt, res, pattern::window, "churn-r3-window");
-  churn_pattern<se3_keys, false>(opt, res, pattern::random, "churn-se3-random");
+void run_churn(const options& opt, results& res, const environment& env) {
+  churn_sink sink{res, env, std::ofstream(opt.out_dir + "/churn.csv")};
+  write_csv_header(sink.csv, env);
+  sink.csv.flush();
+  churn_pattern<r3_keys, true>(opt, sink, pattern::window, "churn-r3-window");
+  churn_pattern<se3_keys, false>(opt, sink, pattern::random, "churn-se3-random");
 }
 
 }  // namespace cknn_bench

@@ -51,6 +51,7 @@ struct options {
   std::size_t query_pool = 10000;  // distinct query keys per static workload
   std::size_t samples = 32;        // oracle queries checked per run
   double budget_ms = 100;          // per op and repeat, per thread
+  double churn_budget_s = 120;     // per churn run: structure, pattern, size and threads
   std::string out_dir = "bench-out";
   bool wants(const std::string& structure) const {
     return structures.empty() || std::find(structures.begin(), structures.end(), structure) != structures.end();

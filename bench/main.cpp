@@ -3,7 +3,7 @@
 //
 //   cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes 1000,10000] [--workloads r3,so3,se3,planner,se3-unit,planner-unit]
 //              [--structures cknn-concurrent,ompl-gnat] [--repeats N] [--budget-ms MS] [--samples N]
-//              [--seed N] [--planner-max N] [--no-plots]
+//              [--seed N] [--planner-max N] [--churn-budget-s S] [--no-plots]
 //
 // Runs every structure on identical keys and queries, checks every structure's answers against
 // brute force on a sample of queries, and writes DIR/results.csv, DIR/summary.md and (with Debian's
@@ -86,6 +86,12 @@ void parse(int argc, char** argv, options& opt, request& req) {
                                                "(default 100; quick: 10)")
       ->type_name("MS")
       ->check(real_positive);
+  app.add_option("--churn-budget-s", opt.churn_budget_s,
+                 "churn workload: seconds one structure may take at one pattern, size and thread mode; "
+                 "it stops at the checkpoint it is in once they are spent")
+      ->type_name("S")
+      ->capture_default_str()
+      ->check(real_positive);
   app.add_option("--samples", req.samples, "queries per run compared with brute force (default 32; quick: 16)")
       ->type_name("N")
       ->check(whole_positive);
@@ -137,7 +143,7 @@ int main(int argc, char** argv) {
   if (opt.wants_workload("se3") || opt.wants_workload("planner") || opt.wants_workload("se3-unit") ||
       opt.wants_workload("planner-unit"))
     cknn_bench::run_se3(opt, res);
-  if (opt.wants_workload("churn")) cknn_bench::run_churn(opt, res);  // only when named (bench/churn.hpp)
+  if (opt.wants_workload("churn")) cknn_bench::run_churn(opt, res, env);  // only when named (bench/churn.hpp)
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const std::string csv = opt.out_dir + "/results.csv";

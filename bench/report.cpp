@@ -67,6 +67,30 @@ const char* op_title(const std::string& op) {
   return op.c_str();
 }
 
+/// Ratios of a churn row set (bench/churn.hpp) against the fresh structure of the same values:
+/// bytes, 1-nearest and 16-nearest time churned / fresh, and erase+insert time / fresh insert.
+struct churn_ratios {
+  std::optional<double> bytes, nearest1, nearest16, churn;
+};
+template <class Find>
+churn_ratios churn_at(const Find& find, const std::string& s, const std::string& w, std::size_t n,
+                      const std::string& mode, std::size_t windows) {
+  const std::size_t t = mode == "1" ? 1 : 2;
+  const std::string at = mode + "/w" + std::to_string(windows) + "/";
+  auto ratio = [&](const std::string& a, const std::string& b, bool bytes) -> std::optional<double> {
+    const row* x = find(s, w, at + a, n, t);
+    const row* y = find(s, w, at + b, n, t);
+    if (!x || !y) return std::nullopt;
+    const double num = bytes ? x->bytes_per_value : x->ns_median, den = bytes ? y->bytes_per_value : y->ns_median;
+    if (!(den > 0) || std::isnan(num)) return std::nullopt;
+    return num / den;
+  };
+  return {ratio("nearest-1/churned", "nearest-1/fresh", true), ratio("nearest-1/churned", "nearest-1/fresh", false),
+          ratio("nearest-16/churned", "nearest-16/fresh", false), ratio("erase+insert", "insert-fresh", false)};
+}
+const std::vector<std::size_t> churn_windows{10, 20, 40};
+const std::vector<std::string> churn_modes{"1", "2q", "2c"};
+
 }  // namespace
 
 environment describe(const options& opt, const std::string& command) {
@@ -85,23 +109,29 @@ environment describe(const options& opt, const std::string& command) {
   return e;
 }
 
-void write_csv(const std::string& path, const environment& env, const results& res) {
-  std::ofstream out(path);
+void write_csv_header(std::ostream& out, const environment& env) {
   out << "# command: " << env.command << "\n# date: " << env.date << "\n# compiler: " << env.compiler
       << "\n# flags: " << env.flags << "\n# cpu: " << env.cpu << " (" << env.hardware_threads
       << " hardware threads)\n# seed: " << env.seed << "\n# mode: " << env.mode << "\n";
   out << "structure,workload,size,threads,op,locking,ns_per_op_min,ns_per_op_median,ns_per_op_max,"
          "throughput_ops_per_s,lock_wait_share,repeats,ops,k,radius,bytes_per_value,"
          "structure_bytes_per_value,depth,mean_leaf_fill,keys_per_query,bounds_per_query,checked,errors,seed\n";
-  for (const row& r : res.rows)
-    out << csv_field(r.structure) << ',' << r.workload << ',' << r.size << ',' << r.threads << ',' << r.op
-        << ',' << csv_field(r.locking) << ',' << fmt(r.ns_min, 6) << ',' << fmt(r.ns_median, 6) << ','
-        << fmt(r.ns_max, 6) << ',' << fmt(r.throughput, 6) << ',' << fmt(r.lock_wait_share, 4) << ','
-        << r.repeats << ',' << r.ops << ',' << (r.k ? std::to_string(r.k) : "") << ',' << fmt(r.radius, 6)
-        << ',' << fmt(r.bytes_per_value, 5) << ',' << fmt(r.structure_bytes_per_value, 5) << ','
-        << fmt(r.depth, 4) << ',' << fmt(r.mean_leaf_fill, 4) << ',' << fmt(r.keys_per_query, 5) << ','
-        << fmt(r.bounds_per_query, 5) << ',' << r.checked << ',' << r.errors << ','
-        << env.seed << '\n';
+}
+
+void write_csv_row(std::ostream& out, const environment& env, const row& r) {
+  out << csv_field(r.structure) << ',' << r.workload << ',' << r.size << ',' << r.threads << ',' << r.op
+      << ',' << csv_field(r.locking) << ',' << fmt(r.ns_min, 6) << ',' << fmt(r.ns_median, 6) << ','
+      << fmt(r.ns_max, 6) << ',' << fmt(r.throughput, 6) << ',' << fmt(r.lock_wait_share, 4) << ','
+      << r.repeats << ',' << r.ops << ',' << (r.k ? std::to_string(r.k) : "") << ',' << fmt(r.radius, 6)
+      << ',' << fmt(r.bytes_per_value, 5) << ',' << fmt(r.structure_bytes_per_value, 5) << ','
+      << fmt(r.depth, 4) << ',' << fmt(r.mean_leaf_fill, 4) << ',' << fmt(r.keys_per_query, 5) << ','
+      << fmt(r.bounds_per_query, 5) << ',' << r.checked << ',' << r.errors << ',' << env.seed << '\n';
+}
+
+void write_csv(const std::string& path, const environment& env, const results& res) {
+  std::ofstream out(path);
+  write_csv_header(out, env);
+  for (const row& r : res.rows) write_csv_row(out, env, r);
 }
 
 void write_summary(const std::string& path, const environment& env, const options& opt, const results& res,
@@ -208,6 +238,19 @@ void write_summary(const std::string& path, const environment& env, const option
                   : std::nullopt,
            1.15, true);
   }
+  std::map<std::string, std::set<std::size_t>> churn_sizes;  // workload -> sizes with churn rows
+  for (const row& r : res.rows)
+    if (r.workload.rfind("churn-", 0) == 0) churn_sizes[r.workload].insert(r.size);
+  for (const auto& [w, sizes] : churn_sizes)
+    for (std::size_t n : sizes) {
+      if (n < 10000) continue;
+      const churn_ratios c = churn_at(find, "cknn-concurrent", w, n, "1", 20);
+      const std::string pat = ", 1 thread, after 20 windows (n = " + std::to_string(n) + ")";
+      target(w + ": bytes per value churned / fresh <= 1.25" + pat, c.bytes, 1.25, true);
+      target(w + ": 1-nearest time churned / fresh <= 1.25" + pat, c.nearest1, 1.25, true);
+      target(w + ": 16-nearest time churned / fresh <= 1.25" + pat, c.nearest16, 1.25, true);
+      target(w + ": erase+insert time / insert into fresh <= 2" + pat, c.churn, 2, true);
+    }
   out << "\n";
 
   // ---- time tables ----
@@ -217,6 +260,37 @@ void write_summary(const std::string& path, const environment& env, const option
   for (const auto& w : workloads) {
     out << "## " << w << "\n\n";
     if (plots) out << "![" << w << "](" << w << ".png)\n\n";
+    if (w.rfind("churn-", 0) == 0) {  // ratios against a fresh structure, not times
+      out << "Each cell: bytes per live value churned / fresh, 1-nearest and 16-nearest time churned / "
+             "fresh, and erase+insert time / insert time into the fresh structure, after that many windows "
+             "(threads 1: one thread churns; 2q: one churns, one queries; 2c: two churn). -: not measured "
+             "(fewer windows at this size, or the run's time budget ran out first).\n\n"
+          << "| structure | n | threads |";
+      for (std::size_t cp : churn_windows) out << " " << cp << " windows |";
+      out << "\n|---|---|---|";
+      for (std::size_t i = 0; i < churn_windows.size(); ++i) out << "---|";
+      out << "\n";
+      std::vector<std::string> structures;
+      for (const row& r : res.rows)
+        if (r.workload == w && std::find(structures.begin(), structures.end(), r.structure) == structures.end())
+          structures.push_back(r.structure);
+      for (const auto& st : structures)
+        for (std::size_t n : churn_sizes[w])
+          for (const auto& mode : churn_modes) {
+            std::ostringstream line;
+            line << "| " << st << " | " << n << " | " << mode << " |";
+            bool any = false;
+            for (std::size_t cp : churn_windows) {
+              const churn_ratios c = churn_at(find, st, w, n, mode, cp);
+              auto f = [](const std::optional<double>& v) { return v ? fmt(*v, 3) : std::string("-"); };
+              any = any || c.bytes || c.nearest1 || c.nearest16 || c.churn;
+              line << " " << f(c.bytes) << " / " << f(c.nearest1) << " / " << f(c.nearest16) << " / " << f(c.churn) << " |";
+            }
+            if (any) out << line.str() << "\n";
+          }
+      out << "\n";
+      continue;
+    }
     std::vector<std::string> structures, ops;
     std::set<std::size_t> sizes;
     for (const row& r : res.rows) {
