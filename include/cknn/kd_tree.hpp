@@ -59,6 +59,7 @@
 #include <shared_mutex>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <type_traits>
 #include <utility>
@@ -330,7 +331,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       size_.fetch_sub(1, std::memory_order_relaxed);  // [size.count]
       surveyed = note_erased(1, *root_, size());  // rebuilds decayed subtrees every so many erases
     }
-    if (surveyed) reclaimer_.collect();  // frees the rebuilt subtrees' old nodes
+    if (surveyed) collect_rebuilt();
     return true;
   }
 
@@ -365,7 +366,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       }
       surveyed = account();
     }
-    if (surveyed) reclaimer_.collect();  // frees the rebuilt subtrees' old nodes
+    if (surveyed) collect_rebuilt();
     return removed;
   }
 
@@ -639,6 +640,22 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
 
   // ---- erase -----------------------------------------------------------------------------------
   enum class erase_result { erased, absent, retry };
+
+  /// After a survey (outside the read guard): frees the rebuilt subtrees' old nodes. A query
+  /// that is inside the tree at that moment holds back the second of collect()'s two attempts,
+  /// and the next attempt would come only after 64 more retirements, which a tree under churn
+  /// makes rarely (one thread querying all the time then kept several times the tree's bytes
+  /// retired after sliding-window churn at 10^3 values), so it tries
+  /// again up to `collect_tries` times, yielding in between for that query to leave. A bounded
+  /// number of steps: it never waits for another thread.
+  void collect_rebuilt() noexcept {
+    static constexpr int collect_tries = 4;
+    reclaimer_.collect();
+    for (int i = 0; i < collect_tries && reclaimer_.pending() != 0; ++i) {
+      std::this_thread::yield();
+      reclaimer_.collect();
+    }
+  }
 
   /// Erases one live slot equal to (q, value) below link l; rp is q's region point. Follows the
   /// splits as insert does: a stored key lies on its side of every split above it (ties on
