@@ -4,7 +4,8 @@ cannot do. Run with the module on PYTHONPATH:
 
     PYTHONPATH=build/release/python /usr/bin/python3 python/bench.py [--sizes 100000 1000000] [--repeats 5]
 
-Prints one row per measurement: the median of the repeats (and min, max) in seconds.
+Prints one row per measurement: the median of the repeats (and min, max) in seconds. Each cKDTree
+query row and the cknn row below it are timed alternately, repeat by repeat.
 """
 import argparse
 import os
@@ -18,13 +19,34 @@ from scipy.spatial import cKDTree
 import cknn
 
 
+def stats(times):
+    return np.median(times), min(times), max(times)
+
+
 def timed(f, repeats):
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         f()
         times.append(time.perf_counter() - t0)
-    return np.median(times), min(times), max(times)
+    return stats(times)
+
+
+def timed_pair(ref, f, repeats):
+    """Times ref and f alternately, so that both see the same machine state; returns both stats."""
+    a, b = [], []
+    for _ in range(repeats):
+        for g, times in ((ref, a), (f, b)):
+            t0 = time.perf_counter()
+            g()
+            times.append(time.perf_counter() - t0)
+    return stats(a), stats(b)
+
+
+def pair(what_ref, what, n, workers, ref, f, repeats):
+    r, c = timed_pair(ref, f, repeats)
+    row(what_ref, n, workers, r)
+    row(what, n, workers, c, r)
 
 
 def row(what, n, workers, stats, ref=None):
@@ -55,16 +77,15 @@ def main():
         t = cknn.KDTree("l2", dim=3)
         t.insert(pts)
         for w in (1, -1):
-            ref = timed(lambda: ref_tree.query(q, k=a.k, workers=w), a.repeats)
-            row(f"cKDTree query k={a.k}", n, w, ref)
-            row(f"cknn query k={a.k}", n, w, timed(lambda: t.query(q, k=a.k, workers=w), a.repeats), ref)
-        ref = timed(lambda: ref_tree.query(q, k=a.k, eps=0.5), a.repeats)
-        row(f"cKDTree query k={a.k} eps=0.5", n, 1, ref)
-        row(f"cknn query k={a.k} eps=0.5", n, 1, timed(lambda: t.query(q, k=a.k, eps=0.5), a.repeats), ref)
+            pair(f"cKDTree query k={a.k}", f"cknn query k={a.k}", n, w,
+                 lambda: ref_tree.query(q, k=a.k, workers=w), lambda: t.query(q, k=a.k, workers=w), a.repeats)
+        pair(f"cKDTree query k={a.k} eps=0.5", f"cknn query k={a.k} eps=0.5", n, 1,
+             lambda: ref_tree.query(q, k=a.k, eps=0.5), lambda: t.query(q, k=a.k, eps=0.5), a.repeats)
         r = 0.05
-        ref = timed(lambda: ref_tree.query_ball_point(q, r), a.repeats)
-        row(f"cKDTree query_ball_point r={r}", n, 1, ref)
-        row(f"cknn query_ball_point r={r}", n, 1, timed(lambda: t.query_ball_point(q, r), a.repeats), ref)
+        for w in (1, -1):
+            pair(f"cKDTree query_ball_point r={r}", f"cknn query_ball_point r={r}", n, w,
+                 lambda: ref_tree.query_ball_point(q, r, workers=w), lambda: t.query_ball_point(q, r, workers=w),
+                 a.repeats)
     # SE(3): poses (x, y, z, qx, qy, qz, qw), distance |dp| + 100 acos|q1.q2|
     for n in a.sizes:
         quat = rng.normal(size=(n, 4))

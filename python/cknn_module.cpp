@@ -25,6 +25,8 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <ranges>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -183,11 +185,20 @@ class tree_of final : public any_tree {
   }
   void query(const double* x, std::size_t m, std::size_t k, double eps, double radius, std::size_t threads,
              double* dist, id_t* idx) const override {
-    const auto q = keys(x, m);
-    std::vector<cknn::neighbor<id_t, double>> out(m * k);
-    const cknn::neighbor<id_t, double> fill{-1, std::numeric_limits<double>::infinity()};
-    cknn::batch_nearest(tree_, q, k, std::span(out), fill, {.threads = threads, .radius = radius, .eps = eps});
-    for (std::size_t i = 0; i < out.size(); ++i) dist[i] = out[i].distance, idx[i] = out[i].value;
+    // Keys are made from the rows as the batch reads them, and each answer goes straight into the
+    // numpy arrays from the thread that found it: nothing of size m * k is allocated or copied here.
+    const auto q = std::views::iota(std::size_t{0}, m) |
+                   std::views::transform([&](std::size_t i) { return rows<Space>::key(x + i * width(), space_); });
+    cknn::batch_nearest(
+        tree_, q, k,
+        [&](std::size_t i, std::span<const cknn::neighbor<id_t, double>> row) {
+          double* d = dist + i * k;
+          id_t* v = idx + i * k;
+          for (std::size_t j = 0; j < row.size(); ++j) d[j] = row[j].distance, v[j] = row[j].value;
+          std::fill(d + row.size(), d + k, std::numeric_limits<double>::infinity());
+          std::fill(v + row.size(), v + k, id_t{-1});
+        },
+        {.threads = threads, .radius = radius, .eps = eps});
   }
   void ball(const double* x, std::size_t m, double r, std::size_t threads, std::vector<std::size_t>& offsets,
             std::vector<id_t>& ids) const override {

@@ -4,6 +4,8 @@
 #include "test_support.hpp"
 
 #include <atomic>
+#include <ranges>
+#include <stdexcept>
 #include <thread>
 
 namespace {
@@ -78,6 +80,48 @@ TEST(batch_checks, bad_input_throws_before_any_output_changes) {
   EXPECT_THROW(cknn::batch_within(tree, queries, 1.0, offsets, values), std::invalid_argument);
   for (const auto& n : out) ASSERT_EQ(n.distance, -1);
   EXPECT_EQ(offsets, (std::vector<std::size_t>{1, 2}));
+}
+
+TEST(batch_checks, a_sink_sees_each_query_once_with_the_rows_of_the_array_form) {
+  using key = Eigen::Vector3d;
+  using neighbor = cknn::neighbor<key, double>;
+  cknn::kd_tree<key, cknn::l2<3>> tree;
+  rng_t rng(9);
+  std::vector<key> keys(3000);
+  for (auto& k : keys) k = gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::clustered);
+  tree.insert(keys);
+  // Keys made on the fly from an index, as a caller holding rows of numbers would pass them.
+  const auto queries = std::views::iota(std::size_t{0}, std::size_t{700}) |
+                       std::views::transform([&](std::size_t i) { return keys[(i * 37) % keys.size()] + key::Constant(0.01); });
+  const neighbor fill{key::Zero(), -1};
+  std::vector<neighbor> out(700 * 5);
+  cknn::batch_nearest(tree, queries, 5, std::span(out), fill, {.threads = 1});
+  for (std::size_t threads : {1, 3}) {
+    std::vector<std::atomic<int>> calls(700);
+    std::vector<neighbor> seen(700 * 5, fill);
+    cknn::batch_nearest(
+        tree, queries, 5,
+        [&](std::size_t i, std::span<const neighbor> row) {
+          calls[i].fetch_add(1, std::memory_order_relaxed);
+          std::copy(row.begin(), row.end(), seen.begin() + static_cast<std::ptrdiff_t>(i * 5));
+        },
+        {.threads = threads});
+    for (std::size_t i = 0; i < 700; ++i) {
+      ASSERT_EQ(calls[i].load(), 1) << "query " << i;
+      for (std::size_t j = 0; j < 5; ++j) ASSERT_EQ(seen[i * 5 + j].distance, out[i * 5 + j].distance) << i << ", " << j;
+    }
+  }
+  // An invalid key throws before the sink is first called; what the sink throws reaches the caller.
+  std::vector<key> bad(300, key::Ones());
+  bad[211].y() = std::numeric_limits<double>::quiet_NaN();
+  std::atomic<int> calls{0};
+  EXPECT_THROW(cknn::batch_nearest(tree, bad, 2, [&](std::size_t, std::span<const neighbor>) { ++calls; }, {.threads = 2}),
+               std::invalid_argument);
+  EXPECT_EQ(calls.load(), 0);
+  EXPECT_THROW(cknn::batch_nearest(
+                   tree, keys, 2, [](std::size_t i, std::span<const neighbor>) { if (i == 1234) throw std::runtime_error("sink"); },
+                   {.threads = 2}),
+               std::runtime_error);
 }
 
 TEST(batch_checks, batches_beside_concurrent_inserts_find_every_earlier_value) {

@@ -4,7 +4,8 @@
 //
 // `batch_nearest` answers the k nearest (optionally within a radius, optionally approximate) for
 // every key of a range into one array of queries.size() * k neighbours, row i for query i, rows
-// padded with a fill value where fewer than k values qualify. `batch_within` answers a radius
+// padded with a fill value where fewer than k values qualify, or hands each query's row to a
+// sink that writes it where the caller wants. `batch_within` answers a radius
 // query for every key into offsets + values (query i's neighbours, sorted by distance, are
 // values[offsets[i], offsets[i + 1])). Both work on kd_tree and linear and run the queries on up
 // to `threads` threads (0: every hardware thread), started for the call (detail/parallel.hpp says
@@ -17,6 +18,7 @@
 //   cknn::batch_nearest(tree, queries, 8, std::span(out), {{}, std::numeric_limits<double>::infinity()},
 //                       {.threads = 2});
 #include <algorithm>
+#include <concepts>
 #include <cstddef>
 #include <iterator>
 #include <limits>
@@ -63,19 +65,18 @@ void check_queries(const Tree& tree, const Keys& queries) {
 }  // namespace detail
 
 /// For every key of `queries` (a random-access range of keys), its k nearest values (within
-/// options.radius, approximate if options.eps > 0) sorted by distance, into
-/// out[i * k, (i + 1) * k); positions past the last neighbour found hold `fill`.
-/// Throws: std::invalid_argument (out.size() != queries.size() * k, an invalid key, radius or
-/// eps) before any output changes; std::bad_alloc.
-template <class Tree, std::ranges::random_access_range Keys>
-void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, std::span<typename Tree::neighbor_type> out,
-                   const typename Tree::neighbor_type& fill, const batch_options& options = {}) {
+/// options.radius, approximate if options.eps > 0) sorted by distance, handed to
+/// sink(i, row): i is the query's index, row a std::span of at most k neighbours that lives until
+/// sink returns. sink runs on the batch's threads, once per query, calls for different queries at
+/// the same time; it writes the answer where the caller wants it (no intermediate array).
+/// Throws: std::invalid_argument (an invalid key, radius or eps) before sink is first called;
+/// std::bad_alloc; what sink throws (the batch stops handing out queries).
+template <class Tree, std::ranges::random_access_range Keys, class Sink>
+  requires std::invocable<Sink&, std::size_t, std::span<const typename Tree::neighbor_type>>
+void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, Sink&& sink,
+                   const batch_options& options = {}) {
   using distance_type = typename Tree::distance_type;
   const std::size_t m = static_cast<std::size_t>(std::ranges::size(queries));
-  if (out.size() != m * k)
-    throw std::invalid_argument("cknn::batch_nearest: out holds " + std::to_string(out.size()) + " neighbours, " +
-                                std::to_string(m) + " queries x k = " + std::to_string(k) + " need " +
-                                std::to_string(m * k));
   const auto radius = static_cast<distance_type>(options.radius);
   const auto eps = static_cast<distance_type>(options.eps);
   detail::check_radius(radius);
@@ -90,11 +91,32 @@ void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, std::sp
       // A structure without approximate search answers exactly, which meets any eps.
       if constexpr (requires { tree.nearest(q, k, radius, row, eps); }) tree.nearest(q, k, radius, row, eps);
       else tree.nearest(q, k, radius, row);
-      const auto first = out.begin() + static_cast<std::ptrdiff_t>(i * k);
-      std::copy(row.begin(), row.end(), first);
-      std::fill(first + static_cast<std::ptrdiff_t>(row.size()), first + static_cast<std::ptrdiff_t>(k), fill);
+      sink(i, std::span<const typename Tree::neighbor_type>(row));
     }
   });
+}
+
+/// For every key of `queries` (a random-access range of keys), its k nearest values (within
+/// options.radius, approximate if options.eps > 0) sorted by distance, into
+/// out[i * k, (i + 1) * k); positions past the last neighbour found hold `fill`.
+/// Throws: std::invalid_argument (out.size() != queries.size() * k, an invalid key, radius or
+/// eps) before any output changes; std::bad_alloc.
+template <class Tree, std::ranges::random_access_range Keys>
+void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, std::span<typename Tree::neighbor_type> out,
+                   const typename Tree::neighbor_type& fill, const batch_options& options = {}) {
+  const std::size_t m = static_cast<std::size_t>(std::ranges::size(queries));
+  if (out.size() != m * k)
+    throw std::invalid_argument("cknn::batch_nearest: out holds " + std::to_string(out.size()) + " neighbours, " +
+                                std::to_string(m) + " queries x k = " + std::to_string(k) + " need " +
+                                std::to_string(m * k));
+  batch_nearest(
+      tree, queries, k,
+      [&](std::size_t i, std::span<const typename Tree::neighbor_type> row) {
+        const auto first = out.begin() + static_cast<std::ptrdiff_t>(i * k);
+        std::copy(row.begin(), row.end(), first);
+        std::fill(first + static_cast<std::ptrdiff_t>(row.size()), first + static_cast<std::ptrdiff_t>(k), fill);
+      },
+      options);
 }
 
 /// For every key of `queries`, every value within `radius` sorted by distance: query i's are
