@@ -196,8 +196,8 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   }
 
   /// Inserts a copy of every value of `items` (a sized range of T), on up to `threads` threads
-  /// (0: every hardware thread). Into an empty tree it builds a balanced tree (median splits, full
-  /// leaves) and publishes it with one store, where every value becomes visible at once; into a
+  /// (0: every hardware thread). Into an empty tree it builds a balanced tree (each split at the leaf
+  /// boundary nearest the median: every leaf but one full) and publishes it with one store, where every value becomes visible at once; into a
   /// non-empty tree (or one that another insert reaches first) it inserts the values one by one,
   /// from `threads` threads under concurrent. Thread-safe under concurrent and locked, like insert.
   /// Throws: std::invalid_argument if any key is invalid (checked before any change: the tree is

@@ -3,7 +3,7 @@
 // cknn/detail/rebuild.hpp -- balanced (re)building of kd-tree subtrees under concurrency.
 //
 // `subtree_builder` adds to the node store what rebuilds a subtree: `build` makes a balanced
-// subtree (median splits, full leaves) from a set of stored values or of new ones (bulk insert),
+// subtree (splits at the leaf boundary nearest the median, every leaf but one full) from a set of stored values or of new ones (bulk insert),
 // on one thread or several, `rebuild` replaces a live subtree by a balanced copy of its live
 // values while other threads insert, erase and query, and
 // `rebalance` decides, from an insert's path, which subtree (if any) to rebuild, and `note_erased`
@@ -366,7 +366,12 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
         }
         return n;
       }
-      std::uint32_t* mid = b + m / 2;
+      // Full leaves: the first half takes ceil(leaves / 2) leaves' worth of entries, so every leaf
+      // but the last is full (a median split leaves 0.5-1.0 of each leaf used, and a tree whose
+      // rebuilds come out 0.6 full is surveyed as sparse again after a few erases: sliding-window
+      // churn at 10^4 rebuilt the whole tree every survey, 1.2 us per erase + insert against 0.55).
+      const std::size_t leaves = (m + rebuilt_fill - 1) / rebuilt_fill;
+      std::uint32_t* mid = b + rebuilt_fill * ((leaves + 1) / 2);
       auto coord = [&](std::uint32_t x) { return space_.coordinate(axis, rp(x)); };
       std::nth_element(b, mid, e, [&](std::uint32_t x, std::uint32_t y) { return coord(x) < coord(y); });
       const scalar hi = coord(*mid);
