@@ -170,8 +170,8 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   // leaves, branches and regions. Every `live / tighten_period` erases (counted tree-wide by
   // note_erased), one erase surveys the tree and rebuilds -- with `rebuild`, so under the same
   // locks, publication and retry protocol as a too-deep subtree -- every maximal subtree that has
-  // decayed: fewer than min_fill of its leaves' slots live, or deeper than depth_limit allows for
-  // its live values. The rebuilt subtree holds only live values in full leaves, with regions
+  // decayed: fewer than min_fill of its leaves' slots live, or more than twice as tall as a
+  // balanced subtree of its live values. The rebuilt subtree holds only live values in full leaves, with regions
   // tight around them below its link (the link itself keeps its region: an insert may be growing
   // it). Cost: a survey reads every leaf's size and marks once per live / tighten_period erases,
   // and each rebuilt subtree had lost at least half its slots to erases or empty leaves since it
@@ -188,9 +188,11 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   };
   static bool decayed(const shape& s) noexcept {
     const bool sparse = s.live * min_fill_den < s.leaves * LeafSize * min_fill_num;
-    // As deep as depth_limit lets an insert go below a subtree of this size: sorted insert
-    // streams (a sliding window) reach that depth without any erase, and rebalance repairs them.
-    const bool deep = s.height > 2 * (log2_ceil(s.live / rebuilt_fill + 1) + 1) + 4;
+    // More than twice as tall as a balanced subtree of its live values, as rebalance judges an
+    // ancestor: the front of a sorted insert stream (a sliding window) grows that deep between
+    // surveys. Four levels more (the rule before) let a sliding window at 10^4 values run 1-nearest
+    // queries 1.3x slower than a fresh tree (depth 20 against 12); at this bound, 1.1x (depth 16).
+    const bool deep = s.height > 2 * (log2_ceil(s.live / rebuilt_fill + 1) + 1);
     return s.leaves > 1 && (sparse || deep);
   }
 
