@@ -196,10 +196,11 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   }
 
   /// Inserts a copy of every value of `items` (a sized range of T), on up to `threads` threads
-  /// (0: every hardware thread). Into an empty tree it builds a balanced tree (each split at the leaf
-  /// boundary nearest the median: every leaf but one full) and publishes it with one store, where every value becomes visible at once; into a
-  /// non-empty tree (or one that another insert reaches first) it inserts the values one by one,
-  /// from `threads` threads under concurrent. Thread-safe under concurrent and locked, like insert.
+  /// (0: every hardware thread). Into an empty tree it builds a balanced tree (each split at the
+  /// leaf boundary nearest the median: every leaf but one full) and publishes it with one store,
+  /// where every value becomes visible at once; into a non-empty tree (or one that another insert
+  /// reaches first) it inserts the values one by one, from `threads` threads under concurrent.
+  /// Thread-safe under concurrent and locked, like insert.
   /// Throws: std::invalid_argument if any key is invalid (checked before any change: the tree is
   /// unchanged); std::bad_alloc or std::system_error (a thread that could not start): the tree
   /// then holds some of the values (none if it was empty).

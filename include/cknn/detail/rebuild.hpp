@@ -3,11 +3,11 @@
 // cknn/detail/rebuild.hpp -- balanced (re)building of kd-tree subtrees under concurrency.
 //
 // `subtree_builder` adds to the node store what rebuilds a subtree: `build` makes a balanced
-// subtree (splits at the leaf boundary nearest the median, every leaf but one full) from a set of stored values or of new ones (bulk insert),
-// on one thread or several, `rebuild` replaces a live subtree by a balanced copy of its live
-// values while other threads insert, erase and query, and
-// `rebalance` decides, from an insert's path, which subtree (if any) to rebuild, and `note_erased`
-// rebuilds, every so many erases, the subtrees that erases have left sparse.
+// subtree (each split at the leaf boundary nearest the median, every leaf but one full) from a
+// set of stored values or of new ones (bulk insert), on one thread or several, `rebuild` replaces
+// a live subtree by a balanced copy of its live values while other threads insert, erase and
+// query, `rebalance` decides, from an insert's path, which subtree (if any) to rebuild, and
+// `note_erased` rebuilds, every so many erases, the subtrees that erases have left sparse or deep.
 // Thread contract: `build` touches only the nodes it makes (unshared until published);
 // `rebuild`/`rebalance`/`note_erased` may run beside every other operation but one at a time per
 // tree (a try-lock, `rebuild_lock_`); they wait only for writers that hold a leaf of the subtree.
@@ -171,9 +171,9 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   // note_erased), one erase surveys the tree and rebuilds -- with `rebuild`, so under the same
   // locks, publication and retry protocol as a too-deep subtree -- every maximal subtree that has
   // decayed: fewer than min_fill of its leaves' slots live, or more than twice as tall as a
-  // balanced subtree of its live values. The rebuilt subtree holds only live values in full leaves, with regions
-  // tight around them below its link (the link itself keeps its region: an insert may be growing
-  // it). Cost: a survey reads every leaf's size and marks once per live / tighten_period erases,
+  // balanced subtree of its live values. The rebuilt subtree holds only live values in full
+  // leaves, with regions tight around them below its link (the link itself keeps its region: an
+  // insert may be growing it). Cost: a survey reads every leaf's size and marks once per live / tighten_period erases,
   // and each rebuilt subtree had lost at least half its slots to erases or empty leaves since it
   // was built, so both are amortised over the erases that caused them.
 
