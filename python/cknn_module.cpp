@@ -177,18 +177,17 @@ class tree_of final : public any_tree {
     return first;
   }
 
-  std::vector<typename Space::key_type> keys(const double* x, std::size_t m) const {
-    std::vector<typename Space::key_type> q;
-    q.reserve(m);
-    for (std::size_t i = 0; i < m; ++i) q.push_back(rows<Space>::key(x + i * width(), space_));
-    return q;
+  /// The keys of rows x[0, m), made from each row as it is read: a batch's workers build them
+  /// themselves, and nothing of size m is allocated.
+  auto keys(const double* x, std::size_t m) const {
+    return std::views::iota(std::size_t{0}, m) |
+           std::views::transform([this, x](std::size_t i) { return rows<Space>::key(x + i * width(), space_); });
   }
   void query(const double* x, std::size_t m, std::size_t k, double eps, double radius, std::size_t threads,
              double* dist, id_t* idx) const override {
-    // Keys are made from the rows as the batch reads them, and each answer goes straight into the
-    // numpy arrays from the thread that found it: nothing of size m * k is allocated or copied here.
-    const auto q = std::views::iota(std::size_t{0}, m) |
-                   std::views::transform([&](std::size_t i) { return rows<Space>::key(x + i * width(), space_); });
+    // Each answer goes straight into the numpy arrays from the thread that found it: nothing of
+    // size m * k is allocated or copied here.
+    const auto q = keys(x, m);
     cknn::batch_nearest(
         tree_, q, k,
         [&](std::size_t i, std::span<const cknn::neighbor<id_t, double>> row) {

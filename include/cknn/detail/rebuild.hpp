@@ -71,8 +71,8 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   static std::size_t log2_ceil(std::size_t x) noexcept { return static_cast<std::size_t>(std::bit_width(x)); }
   /// Depth (links from the root) an insert may reach before it triggers a rebuild.
   static std::size_t depth_limit(std::size_t n) noexcept { return 2 * log2_ceil(n / LeafSize + 1) + 6; }
-  /// Most values a rebuilt leaf receives. Full: rebuilds come from sorted streams, whose old
-  /// leaves never receive another key (3/4-full leaves measured 0.5 mean fill and 25% more time on
+  /// Most values a built leaf receives (rebuilds and bulk inserts alike). Full: rebuilds come from
+  /// sorted streams and from erase surveys, whose leaves mostly never receive another key (3/4-full leaves measured 0.5 mean fill and 25% more time on
   /// 10^6 sorted keys on a line); a rebuilt leaf that does receive one simply splits.
   static constexpr std::size_t rebuilt_fill = LeafSize;
 
