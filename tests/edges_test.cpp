@@ -87,8 +87,14 @@ TEST(se3_edges, radius_queries_include_keys_at_exactly_the_radius) {
   cknn::kd_tree<pose, cknn::se3<>> tree{s};
   cknn::linear<pose, cknn::se3<>> oracle{s};
   const Eigen::Vector3d o = Eigen::Vector3d::Zero(), x{3, 4, 0};
-  const std::vector<pose> edges{{o, identity}, {o, half_turn_x}, {o, quarter_turn_x}, {x, half_turn_x},
-                                {x, Eigen::Quaterniond(-1, 0, 0, 0)}};
+  std::vector<pose> edges{{o, identity}, {o, half_turn_x}, {o, quarter_turn_x}, {x, half_turn_x},
+                          {x, Eigen::Quaterniond(-1, 0, 0, 0)}};
+  // Far keys with almost the query's rotation: the rotation's share of the distance is below the
+  // rounding of the position's, which a capped distance must not turn into a rejection.
+  for (int i = 1; i <= 8; ++i) {
+    const Eigen::Vector3d far{250.0 - 7 * i, -130.0 + 11 * i, 77.5 * i};
+    edges.emplace_back(far, Eigen::Quaterniond(Eigen::AngleAxisd(i * 2.1e-7, Eigen::Vector3d(1, i, 2).normalized())));
+  }
   for (const pose& p : edges) tree.insert(p), oracle.insert(p);
   cknn_test::rng_t rng(13);
   for (int i = 0; i < 200; ++i) {

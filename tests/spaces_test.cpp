@@ -36,6 +36,60 @@ TYPED_TEST(space_properties, metric_axioms_hold) {
   }
 }
 
+/// The capped distance a leaf scan uses: a key at exactly the cap, or within it, is never rejected
+/// (answered as the uncapped distance, bit for bit), and one beyond it never comes back within
+/// it. Pairs of every shape, including identical and antipodal keys (distance 0) and orthogonal
+/// quaternions (the largest SO(3) distance); caps at the distance, one ulp either side, and far.
+TYPED_TEST(space_properties, capped_distance_keeps_every_key_within_the_cap) {
+  using scalar = typename TypeParam::scalar;
+  const TypeParam s = gen<TypeParam>::make();
+  rng_t rng(17);
+  std::vector<scalar> x(s.dimension()), y(s.dimension());
+  const scalar inf = std::numeric_limits<scalar>::infinity();
+  for (shape sh : all_shapes) {
+    for (int i = 0; i < 2000; ++i) {
+      s.encode(gen<TypeParam>::key(s, rng, sh), x.data());
+      if (i % 5 == 0) y = x;  // identical keys: distance 0, at a cap of 0
+      else s.encode(gen<TypeParam>::key(s, rng, sh), y.data());
+      const scalar rd = s.rdistance(x.data(), y.data());
+      for (scalar cap : {rd, std::nextafter(rd, inf), rd * 2, inf}) {
+        ASSERT_EQ(cknn::detail::reduced_distance(s, x.data(), y.data(), cap), rd)
+            << name(sh) << " pair " << i << " cap " << cap;
+      }
+      if (rd > 0) {
+        const scalar below = std::nextafter(rd, scalar(0));
+        ASSERT_GT(cknn::detail::reduced_distance(s, x.data(), y.data(), below), below) << name(sh) << " pair " << i;
+      }
+    }
+  }
+}
+
+/// The floor a cartesian product filters with: a lower bound on the squared distance, in every
+/// space that offers one, at its edges too (identical and antipodal keys).
+template <class Space>
+class floored_space : public ::testing::Test {};
+using floored_spaces = ::testing::Types<cknn::l2<3>, cknn::l2<Eigen::Dynamic>, cknn::l2<3, float>,
+                                        cknn::so3<>, cknn::so3<float>>;
+TYPED_TEST_SUITE(floored_space, floored_spaces);
+
+TYPED_TEST(floored_space, distance_floor_never_exceeds_the_squared_distance) {
+  using scalar = typename TypeParam::scalar;
+  const TypeParam s = gen<TypeParam>::make();
+  rng_t rng(19);
+  std::vector<scalar> x(s.dimension()), y(s.dimension());
+  for (shape sh : all_shapes) {
+    for (int i = 0; i < 2000; ++i) {
+      s.encode(gen<TypeParam>::key(s, rng, sh), x.data());
+      if (i % 5 == 0) y = x;
+      else s.encode(gen<TypeParam>::key(s, rng, sh), y.data());
+      const scalar d = s.unreduce(s.rdistance(x.data(), y.data()));
+      // the floor may carry the rounding of a squared distance: a few ulps of it
+      ASSERT_LE(s.distance_floor_sq(x.data(), y.data()), d * d * (1 + 8 * std::numeric_limits<scalar>::epsilon()))
+          << name(sh) << " pair " << i;
+    }
+  }
+}
+
 /// Builds regions the way the tree does -- descend by random splits from a root region, growing
 /// each region with the keys that fall in it -- and checks bound <= distance for random queries.
 TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
@@ -136,6 +190,34 @@ TEST(cartesian, distance_is_the_weighted_sum) {
   const double d = s.distance({Eigen::Vector3d(0, 0, 0), a}, {Eigen::Vector3d(3, 4, 0), b});
   EXPECT_NEAR(d, 2 * 5 + 100 * 0.25, 1e-12);  // so3 distance = half the rotation angle
   EXPECT_EQ(s.weight(1), 100.0);
+}
+
+/// SE(3) at its largest rotation distance (orthogonal quaternions, pi/2) and with the rotation
+/// alone or the position alone: a cap at exactly the distance keeps the key, one ulp below it
+/// rejects or returns the same distance.
+TEST(cartesian, capped_distance_at_the_largest_rotation_distance) {
+  const cknn::se3<> s{1.0, 100.0};
+  using key = cknn::se3<>::key_type;
+  const Eigen::Quaterniond id = Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond half_turn(0, 1, 0, 0);  // orthogonal to the identity: pi/2 apart
+  const Eigen::Quaterniond tilted(Eigen::AngleAxisd(3.0, Eigen::Vector3d(1, 2, 3).normalized()));
+  const std::vector<std::pair<key, key>> pairs = {
+      {{Eigen::Vector3d(0, 0, 0), id}, {Eigen::Vector3d(0, 0, 0), half_turn}},
+      {{Eigen::Vector3d(1, -2, 3), id}, {Eigen::Vector3d(-4, 5, 0.5), half_turn}},
+      {{Eigen::Vector3d(0, 0, 0), tilted}, {Eigen::Vector3d(0, 0, 0), id}},
+      {{Eigen::Vector3d(250, 0, 0), id}, {Eigen::Vector3d(-250, 0, 0), id}},
+  };
+  std::vector<double> x(7), y(7);
+  for (const auto& [a, b] : pairs) {
+    s.encode(a, x.data());
+    s.encode(b, y.data());
+    const double rd = s.rdistance(x.data(), y.data());
+    EXPECT_EQ(cknn::detail::reduced_distance(s, x.data(), y.data(), rd), rd);
+    EXPECT_GT(cknn::detail::reduced_distance(s, x.data(), y.data(), std::nextafter(rd, 0.0)), std::nextafter(rd, 0.0));
+  }
+  s.encode(pairs[0].first, x.data());
+  s.encode(pairs[0].second, y.data());
+  EXPECT_NEAR(s.rdistance(x.data(), y.data()), 100 * std::numbers::pi / 2, 1e-12);
 }
 
 TEST(lp, dynamic_dimension_comes_from_the_constructor) {

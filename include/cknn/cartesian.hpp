@@ -61,6 +61,7 @@ struct cartesian {
         throw std::invalid_argument("cknn::cartesian: weight " + std::to_string(i) + " is " +
                                     std::to_string(weights_[i]) + " (must be positive and finite)");
       inverse_weights_[i] = 1 / weights_[i];
+      squared_weights_[i] = weights_[i] * weights_[i];
     }
     std::size_t f = 0, r = 0, g = 0, a = 0, c = 0;
     for_each_component([&](auto i, const auto& s) {
@@ -111,6 +112,20 @@ struct cartesian {
   /// share exceeds what is left of the cap (`distance_within`, e.g. SO(3) from the chord, before
   /// any asin) answers +inf. Components are summed in order, so put the cheap ones (R^n) first.
   scalar rdistance_capped(const scalar* a, const scalar* b, scalar cap) const noexcept {
+    if constexpr (all_floored) {
+      // (sum_i w_i d_i)^2 >= sum_i w_i^2 d_i^2 >= sum_i w_i^2 floor_i: a key beyond the cap by
+      // this sum of squares is rejected from products alone, with one branch instead of one per
+      // component and no square root. For SE(3) keys in a planner's k-nearest queries it rejects
+      // three to four in five of the keys scanned; the position alone rejects about three in
+      // five. Widened by a few ulps, as below; with cap = +inf it never rejects, so rdistance
+      // agrees.
+      scalar f = 0;
+      for_each_component([&](auto i, const auto& s) {
+        f += squared_weights_[i] * s.distance_floor_sq(a + flat_[i], b + flat_[i]);
+      });
+      if (f > cap * cap * (1 + 16 * std::numeric_limits<scalar>::epsilon()))
+        return std::numeric_limits<scalar>::infinity();
+    }
     scalar d = 0;
     bool over = false;
     for_each_component([&](auto i, const auto& s) {
@@ -118,9 +133,12 @@ struct cartesian {
       const scalar* x = a + flat_[i];
       const scalar* y = b + flat_[i];
       if constexpr (requires { s.distance_within(x, y, cap); }) {
-        // What is left of the cap for this component, widened by a few ulps so that rounding
-        // never makes a component that is within it answer +inf.
-        const scalar budget = (cap - d) * inverse_weights_[i] * (1 + 16 * std::numeric_limits<scalar>::epsilon());
+        // What is left of the cap for this component, widened so that rounding never makes a
+        // component that is within it answer +inf: by a few ulps of the cap itself, because
+        // cap - d loses the ulps of d when this component's share is small (an SE(3) key at
+        // exactly the cap, far away, with almost the query's rotation), and a few of the result.
+        constexpr scalar slack = 16 * std::numeric_limits<scalar>::epsilon();
+        const scalar budget = (cap * (1 + slack) - d) * inverse_weights_[i] * (1 + slack);
         d += weights_[i] * s.distance_within(x, y, budget);
       } else {
         d += weights_[i] * s.unreduce(s.rdistance(x, y));
@@ -201,6 +219,10 @@ struct cartesian {
     w.fill(scalar(1));
     return w;
   }
+  /// Whether every component has a cheap lower bound on its squared distance (`distance_floor_sq`).
+  template <class S>
+  static constexpr bool floored = requires(const S& s, const scalar* p) { s.distance_floor_sq(p, p); };
+  static constexpr bool all_floored = (floored<Spaces> && ...);
   template <class F>
   void for_each_component(F&& f) const {
     [&]<std::size_t... I>(std::index_sequence<I...>) {
@@ -218,6 +240,7 @@ struct cartesian {
   std::tuple<Spaces...> spaces_;
   std::array<scalar, components> weights_;
   std::array<scalar, components> inverse_weights_{};  // 1 / weights_, for distance budgets
+  std::array<scalar, components> squared_weights_{};  // weights_^2, for the floor in rdistance_capped
   // Offsets of each component in the stored form, region form, region cells, axes and context;
   // the last entry of the first four is the total.
   std::array<std::size_t, components + 1> flat_{}, rp_{}, region_{}, axis_{};

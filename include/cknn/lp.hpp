@@ -89,6 +89,13 @@ class minkowski {
       if (r > reduce(budget)) return std::numeric_limits<Scalar>::infinity();
     return unreduce(r);
   }
+  /// For cartesian products: a lower bound on the squared distance from products and sums only,
+  /// up to its rounding (L2: the squared distance itself).
+  Scalar distance_floor_sq(const Scalar* a, const Scalar* b) const noexcept
+    requires(P == 2)
+  {
+    return rdistance(a, b);
+  }
   static Scalar reduce(Scalar d) noexcept {
     if constexpr (P == 1 || P == p_infinity) return d;
     else if constexpr (P == 2) return d * d;

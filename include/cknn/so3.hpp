@@ -9,7 +9,8 @@
 // 2 asin(|a - s b| / 2) with s = sign(a . b), so d(q, q) = d(q, -q) = 0 exactly, orthogonal
 // quaternions are exactly pi/2 apart and no distance exceeds pi/2. Queries reject far keys from
 // the chord |a - s b| (a lower bound on d) before any inverse trigonometric function, and bound
-// regions with a polynomial below asin. A key whose norm is off 1 by more than `norm_tolerance`
+// regions with polynomials below asin and below each half-space's normal factor (one square
+// root per bound, no division). A key whose norm is off 1 by more than `norm_tolerance`
 // is rejected; one within it is normalised before it is stored.
 //
 // Partitioning (docs/design.md, "SO(3)"): the first split of an SO(3) axis is the *volume* split into
@@ -117,6 +118,14 @@ struct so3 {
   static Scalar distance_within(const Scalar* a, const Scalar* b, Scalar budget) noexcept {
     return rdistance_capped(a, b, budget);
   }
+  /// For cartesian products: a lower bound on the squared distance with no square root, no
+  /// inverse trigonometric function and no branch: the squared chord 2 - 2|a . b| (the chord
+  /// 2 sin(d / 2) never exceeds d), less what the dot product's rounding and the stored keys'
+  /// norms (1 within a few ulps) can add to it.
+  static Scalar distance_floor_sq(const Scalar* a, const Scalar* b) noexcept {
+    const Scalar dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    return 2 * (1 - std::abs(dot)) - floor_slack;
+  }
   static Scalar reduce(Scalar d) noexcept { return d; }
   static Scalar unreduce(Scalar r) noexcept { return r; }
 
@@ -140,8 +149,8 @@ struct so3 {
     }
   }
   /// Lower bound on the distance from stored key x to any key in the region: asin of the
-  /// largest half-space violation, through a polynomial that stays below asin (one square root,
-  /// no asin).
+  /// largest half-space violation, through polynomials that stay below the normal factors and
+  /// below asin (one square root, no division, no asin).
   template <class Cell>
   static Scalar region_rbound(const Cell* c, const std::int8_t* ctx, const Scalar* x) noexcept {
     const Scalar s = violation(c, ctx, x);
@@ -201,13 +210,25 @@ struct so3 {
       const Scalar lo = c[j].load(std::memory_order_relaxed);
       const Scalar hi = c[4 + j].load(std::memory_order_relaxed);
       if (!(lo <= hi)) return std::numeric_limits<Scalar>::infinity();  // empty
-      const Scalar a_lo = (x[j] - lo * x[v]) / std::sqrt(1 + lo * lo);   // x . n(lo)
-      const Scalar a_hi = (hi * x[v] - x[j]) / std::sqrt(1 + hi * hi);   // x . -n(hi)
+      // x . n(lo) and x . -n(hi), each scaled by a little less than its true norm factor, which
+      // shrinks the positive (violated) ones, the only ones the maximum can take.
+      const Scalar a_lo = (x[j] - lo * x[v]) * inverse_norm_below(lo);   // x . n(lo)
+      const Scalar a_hi = (hi * x[v] - x[j]) * inverse_norm_below(hi);   // x . -n(hi)
       sq = std::max(sq, std::max(-a_lo, -a_hi));
       snq = std::max(snq, std::max(a_lo, a_hi));
     }
     // Rounding slack: s may be computed a few ulps high; a lower bound must never be.
     return std::clamp(std::min(sq, snq) - slack, Scalar(0), Scalar(1));
+  }
+  /// A positive lower bound on 1 / sqrt(1 + t^2) for |t| <= 1 (every cell of a region inside a
+  /// volume: |q_j| <= |q_v|), at most 1.6e-4 below it, with no square root or division: a
+  /// degree-4 fit in t^2 (|error| <= 7.3e-5 checked on a 10^-8 grid of [0, 1]) less 8e-5, which
+  /// also covers its rounding in float.
+  static Scalar inverse_norm_below(Scalar t) noexcept {
+    const Scalar s = t * t;
+    return Scalar(0.9999270397 - 8e-5) +
+           s * (Scalar(-0.4960402995) +
+                s * (Scalar(0.3389851288) + s * (Scalar(-0.1866426739) + s * Scalar(0.0509307025))));
   }
   /// A lower bound on asin s for s in [0, 1]: the handbook form pi/2 - sqrt(1 - s) P(s) (P of
   /// degree 7, Abramowitz & Stegun 4.4.46, |error| <= 2.2e-8 checked on a 10^-8 grid of [0, 1])
@@ -229,6 +250,8 @@ struct so3 {
   static constexpr Scalar acos_switch = Scalar(0.875);
   /// Rounding a violation may carry (its inputs are unit vectors and t values in [-1, 1]).
   static constexpr Scalar slack = 64 * std::numeric_limits<Scalar>::epsilon();
+  /// What rounding may add to distance_floor_sq: 4 ulps from the dot product, 8 from the norms.
+  static constexpr Scalar floor_slack = 32 * std::numeric_limits<Scalar>::epsilon();
   /// asin_below's polynomial error plus the rounding of its evaluation.
   static constexpr Scalar asin_margin = Scalar(4e-8) + 64 * std::numeric_limits<Scalar>::epsilon();
 };
