@@ -19,7 +19,8 @@
 # Environment: BUILD (default build/release), SCENARIOS (default ../shared/scenarios/omplapp),
 # OUT (default out/compare_ompl), SEEDS (default 1-5), SCENES (default "Home cubicles Easy"),
 # SAMPLES (default 20000; 0 skips), TIME (seconds, default 60; 0 skips), CHECKPOINTS (default
-# "10 30 60"), THREADS (default "1 2"), MPT (default ../shared/peers/mpt).
+# "10 30 60"), THREADS (default "1 2"), MPT (default ../shared/peers/mpt), MPT_THREADS (the thread
+# counts MPT runs at, default THREADS).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/release}
@@ -32,6 +33,7 @@ TIME=${TIME:-60}
 CHECKPOINTS=${CHECKPOINTS:-10 30 60}
 THREADS=${THREADS:-1 2}
 MPT=${MPT:-../shared/peers/mpt}
+MPT_THREADS=${MPT_THREADS:-$THREADS}
 plan=$BUILD/apps/plan/cknn-plan
 ompl=$BUILD/apps/plan/cknn-plan-ompl
 for exe in "$plan" "$ompl"; do
@@ -68,7 +70,7 @@ fi
 {
   echo "date: $(date -u +%FT%TZ)"; echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
   echo "cores: $(nproc)"; echo "load before: $(uptime)"; echo "seeds: $SEEDS"; echo "samples: $SAMPLES"
-  echo "time: $TIME s"; echo "threads: $THREADS"; echo "mpt: ${mpt_exe:-none}"
+  echo "time: $TIME s"; echo "threads: $THREADS"; echo "mpt: ${mpt_exe:-none} at threads $MPT_THREADS"
 } > "$OUT/machine.txt"
 
 # MPT's log -> convergence.csv (time, best cost) and stats.json (first solution, best cost).
@@ -110,7 +112,7 @@ for scene in $SCENES; do
         echo "== $scene $TIME s cknn $t thread(s) seed $seed"
         "$plan" --scene "$cfg" --threads "$t" --time "$TIME" --seed "$seed" --no-certify --no-plot --quiet \
           --out "$OUT/time/$scene/cknn_t$t/seed$seed" | sed -n 2p || true
-        if [ -n "$mpt_exe" ]; then  # MPT takes no seed: each run is one more draw
+        if [ -n "$mpt_exe" ] && [[ " $MPT_THREADS " == *" $t "* ]]; then  # MPT takes no seed: each run is one more draw
           dir=$OUT/time/$scene/mpt_t$t/seed$seed
           mkdir -p "$dir"
           echo "== $scene $TIME s MPT $t thread(s) run $seed"
