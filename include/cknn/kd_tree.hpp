@@ -315,8 +315,8 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// operator==, an equal value -- found through its key; returns whether there was one. Thread-safe under concurrent (beside inserts, queries and other erases) and locked.
   /// Once it has returned true, no query returns the removed value and size() counts it out; its
   /// slot is reclaimed once max(2, LeafSize / 8) of its leaf's slots are dead (the erase that
-  /// marks the last of them replaces the leaf by a compacted copy), when its leaf fills up (split
-  /// without it), or when its subtree is rebuilt: every size() / 4 erases, one erase surveys the
+  /// marks the last of them replaces the leaf by a compacted copy), when its leaf fills up (the leaf
+  /// is compacted without it), or when its subtree is rebuilt: every size() / 4 erases, one erase surveys the
   /// tree and rebuilds the subtrees that erases left less than half full or too deep
   /// (detail/rebuild.hpp), so memory, depth and query time stay those of a tree of the live values.
   /// Expected cost: one descent by the splits, as an insert's, one scan of the leaf and one leaf
@@ -519,7 +519,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       }
       node* replacement;
       try {
-        replacement = split(n, *at_link, rp);  // a branch, or a compacted leaf if enough values were erased
+        replacement = split(n, *at_link, rp);  // a branch, or a compacted leaf if values were erased
       } catch (...) {
         leaf.lock.unlock();
         throw;
@@ -549,7 +549,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   }
 
   /// An erase that leaves this many of its leaf's slots erased replaces the leaf by a compacted
-  /// copy (`compact`), and a full leaf with this many erased slots is compacted rather than split.
+  /// copy (`compact`); a full leaf with any erased slot is compacted when an insert finds it.
   /// Queries skip at most compact_after - 1 dead slots a leaf: when only a full leaf was compacted,
   /// random churn left a sixth of the slots that queries scanned dead.
   static constexpr std::uint32_t compact_after = LeafSize / 8 > 2 ? LeafSize / 8 : 2;
@@ -597,19 +597,21 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   }
 
   /// Builds the node that replaces full leaf n hanging at link `at_link` (Algorithm 3): a branch
-  /// or volume node over two or four new leaves holding n's live values or, when compact_after of
-  /// n's slots were erased, one compacted leaf. The link keeps its region, which already holds
-  /// every key below. n is locked, so its values and erase marks do not change; nothing built
-  /// here is shared until the caller publishes it. `incoming` is the region point of the value
-  /// waiting to be inserted.
+  /// or volume node over two or four new leaves or, when some of n's values were erased, one
+  /// compacted leaf. The link keeps its region, which already holds every key below. n is locked,
+  /// so its values and erase marks do not change; nothing built here is shared until the caller
+  /// publishes it. `incoming` is the region point of the value waiting to be inserted.
   node* split(node* n, link& at_link, const scalar* incoming) const {
     std::array<std::uint32_t, LeafSize> live;
-    const std::uint32_t m = live_slots(n, live);
-    // compaction: drop the erased values, keep the rest in one leaf
-    if (LeafSize - m >= compact_after || m < 2) return compacted(n, live, m);
+    // Compaction: drop the erased values, keep the rest in one leaf. A leaf splits only when all
+    // its slots are live, as in a tree grown by inserts alone: splitting the live values of a
+    // full leaf with a few dead slots split leaves whose live count wandered up to LeafSize - 3
+    // under random churn, and leaves then lost fill window after window (SE(3), 10^4 values:
+    // 0.66 full after one window, 0.55 after 40, against 0.65 either way).
+    if (const std::uint32_t m = live_slots(n, live); m < LeafSize) return compacted(n, live, m);
     detail::scratch<scalar, LeafSize * 8> rps(LeafSize * layout_.rp);  // on the stack up to 8 scalars a key
     auto rp_of = [&](std::size_t i) { return rps.data() + i * layout_.rp; };
-    for (std::size_t r = 0; r < m; ++r) space_.to_region_point(key_at(n, live[r]), rp_of(live[r]));
+    for (std::size_t i = 0; i < LeafSize; ++i) space_.to_region_point(key_at(n, i), rp_of(i));
 
     // relaxed loads inside best_split: the region may grow concurrently (waiting inserts grew it
     // before they waited); any snapshot only steers the choice of axis.
@@ -619,38 +621,38 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       if (space_.kind_of(axis) == split_kind::volume) {
         b = make_volume(axis, at_link.context);
         for (std::size_t v = 0; v < 4; ++v) link_of(b, v)->child.store(make_leaf(), std::memory_order_relaxed);
-        for (std::size_t r = 0; r < m; ++r) {
-          link* l = link_of(b, static_cast<std::size_t>(space_.volume(axis, rp_of(live[r]))));
-          append(l->child.load(std::memory_order_relaxed), l, n, live[r], rp_of(live[r]));  // b not yet shared
+        for (std::size_t i = 0; i < LeafSize; ++i) {
+          link* l = link_of(b, static_cast<std::size_t>(space_.volume(axis, rp_of(i))));
+          append(l->child.load(std::memory_order_relaxed), l, n, i, rp_of(i));  // b not yet shared
         }
         return b;
       }
       std::array<std::pair<scalar, std::uint32_t>, LeafSize> order;
-      for (std::uint32_t r = 0; r < m; ++r) order[r] = {space_.coordinate(axis, rp_of(live[r])), live[r]};
+      for (std::uint32_t i = 0; i < LeafSize; ++i) order[i] = {space_.coordinate(axis, rp_of(i)), i};
       // A leaf filled in sorted order (coordinates monotone in slot order, the waiting value
       // continuing the run) is the frontier of a sorted insert stream: keep it whole on one side
       // and give the other side to the stream, so frozen leaves stay full. Random data meets this
       // with probability about 2 / LeafSize!, so median splits stay the rule.
       const scalar next = space_.coordinate(axis, incoming);
-      bool rising = next > order[m - 1].first, falling = next < order[m - 1].first;
-      for (std::size_t r = 1; r < m; ++r)
-        rising = rising && order[r - 1].first <= order[r].first, falling = falling && order[r - 1].first >= order[r].first;
+      bool rising = next > order[LeafSize - 1].first, falling = next < order[LeafSize - 1].first;
+      for (std::size_t i = 1; i < LeafSize; ++i)
+        rising = rising && order[i - 1].first <= order[i].first, falling = falling && order[i - 1].first >= order[i].first;
       std::size_t cut;  // order[0, cut) go left, the rest right
       scalar lo, hi;    // the split lies in [lo, hi]
       if (rising || falling) {
-        const scalar edge = order[m - 1].first;
-        cut = rising ? m : 0;
+        const scalar edge = order[LeafSize - 1].first;
+        cut = rising ? LeafSize : 0;
         lo = rising ? edge : next, hi = rising ? next : edge;
       } else {  // median split: the lower half of the coordinates left, the upper half right
-        cut = m / 2;
-        std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(cut), order.begin() + m);
+        cut = LeafSize / 2;
+        std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(cut), order.end());
         hi = order[cut].first;
         lo = std::max_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(cut))->first;
       }
       b = make_branch(axis, std::clamp(lo + (hi - lo) / 2, lo, hi), at_link.context);  // midway
       for (std::size_t c = 0; c < 2; ++c)
         link_of(b, c)->child.store(make_leaf(), std::memory_order_relaxed);  // b not yet shared
-      for (std::size_t r = 0; r < m; ++r) {
+      for (std::size_t r = 0; r < LeafSize; ++r) {
         link* l = link_of(b, r < cut ? 0 : 1);
         append(l->child.load(std::memory_order_relaxed), l, n, order[r].second, rp_of(order[r].second));
       }
