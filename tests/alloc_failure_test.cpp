@@ -100,9 +100,8 @@ TYPED_TEST(alloc_failure, every_failing_allocation_of_insert_and_erase_keeps_the
     }
   }
   EXPECT_GT(failures, 400u) << attempts << " attempts";
-  // Erase allocates only in the compaction of a leaf with enough dead slots and in the survey
-  // that tightens the tree now and then, which both absorb a failure (the leaf or the tree keeps
-  // its shape); any failure that escapes must leave the tree as it was.
+  // Erase allocates only in the survey that tightens the tree now and then, which absorbs a
+  // failure (the tree keeps its shape); any failure that escapes must leave the tree as it was.
   for (std::size_t i = 0; i < keys.size(); i += 3) {
     for (long fail_at = 0;; ++fail_at) {
       const std::vector<double> before = contents(tree);

@@ -231,11 +231,6 @@ void expect_within_bounds(const tree3<>& churned, const std::vector<item>& live,
   // Between surveys (and the rebalancing of too-deep inserts) the sorted front of a sliding
   // window sits up to five levels deeper than a fresh tree: 14 and 17 against 12 here.
   EXPECT_LE(c.depth, f.depth + 6) << what;
-  // An erase compacts its leaf once max(2, LeafSize / 8) of its slots are dead, so a leaf keeps
-  // fewer than that. When only full leaves were compacted, this random churn left 4.4 dead slots a
-  // leaf (2090 in 468 leaves), a sixth of what queries scanned.
-  constexpr std::size_t compact_after = std::max<std::size_t>(2, tree3<>::leaf_size / 8);
-  EXPECT_LE(c.dead_slots, c.leaves * (compact_after - 1)) << what << ": " << c.dead_slots << " dead slots in " << c.leaves << " leaves";
   EXPECT_LE(c.depth, 2 * std::bit_width(live.size() / tree3<>::leaf_size + 1) + 7) << what;
 }
 

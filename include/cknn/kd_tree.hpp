@@ -85,7 +85,6 @@ struct tree_stats {
   std::size_t depth = 0;           ///< longest root-to-leaf path, in nodes
   std::size_t bytes = 0;           ///< node memory, retired leaves included
   double mean_leaf_fill = 0;       ///< values per reachable leaf / LeafSize
-  std::size_t dead_slots = 0;      ///< slots of reachable leaves whose values were erased (queries skip them)
   std::size_t lock_waits = 0;      ///< inserts that found their leaf locked at least once (Lemma 4)
   std::size_t rebuilds = 0;        ///< subtrees rebuilt: inserts landed too deep, or erases left them sparse
 };
@@ -314,14 +313,12 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// Removes one stored value equal to `value` -- the same stored key and, where T has an
   /// operator==, an equal value -- found through its key; returns whether there was one. Thread-safe under concurrent (beside inserts, queries and other erases) and locked.
   /// Once it has returned true, no query returns the removed value and size() counts it out; its
-  /// slot is reclaimed once max(2, LeafSize / 8) of its leaf's slots are dead (the erase that
-  /// marks the last of them replaces the leaf by a compacted copy), when its leaf fills up (the leaf
-  /// is compacted without it), or when its subtree is rebuilt: every size() / 4 erases, one erase surveys the
-  /// tree and rebuilds the subtrees that erases left less than half full or too deep
-  /// (detail/rebuild.hpp), so memory, depth and query time stay those of a tree of the live values.
+  /// slot is reclaimed when its leaf next fills up (the leaf is compacted or split without it) or
+  /// when its subtree is rebuilt: every size() / 4 erases, one erase surveys the tree and rebuilds
+  /// the subtrees that erases left less than half full or too deep (detail/rebuild.hpp), so memory,
+  /// depth and query time stay those of a tree of the live values.
   /// Expected cost: one descent by the splits, as an insert's, one scan of the leaf and one leaf
-  /// lock; amortised, a copy of the leaf's live values every max(2, LeafSize / 8) erases in it, and
-  /// a survey and rebuild share of O(log n). An erase that runs the survey waits for writers holding the leaves it rebuilds.
+  /// lock; amortised, a survey and rebuild share of O(log n). An erase that runs the survey waits for writers holding the leaves it rebuilds.
   /// Throws: std::invalid_argument for an invalid key (the tree is unchanged).
   bool erase(const T& value) {
     detail::scratch<scalar> q(layout_.dim), rp(layout_.rp);
@@ -548,54 +545,6 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     return static_cast<std::size_t>(state >> 63);
   }
 
-  /// An erase that leaves this many of its leaf's slots erased replaces the leaf by a compacted
-  /// copy (`compact`); a full leaf with any erased slot is compacted when an insert finds it.
-  /// Queries skip at most compact_after - 1 dead slots a leaf: when only a full leaf was compacted,
-  /// random churn left a sixth of the slots that queries scanned dead.
-  static constexpr std::uint32_t compact_after = LeafSize / 8 > 2 ? LeafSize / 8 : 2;
-
-  /// The slots of n's live values in `live`; returns how many. n is locked.
-  std::uint32_t live_slots(const node* n, std::array<std::uint32_t, LeafSize>& live) const noexcept {
-    const std::uint32_t size = as_leaf(n).size.load(std::memory_order_relaxed);  // guarded by the lock
-    std::uint32_t m = 0;
-    for (std::uint32_t i = 0; i < size; ++i)
-      if (!as_leaf(n).erased[i].load(std::memory_order_relaxed)) live[m++] = i;  // guarded by the lock
-    return m;
-  }
-
-  /// A new leaf, not yet shared, holding the values of locked leaf n at slots live[0, m).
-  node* compacted(const node* n, const std::array<std::uint32_t, LeafSize>& live, std::uint32_t m) const {
-    node* fresh = make_leaf();
-    try {
-      for (std::uint32_t r = 0; r < m; ++r) append(fresh, nullptr, n, live[r]);
-    } catch (...) {
-      free_node(fresh);
-      throw;
-    }
-    return fresh;
-  }
-
-  /// Replaces leaf n, locked by this thread and held by link `at`, by a compacted copy of its
-  /// live values: the erase that marks a leaf's compact_after-th dead slot calls it, holding its
-  /// read guard. The copy holds what readers of n see (the same values, minus slots marked
-  /// erased, which queries skip), so the swap changes no answer. n stays locked forever, like a
-  /// split leaf: a writer waiting on it sees the link change and descends again. If the copy cannot
-  /// be made (std::bad_alloc, or a throwing copy of T), n is unlocked and stays as it is.
-  void compact(node* n, link& at) noexcept {
-    std::array<std::uint32_t, LeafSize> live;
-    node* fresh;
-    try {
-      fresh = compacted(n, live, live_slots(n, live));
-    } catch (...) {
-      as_leaf(n).lock.unlock();  // [lock.release]
-      return;
-    }
-    // [branch.publish] release: the copied values, keys and size are complete before any
-    // reader or writer can load the new leaf; pairs with [child.read].
-    at.child.store(fresh, std::memory_order_release);
-    retire(n);  // readers may still be inside n: under concurrent, freed once they left
-  }
-
   /// Builds the node that replaces full leaf n hanging at link `at_link` (Algorithm 3): a branch
   /// or volume node over two or four new leaves or, when some of n's values were erased, one
   /// compacted leaf. The link keeps its region, which already holds every key below. n is locked,
@@ -603,16 +552,23 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// publishes it. `incoming` is the region point of the value waiting to be inserted.
   node* split(node* n, link& at_link, const scalar* incoming) const {
     std::array<std::uint32_t, LeafSize> live;
-    // Compaction: drop the erased values, keep the rest in one leaf. A leaf splits only when all
-    // its slots are live, as in a tree grown by inserts alone: splitting the live values of a
-    // full leaf with a few dead slots split leaves whose live count wandered up to LeafSize - 3
-    // under random churn, and leaves then lost fill window after window (SE(3), 10^4 values:
-    // 0.66 full after one window, 0.55 after 40, against 0.65 either way).
-    if (const std::uint32_t m = live_slots(n, live); m < LeafSize) return compacted(n, live, m);
+    std::size_t m = 0;
+    for (std::uint32_t i = 0; i < LeafSize; ++i)
+      if (!as_leaf(n).erased[i].load(std::memory_order_relaxed)) live[m++] = i;  // guarded by lock
     detail::scratch<scalar, LeafSize * 8> rps(LeafSize * layout_.rp);  // on the stack up to 8 scalars a key
     auto rp_of = [&](std::size_t i) { return rps.data() + i * layout_.rp; };
-    for (std::size_t i = 0; i < LeafSize; ++i) space_.to_region_point(key_at(n, i), rp_of(i));
+    for (std::size_t r = 0; r < m; ++r) space_.to_region_point(key_at(n, live[r]), rp_of(live[r]));
 
+    if (m < LeafSize) {  // compaction: drop the erased values, keep the rest in one leaf
+      node* fresh = make_leaf();
+      try {
+        for (std::size_t r = 0; r < m; ++r) append(fresh, nullptr, n, live[r]);
+      } catch (...) {
+        free_node(fresh);
+        throw;
+      }
+      return fresh;
+    }
     // relaxed loads inside best_split: the region may grow concurrently (waiting inserts grew it
     // before they waited); any snapshot only steers the choice of axis.
     const std::size_t axis = space_.best_split(region(&at_link), at_link.context.data()).axis;
@@ -751,29 +707,18 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       m = leaf.size.load(std::memory_order_relaxed);  // guarded by the lock
       i = match(i + 1, m);
     }
-    if (i == m) {
-      leaf.lock.unlock();  // [lock.release]
-      return erase_result::absent;
+    if (i < m) {
+      // [erase.mark] relaxed: queries that happen after this erase returns see it by coherence;
+      // the next lock holder (a split or another erase) sees it through [lock.release].
+      leaf.erased[i].store(true, std::memory_order_relaxed);  // LINEARIZES erase
     }
-    // [erase.mark] relaxed: queries that happen after this erase returns see it by coherence;
-    // the next lock holder (a split or another erase) sees it through [lock.release].
-    leaf.erased[i].store(true, std::memory_order_relaxed);  // LINEARIZES erase
-    release_or_compact(n, *at);
-    return erase_result::erased;
+    leaf.lock.unlock();  // [lock.release]
+    return i < m ? erase_result::erased : erase_result::absent;
   }
 
-  /// Unlocks leaf n (held by link `at`, locked by this thread after it marked slots erased) or,
-  /// once compact_after of its slots are dead, replaces it by a compacted copy.
-  void release_or_compact(node* n, link& at) noexcept {
-    const std::uint32_t size = as_leaf(n).size.load(std::memory_order_relaxed);  // guarded by the lock
-    if (size - live_count(n) >= compact_after) compact(n, at);
-    else as_leaf(n).lock.unlock();  // [lock.release]
-  }
-
-  /// Marks every live slot below link l whose value satisfies pred, counting them in `removed`,
-  /// and compacts each leaf left with compact_after dead slots. The caller holds rebuild_lock_,
-  /// so a leaf found locked is held by a writer (which releases it without waiting) or was split
-  /// or compacted, and then the link shows its replacement.
+  /// Marks every live slot below link l whose value satisfies pred, counting them in `removed`.
+  /// The caller holds rebuild_lock_, so a leaf found locked is held by a writer (which releases it
+  /// without waiting) or was split, and then the link shows its replacement.
   template <class Pred>
   void erase_matching(link& l, Pred& pred, std::size_t& removed) {
     for (;;) {
@@ -796,10 +741,10 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
             ++removed;
           }
       } catch (...) {
-        release_or_compact(n, l);
+        leaf.lock.unlock();  // [lock.release]
         throw;
       }
-      release_or_compact(n, l);
+      leaf.lock.unlock();  // [lock.release]
       return;
     }
   }
@@ -881,9 +826,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     s.depth = std::max(s.depth, depth);
     if (n->kind == node_kind::leaf) {
       ++s.leaves;
-      const std::size_t live = live_count(n);
-      s.values += live;
-      s.dead_slots += as_leaf(n).size.load(std::memory_order_acquire) - live;  // [leaf.read]
+      s.values += live_count(n);
       s.bytes += layout_.leaf_bytes;
       return;
     }
