@@ -19,8 +19,8 @@
 # Environment: BUILD (default build/release), SCENARIOS (default ../shared/scenarios/omplapp),
 # OUT (default out/compare_ompl), SEEDS (default 1-5), SCENES (default "Home cubicles Easy"),
 # SAMPLES (default 20000; 0 skips), TIME (seconds, default 60; 0 skips), CHECKPOINTS (default
-# "10 30 60"), THREADS (default "1 2"), MPT (default ../shared/peers/mpt), MPT_THREADS (the thread
-# counts MPT runs at, default THREADS).
+# "10 30 60"), THREADS (default "1 2"), MPT (default ../shared/peers/mpt), MPT_THREADS (which of
+# THREADS MPT runs at, default all of them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/release}
