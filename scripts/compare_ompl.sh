@@ -6,7 +6,8 @@
 # (rotation weight 100), range, goal bias and FCL collision checker. cknn-plan runs with
 # --no-certify so that it accepts motions by sampled checks, as OMPL and MPT do.
 #
-# Two kinds of rows, both medians over seeds, in OUT/summary.md (and OUT/convergence*.png):
+# Two kinds of rows, both medians over seeds, in OUT/summary.md (and OUT/convergence*.png; every
+# run on its own in OUT/per_run.csv and OUT/per_run_samples.csv):
 # - equal samples (SAMPLES > 0): cknn-plan at 1 thread and OMPL's RRT* stop after SAMPLES samples
 #   (iterations); the cost there does not depend on machine load. MPT has no sample budget, so it
 #   has no row here.
@@ -131,6 +132,8 @@ echo "load after: $(uptime)" >> "$OUT/machine.txt"
   [ "$TIME" != 0 ] && python3 scripts/summarise_compare.py "$OUT/time" $CHECKPOINTS
   true
 } | tee "$OUT/summary.md"
+[ "$SAMPLES" != 0 ] && python3 scripts/summarise_compare.py --samples --runs "$OUT/samples" $((SAMPLES / 4)) $((SAMPLES / 2)) "$SAMPLES" > "$OUT/per_run_samples.csv"
+[ "$TIME" != 0 ] && python3 scripts/summarise_compare.py --runs "$OUT/time" $CHECKPOINTS > "$OUT/per_run.csv"
 if /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then
   [ "$SAMPLES" != 0 ] && /usr/bin/python3 scripts/summarise_compare.py --samples --plot "$OUT/samples" $((SAMPLES / 4)) $((SAMPLES / 2)) "$SAMPLES"
   [ "$TIME" != 0 ] && /usr/bin/python3 scripts/summarise_compare.py --plot "$OUT/time" $CHECKPOINTS

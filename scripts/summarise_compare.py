@@ -3,10 +3,11 @@
 """Summarises scripts/compare_ompl.sh's runs: per scene and planner, the median (over seeds) time
 to first solution and best cost at each checkpoint; unsolved runs count as infinite.
 
-Usage: summarise_compare.py [--samples] [--plot] OUT CHECKPOINT...
+Usage: summarise_compare.py [--samples] [--plot | --runs] OUT CHECKPOINT...
 With --samples the checkpoints are sample counts and the first solution is counted in samples
 (convergence.csv's samples column); otherwise both are seconds. With --plot (needs matplotlib,
-e.g. /usr/bin/python3), writes OUT/convergence.png instead of the table."""
+e.g. /usr/bin/python3), writes OUT/convergence.png instead of the table; with --runs, prints one
+CSV row per run (first solution, best cost at each checkpoint, tree nodes) instead."""
 import csv
 import json
 import math
@@ -32,7 +33,7 @@ def load_run(run_dir, axis):
             if r["best_cost"] not in ("inf", ""):
                 rows.append((float(r[axis]), float(r["best_cost"])))
     first = stats.get("first_solution_samples" if axis == "samples" else "first_solution_s")
-    return (math.inf if first is None else float(first)), rows
+    return (math.inf if first is None else float(first)), rows, stats.get("tree_nodes")
 
 
 def fmt(v, digits=1):
@@ -45,7 +46,8 @@ def main():
     if args and args[0] == "--samples":
         axis, args = "samples", args[1:]
     plot = bool(args) and args[0] == "--plot"
-    if plot:
+    per_run = bool(args) and args[0] == "--runs"
+    if plot or per_run:
         args = args[1:]
     unit = "samples" if axis == "samples" else "s"
     if len(args) < 2:
@@ -53,22 +55,33 @@ def main():
     out, checkpoints = args[0], [float(c) for c in args[1:]]
     table = []
     curves = {}
+    run_rows = []
     for scene in sorted(os.listdir(out)):
         sdir = os.path.join(out, scene)
         if not os.path.isdir(sdir):
             continue
         for planner in sorted(os.listdir(sdir)):
             pdir = os.path.join(sdir, planner)
-            runs = [load_run(os.path.join(pdir, s), axis) for s in sorted(os.listdir(pdir))
-                    if os.path.exists(os.path.join(pdir, s, "stats.json"))]
+            names = [s for s in sorted(os.listdir(pdir)) if os.path.exists(os.path.join(pdir, s, "stats.json"))]
+            runs = [load_run(os.path.join(pdir, s), axis) for s in names]
             if not runs:
                 continue
+            for name, (first, rows, nodes) in zip(names, runs):
+                costs = [best_at(rows, c) for c in checkpoints]
+                run_rows.append([scene, planner, name, "" if math.isinf(first) else f"{first:.{0 if axis == 'samples' else 4}f}"]
+                                + ["" if math.isinf(c) else f"{c:.1f}" for c in costs] + ["" if nodes is None else nodes])
             firsts = [r[0] for r in runs]
             at = [statistics.median([best_at(r[1], c) for r in runs]) for c in checkpoints]
             solved = sum(1 for f in firsts if not math.isinf(f))
             table.append((scene, planner, len(runs), solved, statistics.median(firsts), at))
             grid = [checkpoints[-1] * i / 100 for i in range(1, 101)]
             curves[(scene, planner)] = (grid, [statistics.median([best_at(r[1], g) for r in runs]) for g in grid])
+    if per_run:
+        writer = csv.writer(sys.stdout, lineterminator="\n")
+        writer.writerow(["scene", "planner", "run", f"first_solution_{unit}"]
+                        + [f"best_cost_{c:g}{unit}" for c in checkpoints] + ["tree_nodes"])
+        writer.writerows(run_rows)
+        return
     if plot:
         import matplotlib
         matplotlib.use("Agg")
