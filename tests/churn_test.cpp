@@ -5,7 +5,11 @@
 //     exact multiset check and verify();
 //   churn_differential.*: long random mixed sequences against cknn::linear (seed printed on
 //     failure; CKNN_CHURN_SEED replays one);
-//   churn_bounds.*: bytes and depth after 20 windows of sliding-window and random churn.
+//   churn_bounds.*: bytes, depth and erased slots after 20 windows of sliding-window and random
+//     churn;
+//   churn_compaction.*: an erase (or erase_if) that leaves a quarter of a leaf dead compacts it
+//     and tightens its region, so queries neither scan the dead slots nor enter the leaf for
+//     keys that were erased.
 #include "test_support.hpp"
 
 #include <algorithm>
@@ -13,6 +17,7 @@
 #include <cstdlib>
 #include <deque>
 #include <latch>
+#include <limits>
 #include <thread>
 #include <unordered_set>
 
@@ -232,6 +237,10 @@ void expect_within_bounds(const tree3<>& churned, const std::vector<item>& live,
   // window sits up to five levels deeper than a fresh tree: 14 and 17 against 12 here.
   EXPECT_LE(c.depth, f.depth + 6) << what;
   EXPECT_LE(c.depth, 2 * std::bit_width(live.size() / tree3<>::leaf_size + 1) + 7) << what;
+  // Every query scans the erased slots of the leaves it enters. Leaves compacted only once full
+  // kept one erased slot for every five live values after random churn; a leaf is now compacted
+  // once a quarter of its live count is dead, about one in eight on average.
+  EXPECT_LE(6 * c.erased_slots, c.values) << what << ": " << c.erased_slots << " erased slots";
 }
 
 TEST(churn_bounds, sliding_window_stays_as_small_and_shallow_as_a_fresh_tree) {
@@ -285,6 +294,72 @@ TEST(churn_bounds, erase_if_of_most_values_frees_their_leaves) {
   EXPECT_TRUE(tree.empty());
   EXPECT_LE(tree.stats().leaves, 1u);
   ASSERT_NO_THROW(tree.verify());
+}
+
+// ---- compaction ---------------------------------------------------------------------------------
+
+/// L2 on R^3 that counts, per thread, the key distances a query evaluates.
+struct counting_l2 : cknn::l2<3> {
+  static std::size_t& keys() {
+    thread_local std::size_t n = 0;
+    return n;
+  }
+  double rdistance(const double* a, const double* b) const noexcept {
+    ++keys();
+    return cknn::l2<3>::rdistance(a, b);
+  }
+};
+using counted_tree = cknn::kd_tree<item, counting_l2, key_of_item>;
+
+/// One leaf: `near` values in the unit cube, then `far` values around (50, 50, 50).
+counted_tree near_and_far(std::vector<item>& near, std::vector<item>& far, rng_t& rng) {
+  counted_tree tree;
+  std::uniform_real_distribution<double> u(0, 1);
+  std::uint32_t id = 0;
+  for (int i = 0; i < 16; ++i) tree.insert(near.emplace_back(item{id++, {u(rng), u(rng), u(rng)}}));
+  for (int i = 0; i < 4; ++i) tree.insert(far.emplace_back(item{id++, {50 + u(rng), 50 + u(rng), 50 + u(rng)}}));
+  return tree;
+}
+
+/// After the far values are gone, a query next to where they were must not scan the leaf:
+/// the region that bounds it holds only the near values again.
+void expect_far_query_scans_nothing(const counted_tree& tree, const std::vector<item>& near) {
+  const cknn::tree_stats s = tree.stats();
+  EXPECT_EQ(s.values, near.size());
+  EXPECT_EQ(s.erased_slots, 0u) << "the leaf was not compacted";
+  std::vector<counted_tree::neighbor_type> got;
+  counting_l2::keys() = 0;
+  tree.within(vec3(50, 50, 50), 10.0, got);
+  EXPECT_TRUE(got.empty());
+  EXPECT_EQ(counting_l2::keys(), 0u) << "the query scanned the leaf: its region still holds the erased keys";
+  const auto nearest = tree.nearest(vec3(50, 50, 50));
+  ASSERT_TRUE(nearest.has_value());
+  double best = std::numeric_limits<double>::infinity();
+  for (const item& v : near) best = std::min(best, (v.key - vec3(50, 50, 50)).norm());
+  EXPECT_EQ(nearest->distance, best);
+  ASSERT_NO_THROW(tree.verify());
+}
+
+TEST(churn_compaction, erase_compacts_the_leaf_and_tightens_its_region) {
+  rng_t rng(8);
+  std::vector<item> near, far;
+  counted_tree tree = near_and_far(near, far, rng);
+  for (std::size_t i = 0; i < far.size(); ++i) {
+    EXPECT_EQ(tree.stats().erased_slots, i) << "compacted before a quarter of the live values was dead";
+    ASSERT_TRUE(tree.erase(far[i]));
+  }
+  expect_far_query_scans_nothing(tree, near);
+  for (const item& v : near) tree.insert(item{v.id + 100, v.key + vec3(0.5, 0, 0)});  // the leaf grows again
+  ASSERT_NO_THROW(tree.verify());
+  EXPECT_EQ(tree.size(), 32u);
+}
+
+TEST(churn_compaction, erase_if_compacts_the_leaf_and_tightens_its_region) {
+  rng_t rng(9);
+  std::vector<item> near, far;
+  counted_tree tree = near_and_far(near, far, rng);
+  EXPECT_EQ(tree.erase_if([](const item& v) { return v.key.x() > 10; }), far.size());
+  expect_far_query_scans_nothing(tree, near);
 }
 
 }  // namespace

@@ -79,6 +79,7 @@ namespace cknn {
 /// Shape of a tree, for tests and benchmarks (taken while no insert runs).
 struct tree_stats {
   std::size_t values = 0;          ///< stored values
+  std::size_t erased_slots = 0;    ///< slots of reachable leaves whose value was erased (queries skip them)
   std::size_t leaves = 0;          ///< reachable leaves
   std::size_t branches = 0;        ///< reachable binary and volume branches
   std::size_t retired_leaves = 0;  ///< replaced leaves kept for concurrent readers
@@ -115,6 +116,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   using typename store::leaf_body;
   using typename store::branch_body;
   using typename store::read_guard;
+  using typename store::context_t;
   using store::append;
   using store::arity;
   using store::as_branch;
@@ -474,17 +476,18 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     path.clear();
     bool waited = false;
     // [region.grow] on every link of the path before the value is published below, so that any
-    // reader that sees the value sees every region above it containing it.
-    grow(*at_link, rp);
+    // reader that sees the value sees every region above it containing it. A link over a branch
+    // grows as the descent passes it; the link over the leaf that takes the value grows under
+    // that leaf's lock, because a compaction holding the lock may tighten it ([region.tighten]).
     for (;;) {
       // [child.read] acquire: pairs with [branch.publish]; a node read here is fully built.
       node* n = at_link->child.load(std::memory_order_acquire);
       if (n->kind != node_kind::leaf) {
+        grow(*at_link, rp);  // [region.grow]
         path.push_back(at_link);
         const std::size_t c = n->kind == node_kind::branch ? follow(as_branch(n), rp)
                                                            : static_cast<std::size_t>(space_.volume(as_volume(n).axis, rp));
         at_link = link_of(n, c);
-        grow(*at_link, rp);  // [region.grow]
         continue;
       }
       leaf_body& leaf = as_leaf(n);
@@ -508,6 +511,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
           throw;
         }
         std::copy(flat, flat + layout_.dim, key_at(n, m));
+        grow(*at_link, rp);  // [region.grow], under the leaf's lock
         // [leaf.publish] release: makes values(n)[m], its key and the regions grown above visible
         // to any reader that acquires size >= m + 1; pairs with [leaf.read].
         leaf.size.store(m + 1, std::memory_order_release);  // LINEARIZES insert (case 1)
@@ -547,28 +551,14 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
 
   /// Builds the node that replaces full leaf n hanging at link `at_link` (Algorithm 3): a branch
   /// or volume node over two or four new leaves or, when some of n's values were erased, one
-  /// compacted leaf. The link keeps its region, which already holds every key below. n is locked,
-  /// so its values and erase marks do not change; nothing built here is shared until the caller
-  /// publishes it. `incoming` is the region point of the value waiting to be inserted.
+  /// compacted leaf (`compacted`). A split keeps the link's region, which already holds every key
+  /// below. n is locked, so its values and erase marks do not change; nothing built here is shared
+  /// until the caller publishes it. `incoming` is the region point of the value waiting to be inserted.
   node* split(node* n, link& at_link, const scalar* incoming) const {
-    std::array<std::uint32_t, LeafSize> live;
-    std::size_t m = 0;
-    for (std::uint32_t i = 0; i < LeafSize; ++i)
-      if (!as_leaf(n).erased[i].load(std::memory_order_relaxed)) live[m++] = i;  // guarded by lock
+    if (live_count(n) < LeafSize) return compacted(n, at_link);
     detail::scratch<scalar, LeafSize * 8> rps(LeafSize * layout_.rp);  // on the stack up to 8 scalars a key
     auto rp_of = [&](std::size_t i) { return rps.data() + i * layout_.rp; };
-    for (std::size_t r = 0; r < m; ++r) space_.to_region_point(key_at(n, live[r]), rp_of(live[r]));
-
-    if (m < LeafSize) {  // compaction: drop the erased values, keep the rest in one leaf
-      node* fresh = make_leaf();
-      try {
-        for (std::size_t r = 0; r < m; ++r) append(fresh, nullptr, n, live[r]);
-      } catch (...) {
-        free_node(fresh);
-        throw;
-      }
-      return fresh;
-    }
+    for (std::uint32_t i = 0; i < LeafSize; ++i) space_.to_region_point(key_at(n, i), rp_of(i));
     // relaxed loads inside best_split: the region may grow concurrently (waiting inserts grew it
     // before they waited); any snapshot only steers the choice of axis.
     const std::size_t axis = space_.best_split(region(&at_link), at_link.context.data()).axis;
@@ -618,6 +608,76 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       throw;
     }
   }
+  /// Builds the leaf that replaces leaf n -- locked by the caller, hanging at link l, some of its
+  /// values erased -- holding n's live values in slot order, and then tightens l's region to
+  /// exactly those values' keys ([region.tighten]). Nothing is changed if it throws (allocation,
+  /// or T's copy); the new leaf is shared once the caller publishes it ([leaf.compact] or
+  /// [branch.publish]), and n stays locked forever.
+  ///
+  /// [region.tighten] relaxed stores, one per cell. Every writer that grows a link over a leaf
+  /// holds that leaf's lock ([region.grow] in insert_encoded, publish_into_empty), and so does
+  /// this one, so no growth that a published value relies on can be lost between the region
+  /// computed here and the stores; a stale growth by an insert that passed l while l held a
+  /// branch (before a rebuild put a leaf there) may be overwritten, but that insert finds its
+  /// leaves replaced and descends again from the root. Each cell moves from its old value to the
+  /// tight one, both of which hold every live key below l, so a query that reads any mix of old
+  /// and new cells bounds a superset of the live keys: queries stay exact. The next holder of the
+  /// new leaf's lock reads the tight cells: they are sequenced before the release store that
+  /// publishes the leaf, which that holder acquired.
+  node* compacted(node* n, link& l) const {
+    const std::uint32_t m = as_leaf(n).size.load(std::memory_order_relaxed);  // guarded by the lock
+    detail::scratch<detail::cell<scalar, false>, 64> tight(layout_.region_cells);
+    node* fresh = make_leaf();
+    try {
+      for (std::uint32_t i = 0; i < m; ++i)
+        if (!erased(n, i)) append(fresh, nullptr, n, i);
+    } catch (...) {
+      free_node(fresh);
+      throw;
+    }
+    context_t discarded = l.context;  // region_clear also resets a context; l keeps its own
+    space_.region_clear(tight.data(), discarded.data());
+    detail::scratch<scalar> rp(layout_.rp);
+    const std::uint32_t kept = as_leaf(fresh).size.load(std::memory_order_relaxed);  // not shared yet
+    for (std::uint32_t i = 0; i < kept; ++i) {
+      space_.to_region_point(key_at(fresh, i), rp.data());
+      space_.region_grow(tight.data(), l.context.data(), rp.data());
+    }
+    cell<scalar>* r = region(&l);
+    for (std::size_t c = 0; c < layout_.region_cells; ++c)
+      r[c].store(tight.data()[c].load(std::memory_order_relaxed), std::memory_order_relaxed);  // [region.tighten]
+    return fresh;
+  }
+
+  /// Whether a leaf with `dead` erased and `live` live slots is compacted now, by the erase that
+  /// left it so: once a quarter of its live count (and at least LeafSize / 8) is dead, so a query
+  /// scans at most about a fifth more slots than live values, and the copies a compaction makes
+  /// stay within four per erase that caused it.
+  static constexpr bool compaction_due(std::size_t dead, std::size_t live) noexcept {
+    return dead >= std::max<std::size_t>(2, LeafSize / 8) && 4 * dead >= live;
+  }
+  /// Replaces leaf n -- locked by the caller, hanging at link at -- by its compaction once
+  /// compaction_due; returns whether it did (n then stays locked forever and is retired). Never
+  /// throws: without memory for the new leaf it leaves n as it is.
+  bool compact_if_due(node* n, link& at) noexcept {
+    const std::uint32_t m = as_leaf(n).size.load(std::memory_order_relaxed);  // guarded by the lock
+    const std::size_t live = live_count(n);
+    if (!compaction_due(m - live, live)) return false;
+    node* fresh;
+    try {
+      fresh = compacted(n, at);
+    } catch (...) {  // std::bad_alloc, or T's copy: the marks alone keep the erase exact
+      return false;
+    }
+    // [leaf.compact] release: the new leaf (copied values and keys) and the tightened region are
+    // complete before any reader or writer loads it; pairs with [child.read]. The set of values
+    // does not change, so this linearizes nothing; writers waiting on n see the link change and
+    // move to the new leaf.
+    at.child.store(fresh, std::memory_order_release);
+    retire(n);
+    return true;
+  }
+
   /// Exchanges everything two quiescent trees hold (their reclaimers drained).
   void swap_contents(kd_tree& o) {
     using std::swap;
@@ -711,6 +771,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       // [erase.mark] relaxed: queries that happen after this erase returns see it by coherence;
       // the next lock holder (a split or another erase) sees it through [lock.release].
       leaf.erased[i].store(true, std::memory_order_relaxed);  // LINEARIZES erase
+      if (compact_if_due(n, *at)) return erase_result::erased;  // n stays locked
     }
     leaf.lock.unlock();  // [lock.release]
     return i < m ? erase_result::erased : erase_result::absent;
@@ -741,10 +802,10 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
             ++removed;
           }
       } catch (...) {
-        leaf.lock.unlock();  // [lock.release]
+        if (!compact_if_due(n, l)) leaf.lock.unlock();  // [lock.release]
         throw;
       }
-      leaf.lock.unlock();  // [lock.release]
+      if (!compact_if_due(n, l)) leaf.lock.unlock();  // [lock.release]
       return;
     }
   }
@@ -826,7 +887,9 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     s.depth = std::max(s.depth, depth);
     if (n->kind == node_kind::leaf) {
       ++s.leaves;
-      s.values += live_count(n);
+      const std::size_t live = live_count(n);
+      s.values += live;
+      s.erased_slots += as_leaf(n).size.load(std::memory_order_acquire) - live;  // [leaf.read]
       s.bytes += layout_.leaf_bytes;
       return;
     }
