@@ -200,6 +200,10 @@ struct live_set {
   }
 };
 
+/// How many values a checkpoint inserts into the fresh structure of n values, after its queries:
+/// the next ids of the churn (drawn as its inserts are), timed as inserts into a tree of that size.
+std::size_t later_inserts(std::size_t n) { return std::max<std::size_t>(n / 20, 500); }
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[v.size() / 2];
@@ -354,6 +358,12 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
         sink.add(r);
       }
     }
+    // Inserts into the fresh structure now that it holds n values: what one churn step's insert
+    // is compared with (the build above averages over sizes 0 to n).
+    const std::size_t later = later_inserts(n);
+    const auto tl = clock_type::now();
+    for (std::size_t i = 0; i < later; ++i) fresh->insert(static_cast<id_t>(next + i));
+    const double insert_at_n_ns = ns_since(tl) / double(later);
     row ch;
     ch.structure = S::name, ch.workload = workload, ch.size = n, ch.threads = churners + (mode == "2q" ? 1 : 0);
     ch.locking = std::string(S::name) == "cknn-concurrent" ? "concurrent" : "locked (bench rwlock)";
@@ -366,14 +376,19 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     ch.ops = values.size();
     ch.ns_min = ch.ns_median = ch.ns_max = insert_ns;
     sink.add(ch);
+    ch.op = mode + "/w" + std::to_string(cp) + "/insert-at-n";
+    ch.ops = later;
+    ch.ns_min = ch.ns_median = ch.ns_max = insert_at_n_ns;
+    sink.add(ch);
     if (mode == "2q" && queried.load()) {
       ch.op = mode + "/w" + std::to_string(cp) + "/nearest-1/during-churn";
       ch.k = 1, ch.ops = queried.load();
       ch.ns_min = ch.ns_median = ch.ns_max = query_ns.load() / double(queried.load());
       sink.add(ch);
     }
-    std::fprintf(stderr, "churn: %s %s n=%zu threads %s w%zu (%.0f s): erase+insert %.0f ns, insert %.0f ns; bytes %.0f vs %.0f\n",
-                 S::name, workload.c_str(), n, mode.c_str(), cp, ns_since(run_start) * 1e-9, churn_ns, insert_ns,
+    std::fprintf(stderr, "churn: %s %s n=%zu threads %s w%zu (%.0f s): erase+insert %.0f ns, insert %.0f ns at n "
+                 "(%.0f ns building); bytes %.0f vs %.0f\n",
+                 S::name, workload.c_str(), n, mode.c_str(), cp, ns_since(run_start) * 1e-9, churn_ns, insert_at_n_ns, insert_ns,
                  churned_bytes / double(values.size()), fresh_bytes / double(values.size()));
   }
 }
@@ -386,7 +401,8 @@ void churn_pattern(const options& opt, churn_sink& sink, pattern p, const std::s
     std::vector<std::size_t> checkpoints;
     for (std::size_t cp : opt.quick ? std::vector<std::size_t>{1, 2} : std::vector<std::size_t>{1, 5, 10, 20, 40})
       if (cp <= 10 || n * (cp + 1) <= 22000000) checkpoints.push_back(cp);
-    const std::size_t total = n * (checkpoints.back() + 1);
+    // Beyond the last window's ids, the ids a checkpoint inserts into the fresh structure.
+    const std::size_t total = n * (checkpoints.back() + 1) + later_inserts(n);
     churn_keys<Keys> w(p, n, total, opt.quick ? 256 : 2000, opt.seed);
     for (const std::string mode : {"1", "2q", "2c"}) {
       if (opt.wants("cknn-concurrent")) churn_one<cknn_churn<churn_keys<Keys>>>(opt, sink, w, p, workload, checkpoints, mode);

@@ -80,9 +80,10 @@ const char* op_title(const std::string& op) {
 }
 
 /// Ratios of a churn row set (bench/churn.hpp) against the fresh structure of the same values:
-/// bytes, 1-nearest and 16-nearest time churned / fresh, and erase+insert time / fresh insert.
+/// bytes, 1-nearest and 16-nearest time churned / fresh, and erase+insert time / an insert into
+/// the fresh structure at n values (`churn`) and / the mean insert of its build (`churn_build`).
 struct churn_ratios {
-  std::optional<double> bytes, nearest1, nearest16, churn;
+  std::optional<double> bytes, nearest1, nearest16, churn, churn_build;
 };
 template <class Find>
 churn_ratios churn_at(const Find& find, const std::string& s, const std::string& w, std::size_t n,
@@ -98,7 +99,8 @@ churn_ratios churn_at(const Find& find, const std::string& s, const std::string&
     return num / den;
   };
   return {ratio("nearest-1/churned", "nearest-1/fresh", true), ratio("nearest-1/churned", "nearest-1/fresh", false),
-          ratio("nearest-16/churned", "nearest-16/fresh", false), ratio("erase+insert", "insert-fresh", false)};
+          ratio("nearest-16/churned", "nearest-16/fresh", false), ratio("erase+insert", "insert-at-n", false),
+          ratio("erase+insert", "insert-fresh", false)};
 }
 const std::vector<std::size_t> churn_windows{10, 20, 40};
 const std::vector<std::string> churn_modes{"1", "2q", "2c"};
@@ -269,7 +271,7 @@ void write_summary(const std::string& path, const environment& env, const option
       target(w + ": bytes per value churned / fresh <= 1.25" + pat, c.bytes, 1.25, true);
       target(w + ": 1-nearest time churned / fresh <= 1.25" + pat, c.nearest1, 1.25, true);
       target(w + ": 16-nearest time churned / fresh <= 1.25" + pat, c.nearest16, 1.25, true);
-      target(w + ": erase+insert time / insert into fresh <= 2" + pat, c.churn, 2, true);
+      target(w + ": erase+insert time / insert into fresh at n values <= 2" + pat, c.churn, 2, true);
     }
   out << "\n";
 
@@ -282,7 +284,8 @@ void write_summary(const std::string& path, const environment& env, const option
     if (plots) out << "![" << w << "](" << w << ".png)\n\n";
     if (w.rfind("churn-", 0) == 0) {  // ratios against a fresh structure, not times
       out << "Each cell: bytes per live value churned / fresh, 1-nearest and 16-nearest time churned / "
-             "fresh, and erase+insert time / insert time into the fresh structure, after that many windows "
+             "fresh, and erase+insert time / insert time into the fresh structure once it holds n values "
+             "(in brackets: / the mean insert time of its build from 0 to n), after that many windows "
              "(threads 1: one thread churns; 2q: one churns, one queries; 2c: two churn). -: not measured "
              "(fewer windows at this size, or the run's time budget ran out first).\n\n"
           << "| structure | n | threads |";
@@ -304,7 +307,7 @@ void write_summary(const std::string& path, const environment& env, const option
               const churn_ratios c = churn_at(find, st, w, n, mode, cp);
               auto f = [](const std::optional<double>& v) { return v ? fmt(*v, 3) : std::string("-"); };
               any = any || c.bytes || c.nearest1 || c.nearest16 || c.churn;
-              line << " " << f(c.bytes) << " / " << f(c.nearest1) << " / " << f(c.nearest16) << " / " << f(c.churn) << " |";
+              line << " " << f(c.bytes) << " / " << f(c.nearest1) << " / " << f(c.nearest16) << " / " << f(c.churn) << " (" << f(c.churn_build) << ") |";
             }
             if (any) out << line.str() << "\n";
           }

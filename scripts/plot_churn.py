@@ -24,7 +24,7 @@ PANELS = [
     ("bytes", "bytes per live value, churned / fresh", 1.25),
     ("nearest-1", "1-nearest time, churned / fresh", 1.25),
     ("nearest-16", "16-nearest time, churned / fresh", 1.25),
-    ("erase+insert", "erase+insert / insert into fresh", 2.0),
+    ("erase+insert", "erase+insert / insert into fresh at n", 2.0),
 ]
 MODES = ["1", "2q", "2c"]
 
@@ -58,7 +58,8 @@ def ratios(rows):
             if op == "nearest-1":
                 out[key]["bytes"].append((w, number(r["bytes_per_value"]) / number(fresh["bytes_per_value"])))
         elif what == "erase+insert":
-            ins = cells.get((wl, mode, s, n, w, "insert-fresh"))
+            # an insert into the fresh structure at n values (older runs: the mean of its build)
+            ins = cells.get((wl, mode, s, n, w, "insert-at-n")) or cells.get((wl, mode, s, n, w, "insert-fresh"))
             if ins:
                 out[key]["erase+insert"].append((w, number(r["ns_per_op_median"]) / number(ins["ns_per_op_median"])))
     return out

@@ -21,9 +21,10 @@
 //     (detail/reclaim.hpp) is a fixed handful of atomic operations. An insert or erase waits
 //     while another writer holds the leaf it needs (a per-leaf spin lock; rare, paper Lemma 4),
 //     while a rebuild of a too-deep subtree (sorted input) or of one that erases left sparse holds
-//     that subtree's leaves, and (an insert whose split retires a leaf) while another thread
-//     holds the reclaimer's lock; the insert that lands too deep, or the erase that finds the tree
-//     sparse, performs the rebuild itself. erase_if also waits for a running rebuild to finish.
+//     that subtree's leaves, and (an insert whose split, or an erase whose compaction, retires a
+//     leaf) while another thread holds the reclaimer's lock; the insert that lands too deep, or
+//     the erase that finds the tree sparse, performs the rebuild itself. erase_if also waits for
+//     a running rebuild to finish.
 //   - Visibility: once insert(v) has returned in thread A, every query that happens after that
 //     return (e.g. after A published it with a release store that B acquired) can find v; a value
 //     a query has found, every later query of the same thread finds (Lemma 3). A query never
@@ -31,10 +32,10 @@
 //   - size() counts completed inserts minus completed erases; during concurrent inserts it may
 //     briefly lag what queries can already see.
 //   - clear(), assignment and destruction are never thread-safe.
-//   - Memory: a leaf replaced by a split is retired, not freed at once, because readers may still
-//     be inside it; it is freed once every operation that could have reached it has finished
-//     (detail/reclaim.hpp), so memory stays within a few hundred leaves of the single-thread tree
-//     while operations come and go. One that stays inside the tree (a preempted query, a slow
+//   - Memory: a leaf replaced by a split or a compaction is retired, not freed at once, because
+//     readers may still be inside it; it is freed once every operation that could have reached it
+//     has finished (detail/reclaim.hpp), so memory stays within a few hundred leaves of the
+//     single-thread tree while operations come and go. One that stays inside the tree (a preempted query, a slow
 //     for_each callback) holds back the freeing of every node retired after it entered, until it
 //     returns (docs/concurrency.md, section 4).
 // Policy = locked takes a std::shared_mutex (exclusive for insert, shared for queries); Policy =
@@ -315,12 +316,14 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// Removes one stored value equal to `value` -- the same stored key and, where T has an
   /// operator==, an equal value -- found through its key; returns whether there was one. Thread-safe under concurrent (beside inserts, queries and other erases) and locked.
   /// Once it has returned true, no query returns the removed value and size() counts it out; its
-  /// slot is reclaimed when its leaf next fills up (the leaf is compacted or split without it) or
-  /// when its subtree is rebuilt: every size() / 4 erases, one erase surveys the tree and rebuilds
-  /// the subtrees that erases left less than half full or too deep (detail/rebuild.hpp), so memory,
-  /// depth and query time stay those of a tree of the live values.
+  /// slot is reclaimed when its leaf is compacted -- by the erase that leaves a quarter of the
+  /// leaf's live count dead, which also tightens the leaf's region to the live keys, or when the
+  /// leaf fills up -- or when its subtree is rebuilt: every size() / 4 erases, one erase surveys
+  /// the tree and rebuilds the subtrees that erases left less than half full or too deep
+  /// (detail/rebuild.hpp), so memory, depth and query time stay those of a tree of the live values.
   /// Expected cost: one descent by the splits, as an insert's, one scan of the leaf and one leaf
-  /// lock; amortised, a survey and rebuild share of O(log n). An erase that runs the survey waits for writers holding the leaves it rebuilds.
+  /// lock; amortised, at most four values copied by compactions and a survey and rebuild share of
+  /// O(log n). An erase that runs the survey waits for writers holding the leaves it rebuilds.
   /// Throws: std::invalid_argument for an invalid key (the tree is unchanged).
   bool erase(const T& value) {
     detail::scratch<scalar> q(layout_.dim), rp(layout_.rp);
@@ -650,9 +653,10 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   }
 
   /// Whether a leaf with `dead` erased and `live` live slots is compacted now, by the erase that
-  /// left it so: once a quarter of its live count (and at least LeafSize / 8) is dead, so a query
-  /// scans at most about a fifth more slots than live values, and the copies a compaction makes
-  /// stay within four per erase that caused it.
+  /// left it so: once a quarter of its live count (and at least max(2, LeafSize / 8)) is dead. A
+  /// query then scans at most a quarter more slots than live values in any leaf past that minimum
+  /// (an eighth on average), and since a leaf starts with no dead slot, a compaction copies at
+  /// most four live values per erase made in that leaf since it was built.
   static constexpr bool compaction_due(std::size_t dead, std::size_t live) noexcept {
     return dead >= std::max<std::size_t>(2, LeafSize / 8) && 4 * dead >= live;
   }
@@ -779,7 +783,8 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
 
   /// Marks every live slot below link l whose value satisfies pred, counting them in `removed`.
   /// The caller holds rebuild_lock_, so a leaf found locked is held by a writer (which releases it
-  /// without waiting) or was split, and then the link shows its replacement.
+  /// without waiting) or was split or compacted, and then the link shows its replacement. A leaf
+  /// it leaves a quarter dead it compacts, as erase does.
   template <class Pred>
   void erase_matching(link& l, Pred& pred, std::size_t& removed) {
     for (;;) {

@@ -247,7 +247,7 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
         return;
       }
       if (as_leaf(n).lock.try_lock()) {  // [lock.acquire]; a leaf this finds locked forever has
-        try {                            // been split, and the link shows the new branch
+        try {                            // been split or compacted: the link shows its replacement
           leaves.push_back(n);
         } catch (...) {  // not recorded, so the caller could not unlock it: unlock it here
           as_leaf(n).lock.unlock();
