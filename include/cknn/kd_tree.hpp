@@ -630,6 +630,7 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   node* compacted(node* n, link& l) const {
     const std::uint32_t m = as_leaf(n).size.load(std::memory_order_relaxed);  // guarded by the lock
     detail::scratch<detail::cell<scalar, false>, 64> tight(layout_.region_cells);
+    detail::scratch<scalar> rp(layout_.rp);
     node* fresh = make_leaf();
     try {
       for (std::uint32_t i = 0; i < m; ++i)
@@ -640,7 +641,6 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     }
     context_t discarded = l.context;  // region_clear also resets a context; l keeps its own
     space_.region_clear(tight.data(), discarded.data());
-    detail::scratch<scalar> rp(layout_.rp);
     const std::uint32_t kept = as_leaf(fresh).size.load(std::memory_order_relaxed);  // not shared yet
     for (std::uint32_t i = 0; i < kept; ++i) {
       space_.to_region_point(key_at(fresh, i), rp.data());
