@@ -819,10 +819,11 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// Reduced lower bound on the distance from q to the keys below link l or, where the space can
   /// stop early (`region_rbound_capped`), some value above cap once the bound exceeds it.
   scalar bound(const link& l, const scalar* q, scalar cap) const noexcept {
-    // [region.read] relaxed: a region only grows, and every growth that a value's insert made is
-    // ordered before that value's [leaf.publish]. So for every value this query can have
-    // synchronised with, the region read here already contains it; values it has not synchronised
-    // with are concurrent inserts, which the query may or may not see.
+    // [region.read] relaxed: a region grows, and shrinks only at [region.tighten] to a superset of
+    // its live keys; every growth that a value's insert made is ordered before that value's
+    // [leaf.publish]. So for every live value this query can have synchronised with, the region
+    // read here already contains it; values it has not synchronised with are concurrent inserts,
+    // which the query may or may not see (docs/concurrency.md, section 3).
     if constexpr (requires { space_.region_rbound_capped(region(&l), l.context.data(), q, cap); })
       return space_.region_rbound_capped(region(&l), l.context.data(), q, cap);
     else

@@ -6,7 +6,8 @@
 // tree-facing one (the "space protocol", below) works on a key's *stored form*: `dimension()`
 // plain scalars written by `encode`, so that leaves hold keys as flat scalar arrays (no aligned
 // Eigen objects, no pointer chasing), and on a node's *region*: `region_size()` scalar cells that
-// only ever grow, plus `context_size` immutable bytes (the SO(3) volume a node lies in). Every
+// grow (`region_grow`, monotone; the tree shrinks a leaf's region only by storing cells computed
+// the same way from its live keys), plus `context_size` immutable bytes (the SO(3) volume a node lies in). Every
 // function of the protocol is const and thread-safe; region functions take the cell type as a
 // template parameter so that one space serves the atomic and the plain policies.
 //
