@@ -239,7 +239,7 @@ void expect_within_bounds(const tree3<>& churned, const std::vector<item>& live,
   EXPECT_LE(c.depth, 2 * std::bit_width(live.size() / tree3<>::leaf_size + 1) + 7) << what;
   // Every query scans the erased slots of the leaves it enters. Leaves compacted only once full
   // kept one erased slot for every five live values after random churn; a leaf is now compacted
-  // once a quarter of its live count is dead, about one in eight on average.
+  // once a quarter of its live count is dead, which leaves about one in twelve.
   EXPECT_LE(6 * c.erased_slots, c.values) << what << ": " << c.erased_slots << " erased slots";
 }
 
