@@ -217,9 +217,11 @@ class cknn_bulk : public cknn_tree<W, cknn::concurrent> {
   bool radius_batch_ = false;
 };
 
-/// cknn-concurrent on the counting space: run only to count what queries visit.
-template <class W>
-using cknn_counted = cknn_adapter<W, cknn::kd_tree<id_t, counting_space<typename W::space_type>, key_of_id<W>>, true>;
+/// cknn-concurrent (leaves of LeafSize) on the counting space: run only to count what queries visit.
+template <class W, std::size_t LeafSize = cknn::default_leaf_size>
+using cknn_counted =
+    cknn_adapter<W, cknn::kd_tree<id_t, counting_space<typename W::space_type>, key_of_id<W>, cknn::concurrent, LeafSize>,
+                 true>;
 template <class W, class Policy>
 using cknn_linear = cknn_adapter<W, cknn::linear<id_t, typename W::space_type, key_of_id<W>, Policy>,
                                  !std::is_same_v<Policy, cknn::single_thread>>;

@@ -91,6 +91,11 @@ struct row {
   // cknn-concurrent only, over the oracle's queries: key distances and region bounds evaluated
   double keys_per_query = std::numeric_limits<double>::quiet_NaN();
   double bounds_per_query = std::numeric_limits<double>::quiet_NaN();
+  // k-nearest rows of those, the floor: what any exact k-nearest search over the same tree must
+  // evaluate, that is, what a radius search just inside the k-th distance evaluates (every key of
+  // every leaf whose region meets that open ball, and the bounds on the way to them)
+  double floor_keys_per_query = std::numeric_limits<double>::quiet_NaN();
+  double floor_bounds_per_query = std::numeric_limits<double>::quiet_NaN();
   // approximate k-nearest rows only: eps, time at eps = 0 over time at eps (median over repeats),
   // and recall (mean over the checked queries of the share of the true k nearest returned)
   double eps = std::numeric_limits<double>::quiet_NaN();
@@ -299,22 +304,27 @@ inline void record_errors(run_context& ctx, const std::string& what, const std::
   if (bad.size() > 5) ctx.res.errors.push_back(what + ": ... " + std::to_string(bad.size() - 5) + " more");
 }
 
-/// Key distances and region bounds per query of cknn-concurrent (on a counting space, built from
-/// the first n keys) over the oracle's queries, for nearest, knn and radius.
-template <class W>
-std::array<std::pair<double, double>, 3> count_visits(const W& w, const oracle& o, std::size_t n) {
+/// Key distances and region bounds per query of cknn-concurrent with leaves of LeafSize (on a
+/// counting space, built from the first n keys) over the oracle's queries, for nearest, knn and
+/// radius, and the knn floor: a radius search at the largest distance below each query's k-th
+/// nearest, which enters exactly the leaves whose regions meet the open k-nearest ball. No exact
+/// k-nearest search over this tree can skip those leaves' keys, so the floor shows how much of the
+/// knn count the search order could still save and how much the regions (and the leaf size) decide.
+template <class W, std::size_t LeafSize = cknn::default_leaf_size>
+std::array<std::pair<double, double>, 4> count_visits(const W& w, const oracle& o, std::size_t n) {
   using counts = typename counting_space<typename W::space_type>::counts;
-  cknn_counted<W> s(w, n);
+  cknn_counted<W, LeafSize> s(w, n);
   for (std::size_t i = 0; i < n; ++i) s.insert(static_cast<id_t>(i));
-  std::array<std::pair<double, double>, 3> per_query{};
+  std::array<std::pair<double, double>, 4> per_query{};
   std::vector<hit> out;
   auto& tally = counting_space<typename W::space_type>::tally();
-  for (int op = 0; op < 3; ++op) {
+  for (int op = 0; op < 4; ++op) {
     tally = counts{};
     for (const oracle_answer& a : o.answers) {
       if (op == 0) s.nearest(a.query, out);
       else if (op == 1) s.nearest_k(a.query, k_query, out);
-      else s.within(a.query, o.radius, out);
+      else if (op == 2) s.within(a.query, o.radius, out);
+      else if (!a.k_nearest.empty()) s.within(a.query, std::nextafter(a.k_nearest.back(), 0.0), out);
     }
     const double q = double(std::max<std::size_t>(o.answers.size(), 1));
     per_query[std::size_t(op)] = {double(tally.keys) / q, double(tally.bounds) / q};
@@ -479,12 +489,14 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
   add("nearest", near_p, true);
   add("knn", knn_p, true);
   add("radius", radius_p, true);
-  if (name == "cknn-concurrent" && threads == 1) {
-    const auto visits = count_visits(w, o, n);
+  if ((name == "cknn-concurrent" || name == "cknn-concurrent-leaf8") && threads == 1) {
+    const auto visits = name == "cknn-concurrent" ? count_visits<W>(w, o, n) : count_visits<W, 8>(w, o, n);
     for (std::size_t i = 0; i < 3; ++i) {
       row& r = ctx.res.rows[ctx.res.rows.size() - 3 + i];
       r.keys_per_query = visits[i].first, r.bounds_per_query = visits[i].second;
     }
+    row& knn = ctx.res.rows[ctx.res.rows.size() - 2];
+    knn.floor_keys_per_query = visits[3].first, knn.floor_bounds_per_query = visits[3].second;
   }
   if (batch_here) {
     add("batch-nearest", batch_p[0], false);

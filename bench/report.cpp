@@ -130,7 +130,7 @@ void write_csv_header(std::ostream& out, const environment& env) {
   out << "structure,workload,size,threads,op,locking,ns_per_op_min,ns_per_op_median,ns_per_op_max,"
          "throughput_ops_per_s,lock_wait_share,repeats,ops,k,radius,bytes_per_value,"
          "structure_bytes_per_value,depth,mean_leaf_fill,keys_per_query,bounds_per_query,checked,errors,seed,"
-         "eps,speedup,recall\n";
+         "eps,speedup,recall,floor_keys_per_query,floor_bounds_per_query\n";
 }
 
 void write_csv_row(std::ostream& out, const environment& env, const row& r) {
@@ -141,7 +141,8 @@ void write_csv_row(std::ostream& out, const environment& env, const row& r) {
       << ',' << fmt(r.bytes_per_value, 5) << ',' << fmt(r.structure_bytes_per_value, 5) << ','
       << fmt(r.depth, 4) << ',' << fmt(r.mean_leaf_fill, 4) << ',' << fmt(r.keys_per_query, 5) << ','
       << fmt(r.bounds_per_query, 5) << ',' << r.checked << ',' << r.errors << ',' << env.seed << ','
-      << fmt(r.eps, 3) << ',' << fmt(r.speedup, 4) << ',' << fmt(r.recall, 4) << '\n';
+      << fmt(r.eps, 3) << ',' << fmt(r.speedup, 4) << ',' << fmt(r.recall, 4) << ',' << fmt(r.floor_keys_per_query, 5)
+      << ',' << fmt(r.floor_bounds_per_query, 5) << '\n';
 }
 
 void write_csv(const std::string& path, const environment& env, const results& res) {
@@ -229,7 +230,13 @@ void write_summary(const std::string& path, const environment& env, const option
   }
   {
     const row* k = find("cknn-concurrent", "se3", "knn", big, 1);
-    target("SE(3) 16-nearest: keys visited per query <= 400" + at,
+    // The floor says what the regions allow: no exact search over the same tree visits fewer keys.
+    std::string floors;
+    for (const char* s : {"cknn-concurrent", "cknn-concurrent-leaf8"})
+      if (const row* f = find(s, "se3", "knn", big, 1); f && !std::isnan(f->floor_keys_per_query))
+        floors += std::string(floors.empty() ? "; " : ", ") + s + " " + fmt(std::round(f->keys_per_query), 7) + " keys, floor " +
+                  fmt(std::round(f->floor_keys_per_query), 7);
+    target("SE(3) 16-nearest: keys visited per query <= 400" + at + floors,
            k && !std::isnan(k->keys_per_query) ? std::optional<double>(k->keys_per_query) : std::nullopt, 400, true,
            " keys");
   }
