@@ -3,7 +3,8 @@
 // holds exactly the live values, and stays as small and shallow as a tree built from them.
 //   churn_stress.*: threads erasing, inserting, querying and calling erase_if on one tree, then an
 //     exact multiset check and verify();
-//   churn_differential.*: long random mixed sequences against cknn::linear (seed printed on
+//   churn_differential.*: long random mixed sequences against cknn::linear, and with id values
+//     (equal keys under different ids) against the model's exact id set (seed printed on
 //     failure; CKNN_CHURN_SEED replays one);
 //   churn_bounds.*: bytes, depth and erased slots after 20 windows of sliding-window and random
 //     churn;
@@ -211,6 +212,56 @@ TYPED_TEST(churn_differential, long_mixed_sequences_answer_as_linear_does) {
     if (op % (97 * 50) == 0) {
       ASSERT_NO_THROW(tree.verify()) << "op " << op;
     }
+  }
+  ASSERT_NO_THROW(tree.verify());
+}
+
+/// Ids into a table of keys, as a planner stores its nodes: where ids share a key, erase must
+/// remove the id asked for, and an id erased before must not take another id's slot.
+struct key_of_id {
+  const std::vector<vec3>* keys;
+  const vec3& operator()(std::uint32_t i) const { return (*keys)[i]; }
+};
+
+TEST(churn_differential, id_values_erase_exactly_the_id_asked_for) {
+  const std::uint64_t seed = seed_or_random();
+  SCOPED_TRACE("seed " + std::to_string(seed) + " (set CKNN_CHURN_SEED to replay)");
+  rng_t rng(seed);
+  const std::size_t ops = 60000;
+  std::vector<vec3> keys;
+  keys.reserve(ops + 1);  // never reallocated: the tree reads keys through the table
+  cknn::kd_tree<std::uint32_t, cknn::l2<3>, key_of_id> tree({}, key_of_id{&keys});
+  std::vector<std::uint32_t> live;
+  std::vector<std::uint32_t> gone;  // erased ids, whose keys other live ids may share
+  std::uniform_real_distribution<double> coin(0, 1);
+  std::vector<cknn::neighbor<std::uint32_t, double>> got;
+  for (std::size_t op = 0; op < ops; ++op) {
+    if (coin(rng) < 0.55 || live.empty()) {
+      // A fifth of the keys repeat a live key, so erases must tell ids with equal keys apart.
+      keys.push_back(coin(rng) < 0.2 && !live.empty() ? keys[live[rng() % live.size()]] : uniform_key(rng));
+      const auto id = static_cast<std::uint32_t>(keys.size() - 1);
+      tree.insert(id);
+      live.push_back(id);
+    } else if (coin(rng) < 0.9 || gone.empty()) {
+      const std::size_t at = rng() % live.size();
+      ASSERT_TRUE(tree.erase(live[at])) << "op " << op;
+      gone.push_back(live[at]);
+      live[at] = live.back();
+      live.pop_back();
+    } else {
+      // An id erased before, its key possibly still held by a live id: nothing to erase.
+      ASSERT_FALSE(tree.erase(gone[rng() % gone.size()])) << "op " << op;
+    }
+    ASSERT_EQ(tree.size(), live.size()) << "op " << op;
+  }
+  std::vector<std::uint32_t> stored;
+  tree.for_each([&](std::uint32_t id) { stored.push_back(id); });
+  std::sort(stored.begin(), stored.end());
+  std::sort(live.begin(), live.end());
+  ASSERT_EQ(stored, live);  // the live ids exactly, each once
+  for (std::uint32_t id : live) {  // every live id is found at distance 0 among its equal keys
+    tree.within(keys[id], 0.0, got);
+    ASSERT_TRUE(std::any_of(got.begin(), got.end(), [&](const auto& g) { return g.value == id; })) << "id " << id;
   }
   ASSERT_NO_THROW(tree.verify());
 }
