@@ -92,6 +92,9 @@ int parse(int argc, char** argv, arguments& a) {
       ->check(fraction(1));
   app.add_option("--goal-bias", a.options.goal_bias, "probability of sampling the goal")
       ->check(fraction(0));
+  app.add_flag("--quick-first", a.options.quick_first,
+               "until the first solution, rewire among MPT's k_rrg ln n nearest instead of OMPL's "
+               "larger k: a sooner first solution, slightly dearer paths after it");
   app.add_flag("--r-nearest", a.options.r_nearest, "rewire within OMPL's shrinking ball instead of k-nearest");
   app.add_flag("--no-certify", a.no_certify,
                "link edges that pass the sampled check only (OMPL's semantics)");
@@ -195,6 +198,8 @@ void write_outputs(const arguments& a, const scene& s, const prrt_star& planner,
       {"samples", r.samples},
       {"tree_nodes", r.nodes},
       {"rewires", r.rewires},
+      {"neighbours_searched", r.neighbours},
+      {"quick_first", a.options.quick_first},
       {"cost_updates", r.cost_updates},
       {"certified_edges", a.options.certify_edges},
       {"state_checks", r.state_checks},

@@ -58,7 +58,7 @@ struct prrt_star::worker {
   std::vector<node*> stack;
   link* spare_link = nullptr;  // an allocated, never-published link (from a failed CAS) to reuse
   time_split split;
-  std::uint64_t rewires = 0, cost_updates = 0;
+  std::uint64_t rewires = 0, cost_updates = 0, neighbours = 0;
   // [samples.count] relaxed: written by this worker only, read by the monitor for progress; it
   // publishes nothing.
   alignas(64) std::atomic<std::uint64_t> samples{0};
@@ -182,7 +182,11 @@ void prrt_star::neighbours(worker& w, const pose& x) {
   const std::size_t n = nn_->size();
   std::int64_t wait = 0;
   const auto t = clock_type::now();
-  if (options_.r_nearest) {
+  // [goals.push] read relaxed: it only picks the neighbourhood's size, and any neighbourhood
+  // leaves the tree exact; a null read just after the goal entered costs one small one more.
+  if (options_.quick_first && goals_.load(std::memory_order_relaxed) == nullptr) {
+    nn_->nearest_k(key_of(x), static_cast<std::size_t>(std::ceil(k_rrg_ * std::log(double(n + 1)))), w.near, wait);
+  } else if (options_.r_nearest) {
     const double r = std::min(range_, r_rrt_ * std::pow(std::log(double(n + 1)) / double(n + 1), 1 / se3_dimension));
     nn_->nearest_r(key_of(x), r, w.near, wait);
   } else {
@@ -204,6 +208,7 @@ void prrt_star::neighbours(worker& w, const pose& x) {
     }
   }
   w.split.nn_ns += ns_since(t) - wait, w.split.lock_wait_ns += wait;
+  w.neighbours += w.near.size();
 }
 
 bool prrt_star::reparent(worker& w, node* c) {
@@ -479,6 +484,7 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
     result.samples += w->samples.load(std::memory_order_relaxed);
     result.nodes += w->nodes.size();
     result.rewires += w->rewires;
+    result.neighbours += w->neighbours;
     result.cost_updates += w->cost_updates;
     result.state_checks += w->ctx.state_checks();
     result.distance_queries += w->ctx.distance_queries();

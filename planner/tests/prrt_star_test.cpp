@@ -102,6 +102,48 @@ TEST(prrt_star, r_nearest_rewiring_keeps_the_tree_consistent) {
   EXPECT_EQ(planner.nodes().size(), r.nodes);
 }
 
+TEST(prrt_star, quick_first_keeps_the_nodes_and_searches_fewer_neighbours) {
+  // One thread, one seed, one sample budget: a node's state depends only on the samples and their
+  // nearest nodes, so the smaller neighbourhood before the first solution changes parents and
+  // costs, not the nodes nor the sample that first reaches the goal. Per sample, the k_rrg
+  // nearest are a subset of the full neighbourhood (OMPL's k within the range, with the k_rrg
+  // nearest besides), so quick_first searches fewer neighbours in all.
+  const scene s = builtin_scene();
+  prrt_options o = quick("cknn", 1, 90, 5);
+  o.stop_on_solution = true;
+  const prrt_result first = prrt_star{s, o}.solve();
+  ASSERT_TRUE(first.solved) << "seed 5";
+  o.stop_on_solution = false;
+  o.max_samples = first.first_solution_samples + 500;  // a little optimisation after the goal
+  prrt_star full{s, o};
+  const prrt_result a = full.solve();
+  o.quick_first = true;
+  prrt_star quick_first{s, o};
+  const prrt_result b = quick_first.solve();
+  ASSERT_TRUE(a.solved && b.solved);
+  EXPECT_EQ(b.first_solution_samples, first.first_solution_samples);
+  EXPECT_EQ(a.first_solution_samples, first.first_solution_samples);
+  EXPECT_EQ(b.nodes, a.nodes);
+  EXPECT_LT(b.neighbours, a.neighbours);
+  verify_path(quick_first, s, b);
+  EXPECT_EQ(quick_first.check_tree(), "");
+}
+
+TEST(prrt_star, quick_first_under_threads_switches_neighbourhoods_and_keeps_the_tree_consistent) {
+  // Threads read the goal list to pick the neighbourhood while another links the goal: the
+  // switch happens mid-run, and the tree stays a tree with exact costs.
+  const scene s = builtin_scene();
+  prrt_options o = quick("cknn", 3, 90, 4);  // a generous cap for sanitizer builds; typically < 5 s
+  o.quick_first = true;
+  o.stop_on_solution = true;  // the other threads sample on until the monitor stops them
+  prrt_star planner{s, o};
+  const prrt_result r = planner.solve();
+  ASSERT_TRUE(r.solved) << "seed 4, " << r.samples << " samples";
+  EXPECT_LT(r.first_solution_samples, r.samples);  // samples on both sides of the switch
+  EXPECT_EQ(planner.check_tree(), "");
+  verify_path(planner, s, r);
+}
+
 TEST(prrt_star, solves_cubicles_with_a_path_that_reverifies) {
   const fs::path dir = CKNN_OMPLAPP_DIR;
   if (!fs::exists(dir / "cubicles.cfg")) GTEST_SKIP() << "no " << dir.string();

@@ -54,6 +54,13 @@ struct prrt_options {
   double goal_bias = 0.05;
   double rewire_factor = 1.1;        ///< OMPL's default
   bool r_nearest = false;            ///< r-nearest ball instead of k-nearest
+  /// Until the goal is in the tree, choose parents and rewire among the k_rrg ln(n + 1) nearest
+  /// (Karaman and Frazzoli's count, as in MPT's PRRT*) instead of OMPL's k_rrt ln(n + 1) within
+  /// the range. The tree gets the same nodes (at one thread, sample for sample: a node's state
+  /// depends only on its nearest node), each costs less before the first solution, so that
+  /// solution comes sooner in time; the costs after it are a little higher (docs/planner.md).
+  /// Takes precedence over r_nearest until then.
+  bool quick_first = false;
   /// Link an edge only if the whole continuous motion is certified collision-free
   /// (collision_checker::motion_certified) besides passing the sampled check. Off: OMPL's
   /// semantics, where a contact between two samples can go unseen.
@@ -96,6 +103,7 @@ struct prrt_result {
   std::vector<convergence_row> convergence;
   time_split split;
   std::uint64_t samples = 0, nodes = 0, rewires = 0, cost_updates = 0, state_checks = 0, distance_queries = 0;
+  std::uint64_t neighbours = 0;     ///< neighbourhood sizes summed over every neighbourhood searched
   std::size_t threads = 0;
 };
 
