@@ -182,10 +182,12 @@ void prrt_star::neighbours(worker& w, const pose& x) {
   const std::size_t n = nn_->size();
   std::int64_t wait = 0;
   const auto t = clock_type::now();
+  // Karaman and Frazzoli's count, k_rrg = 1.1 e (1 + 1/d) ln(n + 1).
+  const auto k_far = static_cast<std::size_t>(std::ceil(k_rrg_ * std::log(double(n + 1))));
   // [goals.push] read relaxed: it only picks the neighbourhood's size, and any neighbourhood
   // leaves the tree exact; a null read just after the goal entered costs one small one more.
   if (options_.quick_first && goals_.load(std::memory_order_relaxed) == nullptr) {
-    nn_->nearest_k(key_of(x), static_cast<std::size_t>(std::ceil(k_rrg_ * std::log(double(n + 1)))), w.near, wait);
+    nn_->nearest_k(key_of(x), k_far, w.near, wait);
   } else if (options_.r_nearest) {
     const double r = std::min(range_, r_rrt_ * std::pow(std::log(double(n + 1)) / double(n + 1), 1 / se3_dimension));
     nn_->nearest_r(key_of(x), r, w.near, wait);
@@ -193,14 +195,13 @@ void prrt_star::neighbours(worker& w, const pose& x) {
     const auto k = static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(double(n + 1))));
     // The k nearest closer than the range (OMPL 1.5's k-nearest RRT* tries only those as parents
     // and rewires; the ball is the cheaper query for this large k), and besides them the k_rrg
-    // nearest at any distance (k_rrg = 1.1 e (1 + 1/d) ln(n + 1), Karaman and Frazzoli's count),
-    // so that a cheap edge longer than the range stays a candidate. docs/planner.md measures both.
+    // nearest at any distance, so that a cheap edge longer than the range stays a candidate
+    // (docs/planner.md measures both).
     nn_->nearest_r(key_of(x), range_, w.near, wait);
     while (!w.near.empty() && !(w.near.back().distance < range_)) w.near.pop_back();
     if (w.near.size() > k) w.near.resize(k);
     // With at least k_far nodes closer than the range, the k_far nearest are all among them
     // (k_far < k), so the second query would add nothing: it runs only when fewer lie within.
-    const auto k_far = static_cast<std::size_t>(std::ceil(k_rrg_ * std::log(double(n + 1))));
     if (w.near.size() < k_far) {
       nn_->nearest_k(key_of(x), k_far, w.far, wait);
       for (const nn_neighbor& f : w.far)
