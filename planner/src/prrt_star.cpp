@@ -42,10 +42,10 @@ constexpr double se3_dimension = 6;
 }  // namespace
 
 struct prrt_star::worker {
-  worker(std::size_t i, std::uint64_t seed, collision_checker::context c)
-      : index(i), rng(seed), ctx(std::move(c)) {}
+  worker(std::size_t i, sample_stream s, collision_checker::context c)
+      : index(i), stream(std::move(s)), ctx(std::move(c)) {}
   std::size_t index;
-  std::mt19937_64 rng;
+  sample_stream stream;
   collision_checker::context ctx;
   // Arenas owned by this worker: only it appends; others read elements through published
   // pointers. std::deque never moves its elements, so those pointers stay valid.
@@ -238,23 +238,33 @@ bool prrt_star::reparent(worker& w, node* c) {
   return false;
 }
 
+sample_stream::sample_stream(const scene& s, double goal_bias, std::uint64_t seed, std::size_t thread)
+    : rng_(seed * 0x9E3779B97F4A7C15ull + thread),
+      lo_(s.bounds.min()),
+      side_(s.bounds.sizes()),
+      goal_(s.goal),
+      goal_bias_(goal_bias) {}
+
+sample_stream::sample sample_stream::next() {
+  if (unit_(rng_) < goal_bias_) return {goal_, true};
+  sample x{{}, false};
+  // z, y, x: one fixed order, so that a seed gives the same samples whatever the compiler (the
+  // order of a constructor's arguments is unspecified).
+  const double pz = unit_(rng_), py = unit_(rng_), px = unit_(rng_);
+  x.state.position = lo_ + Eigen::Vector3d(px, py, pz).cwiseProduct(side_);
+  // Uniform rotation (Shoemake): coefficients in Eigen's stored order (x, y, z, w).
+  const double u1 = unit_(rng_), u2 = 2 * std::numbers::pi * unit_(rng_), u3 = 2 * std::numbers::pi * unit_(rng_);
+  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+  x.state.orientation.coeffs() << a * std::sin(u2), a * std::cos(u2), b * std::sin(u3), b * std::cos(u3);
+  x.state.orientation.normalize();
+  return x;
+}
+
 void prrt_star::run_worker(worker& w) {
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const Eigen::Vector3d lo = scene_.bounds.min(), side = scene_.bounds.sizes();
   const double min_edge = 1e-9 * checker_.extent();
   const std::uint64_t quota =
       options_.max_samples ? (options_.max_samples + options_.threads - 1) / options_.threads : 0;
   time_split& split = w.split;
-  auto random_pose = [&] {
-    pose p;
-    p.position = lo + Eigen::Vector3d(unit(w.rng), unit(w.rng), unit(w.rng)).cwiseProduct(side);
-    // Uniform rotation (Shoemake): coefficients in Eigen's stored order (x, y, z, w).
-    const double u1 = unit(w.rng), u2 = 2 * std::numbers::pi * unit(w.rng), u3 = 2 * std::numbers::pi * unit(w.rng);
-    const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
-    p.orientation.coeffs() << a * std::sin(u2), a * std::cos(u2), b * std::sin(u3), b * std::cos(u3);
-    p.orientation.normalize();
-    return p;
-  };
 
   while (!stop_.load(std::memory_order_relaxed)) {  // [stop.flag]
     const std::uint64_t done_samples = w.samples.load(std::memory_order_relaxed);  // own counter
@@ -264,8 +274,7 @@ void prrt_star::run_worker(worker& w) {
     ++split.iterations;
     auto finish = [&] { split.total_ns += ns_since(t_iter); };
 
-    const bool goal_sample = unit(w.rng) < options_.goal_bias;
-    const pose x_rand = goal_sample ? scene_.goal : random_pose();
+    const auto [x_rand, goal_sample] = w.stream.next();
 
     std::int64_t wait = 0;
     auto t = clock_type::now();
@@ -432,7 +441,8 @@ std::vector<pose> prrt_star::best_path() const {
 prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_progress) {
   if (!workers_.empty()) throw std::logic_error("cknn::planner::prrt_star::solve: called twice");
   for (std::size_t i = 0; i < options_.threads; ++i)
-    workers_.push_back(std::make_unique<worker>(i, options_.seed * 0x9E3779B97F4A7C15ull + i, checker_.make_context()));
+    workers_.push_back(std::make_unique<worker>(i, sample_stream{scene_, options_.goal_bias, options_.seed, i},
+                                                checker_.make_context()));
 
   prrt_result result;
   result.threads = options_.threads;

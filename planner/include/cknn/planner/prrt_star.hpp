@@ -29,6 +29,7 @@
 #include <deque>
 #include <functional>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,29 @@ struct prrt_options {
   bool certify_edges = true;
   double report_period = 0.1;        ///< seconds between convergence rows
   bool stop_on_solution = false;     ///< stop at the first solution (within about 10 ms)
+};
+
+/// PRRT*'s sample sequence. Each next() draws one uniform number in [0, 1) for the goal test and,
+/// unless that number is below goal_bias (then the sample is the scene's goal), three for a
+/// uniform position in the scene's bounds and three for a uniform rotation (Shoemake's method), in
+/// that order, from std::mt19937_64. Worker `thread` of a planner seeded `seed` draws the stream
+/// (seed, thread); another planner fed the same stream draws the same samples
+/// (cknn-plan-ompl --cknn-samples).
+class sample_stream {
+ public:
+  struct sample {
+    pose state;
+    bool goal;  ///< state is the scene's goal, drawn by the goal test
+  };
+  sample_stream(const scene& s, double goal_bias, std::uint64_t seed, std::size_t thread);
+  sample next();
+
+ private:
+  std::mt19937_64 rng_;
+  std::uniform_real_distribution<double> unit_{0.0, 1.0};
+  Eigen::Vector3d lo_, side_;
+  pose goal_;
+  double goal_bias_;
 };
 
 /// Totals over all threads, in nanoseconds; iterations counts samples drawn.
