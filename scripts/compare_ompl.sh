@@ -10,7 +10,9 @@
 # run on its own in OUT/per_run.csv and OUT/per_run_samples.csv):
 # - equal samples (SAMPLES > 0): cknn-plan at 1 thread and OMPL's RRT* stop after SAMPLES samples
 #   (iterations); the cost there does not depend on machine load. MPT has no sample budget, so it
-#   has no row here.
+#   has no row here. With PAIRED (default 1), OMPL's RRT* runs a second time fed cknn-plan's own
+#   samples and motion checks for the seed (ompl_rrtstar_paired): the same tree nodes as
+#   cknn-plan's, so the two costs differ only by how each connects them, seed by seed.
 # - equal time (TIME > 0): first-solution time and best cost at the CHECKPOINTS seconds, for
 #   cknn-plan at THREADS, OMPL's RRT* and MPT at each of THREADS (OMP_NUM_THREADS).
 #
@@ -21,7 +23,7 @@
 # OUT (default out/compare_ompl), SEEDS (default 1-5), SCENES (default "Home cubicles Easy"),
 # SAMPLES (default 20000; 0 skips), TIME (seconds, default 60; 0 skips), CHECKPOINTS (default
 # "10 30 60"), THREADS (default "1 2"), MPT (default ../shared/peers/mpt), MPT_THREADS (which of
-# THREADS MPT runs at, default all of them).
+# THREADS MPT runs at, default all of them), PAIRED (default 1; 0 skips the paired OMPL runs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/release}
@@ -35,6 +37,7 @@ CHECKPOINTS=${CHECKPOINTS:-10 30 60}
 THREADS=${THREADS:-1 2}
 MPT=${MPT:-../shared/peers/mpt}
 MPT_THREADS=${MPT_THREADS:-$THREADS}
+PAIRED=${PAIRED:-1}
 plan=$BUILD/apps/plan/cknn-plan
 ompl=$BUILD/apps/plan/cknn-plan-ompl
 for exe in "$plan" "$ompl"; do
@@ -107,6 +110,10 @@ for scene in $SCENES; do
         --quiet --out "$OUT/samples/$scene/cknn_t1/seed$seed" | sed -n 2p || true
       "$ompl" --scene "$cfg" --samples "$SAMPLES" --time 3600 --seed "$seed" \
         --out "$OUT/samples/$scene/ompl_rrtstar/seed$seed" || true
+      if [ "$PAIRED" != 0 ]; then
+        "$ompl" --scene "$cfg" --samples "$SAMPLES" --time 3600 --seed "$seed" --cknn-samples --cknn-motion-checks \
+          --out "$OUT/samples/$scene/ompl_rrtstar_paired/seed$seed" || true
+      fi
     fi
     if [ "$TIME" != 0 ]; then
       for t in $THREADS; do

@@ -7,7 +7,11 @@ Usage: summarise_compare.py [--samples] [--plot | --runs] OUT CHECKPOINT...
 With --samples the checkpoints are sample counts and the first solution is counted in samples
 (convergence.csv's samples column); otherwise both are seconds. With --plot (needs matplotlib,
 e.g. /usr/bin/python3), writes OUT/convergence.png instead of the table; with --runs, prints one
-CSV row per run (first solution, best cost at each checkpoint, tree nodes) instead."""
+CSV row per run (first solution, best cost at each checkpoint, tree nodes) instead.
+
+The table is followed, for each scene with both cknn_t1 and ompl_rrtstar_paired runs (OMPL's
+RRT* fed PRRT*'s samples and motion checks), by the paired comparison at the last checkpoint:
+per seed, PRRT*'s cost against OMPL's on the same samples."""
 import csv
 import json
 import math
@@ -55,6 +59,7 @@ def main():
     out, checkpoints = args[0], [float(c) for c in args[1:]]
     table = []
     curves = {}
+    final = {}  # (scene, planner) -> {run: best cost at the last checkpoint}
     run_rows = []
     for scene in sorted(os.listdir(out)):
         sdir = os.path.join(out, scene)
@@ -68,6 +73,7 @@ def main():
                 continue
             for name, (first, rows, nodes) in zip(names, runs):
                 costs = [best_at(rows, c) for c in checkpoints]
+                final.setdefault((scene, planner), {})[name] = costs[-1]
                 run_rows.append([scene, planner, name, "" if math.isinf(first) else f"{first:.{0 if axis == 'samples' else 4}f}"]
                                 + ["" if math.isinf(c) else f"{c:.1f}" for c in costs] + ["" if nodes is None else nodes])
             firsts = [r[0] for r in runs]
@@ -109,6 +115,26 @@ def main():
     for scene, planner, n, solved, first, at in table:
         print(f"| {scene} | {planner} | {n} | {solved} | {fmt(first, 0 if axis == 'samples' else 2)} | "
               + " | ".join(fmt(a) for a in at) + " |")
+    paired = [(scene, final[(scene, "cknn_t1")], final[(scene, "ompl_rrtstar_paired")])
+              for scene in sorted({k[0] for k in final})
+              if (scene, "cknn_t1") in final and (scene, "ompl_rrtstar_paired") in final]
+    if paired:
+        print(f"\nPaired, at {checkpoints[-1]:g} {unit}: PRRT* (cknn_t1) against OMPL's RRT* on PRRT*'s samples"
+              " and motion checks (ompl_rrtstar_paired), seed by seed.\n")
+        print("| scene | seeds | solved by both | by PRRT* only | by OMPL only | PRRT* cheaper / level / dearer |"
+              " median cost ratio PRRT* / OMPL |")
+        print("|---|---|---|---|---|---|---|")
+        for scene, c, o in paired:
+            seeds = sorted(set(c) & set(o))
+            both = [(c[r], o[r]) for r in seeds if not math.isinf(c[r]) and not math.isinf(o[r])]
+            only_c = sum(1 for r in seeds if not math.isinf(c[r]) and math.isinf(o[r]))
+            only_o = sum(1 for r in seeds if math.isinf(c[r]) and not math.isinf(o[r]))
+            # Level: equal to 1e-8 relative (both convergence.csv files carry 10 significant digits).
+            level = sum(1 for a, b in both if abs(a - b) <= 1e-8 * b)
+            cheaper = sum(1 for a, b in both if a < b and abs(a - b) > 1e-8 * b)
+            ratio = f"{statistics.median(a / b for a, b in both):.3f}" if both else "none"
+            print(f"| {scene} | {len(seeds)} | {len(both)} | {only_c} | {only_o} | "
+                  f"{cheaper} / {level} / {len(both) - cheaper - level} | {ratio} |")
 
 
 if __name__ == "__main__":

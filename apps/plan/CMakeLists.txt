@@ -71,3 +71,13 @@ endif()
 # OMPL's own RRT* on the same problem and checker: the baseline of scripts/compare_ompl.sh.
 add_executable(cknn-plan-ompl ompl_baseline.cpp)
 target_link_libraries(cknn-plan-ompl PRIVATE cknn::planner cknn_ompl cknn_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(CKNN_BUILD_TESTS)
+  # Paired mode: fed cknn-plan's samples and motion checks, OMPL's RRT* grows cknn-plan's tree
+  # (seed 6 solves the built-in office at 9,047 samples; with OMPL's own motion checks the trees
+  # differ there, 3,695 against 3,683 nodes, so both options are needed to pass).
+  add_test(NAME cli_ompl_paired_grows_the_same_tree
+           COMMAND ${CMAKE_COMMAND} -DPLAN=$<TARGET_FILE:cknn-plan> -DOMPL=$<TARGET_FILE:cknn-plan-ompl>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/paired_test_out -DSEED=6 -DSAMPLES=30000
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/paired_test.cmake)
+  set_tests_properties(cli_ompl_paired_grows_the_same_tree PROPERTIES LABELS planner TIMEOUT 300)
+endif()

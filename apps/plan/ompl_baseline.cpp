@@ -13,24 +13,37 @@
 // docs/planner.md). Writes DIR/convergence.csv (time, best cost and iterations at every
 // improvement) and DIR/stats.json. Exit status: 0 solved, 1 not, 2 bad
 // arguments or files.
+//
+// Two options take away the differences that remain, for a paired comparison:
+// --cknn-samples draws cknn-plan's own sample sequence for the seed (the sample_stream of its
+// single thread, goal samples included, so OMPL's goal bias is set to 0 and the goal is sampled
+// throughout, as cknn-plan does), and --cknn-motion-checks checks motions with cknn-plan's checker
+// (its step and order) instead of OMPL's DiscreteMotionValidator. With both, the two planners
+// grow the same nodes from the same samples, and their costs differ only by how RRT* connects
+// them.
 #include <ompl/base/ProblemDefinition.h>
 #include <ompl/base/objectives/PathLengthOptimizationObjective.h>
 #include <ompl/base/spaces/SE3StateSpace.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/base/MotionValidator.h>
 #include <ompl/base/PlannerData.h>
+#include <ompl/base/StateSampler.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cknn/planner/collision.hpp>
+#include <cknn/planner/prrt_star.hpp>
 #include <cknn/planner/scene.hpp>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -50,13 +63,54 @@ pose to_pose(const ob::State* s) {
   return p;
 }
 
-void set_state(ob::ScopedState<ob::SE3StateSpace>& s, const pose& p) {
+void set_state(ob::SE3StateSpace::StateType* s, const pose& p) {
   s->setXYZ(p.position.x(), p.position.y(), p.position.z());
   s->rotation().x = p.orientation.x();
   s->rotation().y = p.orientation.y();
   s->rotation().z = p.orientation.z();
   s->rotation().w = p.orientation.w();
 }
+
+// Hands OMPL the samples of cknn-plan's stream, one per call, in order: the planner asks once per
+// iteration, so iteration i gets cknn-plan's sample i. Every sampler allocated for the space
+// reads the one stream.
+class stream_sampler : public ob::StateSampler {
+ public:
+  stream_sampler(const ob::StateSpace* space, sample_stream& stream) : ob::StateSampler(space), stream_(stream) {}
+  void sampleUniform(ob::State* state) override {
+    set_state(state->as<ob::SE3StateSpace::StateType>(), stream_.next().state);
+  }
+  void sampleUniformNear(ob::State*, const ob::State*, double) override {
+    throw std::logic_error("cknn-plan-ompl --cknn-samples: only uniform samples come from cknn-plan's stream");
+  }
+  void sampleGaussian(ob::State*, const ob::State*, double) override {
+    throw std::logic_error("cknn-plan-ompl --cknn-samples: only uniform samples come from cknn-plan's stream");
+  }
+
+ private:
+  sample_stream& stream_;
+};
+
+// cknn-plan's motion check (collision_checker::motion_valid: the end state, then the interior
+// at its step, coarse to fine) in place of OMPL's DiscreteMotionValidator.
+class checker_motion_validator : public ob::MotionValidator {
+ public:
+  checker_motion_validator(const ob::SpaceInformationPtr& si, const collision_checker& checker,
+                           collision_checker::context& ctx)
+      : ob::MotionValidator(si), checker_(checker), ctx_(ctx) {}
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const bool ok = checker_.motion_valid(ctx_, to_pose(s1), to_pose(s2));
+    ++(ok ? valid_ : invalid_);
+    return ok;
+  }
+  bool checkMotion(const ob::State*, const ob::State*, std::pair<ob::State*, double>&) const override {
+    throw std::logic_error("cknn-plan-ompl --cknn-motion-checks: RRT* asks only whether a motion is valid");
+  }
+
+ private:
+  const collision_checker& checker_;
+  collision_checker::context& ctx_;
+};
 
 int fail(const std::string& what) {
   std::cerr << "cknn-plan-ompl: " << what << "\n";
@@ -71,6 +125,7 @@ int main(int argc, char** argv) {
   std::uint32_t seed = 1;
   std::uint64_t samples = 0;
   fs::path out = "out/ompl";
+  bool cknn_samples = false, cknn_motion_checks = false;
   CLI::App app{"cknn-plan-ompl: OMPL's RRT* on cknn-plan's problem, metric and collision checker.\n"
                "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
                "cknn-plan-ompl"};
@@ -82,6 +137,10 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "OMPL's random seed");
   app.add_option("--alpha", alpha, "rotation weight of the SE(3) metric")->check(CLI::Range(1e-9, 1e9));
   app.add_option("--out", out, "output folder");
+  app.add_flag("--cknn-samples", cknn_samples,
+               "draw cknn-plan's sample sequence for --seed (goal samples included, goal bias 0 in OMPL)");
+  app.add_flag("--cknn-motion-checks", cknn_motion_checks,
+               "check motions as cknn-plan does (its step and order) instead of OMPL's DiscreteMotionValidator");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -110,18 +169,27 @@ int main(int argc, char** argv) {
   }
   space->setBounds(bounds);
   space->setSubspaceWeight(1, alpha);  // d = |dp| + alpha acos|q1.q2|, as cknn-plan
+  const double goal_bias = prrt_options{}.goal_bias;  // 0.05, OMPL's default too
+  sample_stream stream{s, goal_bias, seed, 0};          // cknn-plan's single thread's stream
+  if (cknn_samples)
+    space->setStateSamplerAllocator(
+        [&stream](const ob::StateSpace* sp) { return std::make_shared<stream_sampler>(sp, stream); });
 
   const collision_checker checker{s, {1.0, alpha}};
   auto ctx = checker.make_context();  // RRT* checks from this thread only
   og::SimpleSetup ss(space);
   ss.setStateValidityChecker([&](const ob::State* st) { return checker.valid(ctx, to_pose(st)); });
   ss.getSpaceInformation()->setStateValidityCheckingResolution(0.01);  // OMPL's default, made explicit
+  if (cknn_motion_checks)
+    ss.getSpaceInformation()->setMotionValidator(
+        std::make_shared<checker_motion_validator>(ss.getSpaceInformation(), checker, ctx));
   ob::ScopedState<ob::SE3StateSpace> start(space), goal(space);
-  set_state(start, s.start);
-  set_state(goal, s.goal);
+  set_state(start.get(), s.start);
+  set_state(goal.get(), s.goal);
   ss.setStartAndGoalStates(start, goal);
   ss.setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(ss.getSpaceInformation()));
   auto planner = std::make_shared<og::RRTstar>(ss.getSpaceInformation());  // range 0.2 extent, bias 0.05
+  planner->setGoalBias(cknn_samples ? 0.0 : goal_bias);  // with --cknn-samples the stream draws the goal
   ss.setPlanner(planner);
   ss.setup();
 
@@ -147,7 +215,7 @@ int main(int argc, char** argv) {
   ob::PlannerData data(ss.getSpaceInformation());
   planner->getPlannerData(data);
   std::ofstream csv(out / "convergence.csv");
-  csv << "time,best_cost,samples\n";
+  csv << "time,best_cost,samples\n" << std::setprecision(10);  // as cknn-plan's, for paired comparisons
   for (const auto& r : record) csv << r.time << ',' << r.cost << ',' << r.samples << '\n';
   nlohmann::json stats = {{"planner", "ompl::geometric::RRTstar"},
                           {"scene", s.name},
@@ -162,6 +230,8 @@ int main(int argc, char** argv) {
                           {"samples", planner->numIterations()},
                           {"tree_nodes", data.numVertices()},
                           {"range", planner->getRange()},
+                          {"cknn_samples", cknn_samples},
+                          {"cknn_motion_checks", cknn_motion_checks},
                           {"extent", space->getMaximumExtent()}};
   std::ofstream js(out / "stats.json");
   js << stats.dump(2) << "\n";
