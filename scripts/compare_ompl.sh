@@ -13,6 +13,8 @@
 #   has no row here. With PAIRED (default 1), OMPL's RRT* runs a second time fed cknn-plan's own
 #   samples and motion checks for the seed (ompl_rrtstar_paired): the same tree nodes as
 #   cknn-plan's, so the two costs differ only by how each connects them, seed by seed.
+#   At equal time it runs the same way, so that cknn-plan's 1-thread costs compare, seed by
+#   seed, with OMPL's RRT* on the same sample stream, drawn as far as each gets in the time.
 # - equal time (TIME > 0): first-solution time and best cost at the CHECKPOINTS seconds, for
 #   cknn-plan at THREADS, OMPL's RRT* and MPT at each of THREADS (OMP_NUM_THREADS).
 #
@@ -130,6 +132,11 @@ for scene in $SCENES; do
       done
       echo "== $scene $TIME s OMPL RRT* seed $seed"
       "$ompl" --scene "$cfg" --time "$TIME" --seed "$seed" --out "$OUT/time/$scene/ompl_rrtstar/seed$seed" || true
+      if [ "$PAIRED" != 0 ]; then
+        echo "== $scene $TIME s OMPL RRT* on cknn-plan's samples and checks, seed $seed"
+        "$ompl" --scene "$cfg" --time "$TIME" --seed "$seed" --cknn-samples --cknn-motion-checks \
+          --out "$OUT/time/$scene/ompl_rrtstar_paired/seed$seed" || true
+      fi
     fi
   done
 done

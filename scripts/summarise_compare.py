@@ -10,8 +10,8 @@ e.g. /usr/bin/python3), writes OUT/convergence.png instead of the table; with --
 CSV row per run (first solution, best cost at each checkpoint, tree nodes) instead.
 
 The table is followed, for each scene with both cknn_t1 and ompl_rrtstar_paired runs (OMPL's
-RRT* fed PRRT*'s samples and motion checks), by the paired comparison at the last checkpoint:
-per seed, PRRT*'s cost against OMPL's on the same samples."""
+RRT* fed PRRT*'s samples and motion checks), by the paired comparison at each checkpoint: per
+seed, PRRT*'s cost against OMPL's on the same sample stream."""
 import csv
 import json
 import math
@@ -59,7 +59,8 @@ def main():
     out, checkpoints = args[0], [float(c) for c in args[1:]]
     table = []
     curves = {}
-    final = {}  # (scene, planner) -> {run: best cost at the last checkpoint}
+    at_checkpoints = {}  # (scene, planner) -> {run: best cost at each checkpoint}
+    first_of = {}  # (scene, planner) -> {run: first solution}
     run_rows = []
     for scene in sorted(os.listdir(out)):
         sdir = os.path.join(out, scene)
@@ -73,7 +74,8 @@ def main():
                 continue
             for name, (first, rows, nodes) in zip(names, runs):
                 costs = [best_at(rows, c) for c in checkpoints]
-                final.setdefault((scene, planner), {})[name] = costs[-1]
+                at_checkpoints.setdefault((scene, planner), {})[name] = costs
+                first_of.setdefault((scene, planner), {})[name] = first
                 run_rows.append([scene, planner, name, "" if math.isinf(first) else f"{first:.{0 if axis == 'samples' else 4}f}"]
                                 + ["" if math.isinf(c) else f"{c:.1f}" for c in costs] + ["" if nodes is None else nodes])
             firsts = [r[0] for r in runs]
@@ -115,16 +117,19 @@ def main():
     for scene, planner, n, solved, first, at in table:
         print(f"| {scene} | {planner} | {n} | {solved} | {fmt(first, 0 if axis == 'samples' else 2)} | "
               + " | ".join(fmt(a) for a in at) + " |")
-    paired = [(scene, final[(scene, "cknn_t1")], final[(scene, "ompl_rrtstar_paired")])
-              for scene in sorted({k[0] for k in final})
-              if (scene, "cknn_t1") in final and (scene, "ompl_rrtstar_paired") in final]
+    paired = [(scene, at_checkpoints[(scene, "cknn_t1")], at_checkpoints[(scene, "ompl_rrtstar_paired")])
+              for scene in sorted({k[0] for k in at_checkpoints})
+              if (scene, "cknn_t1") in at_checkpoints and (scene, "ompl_rrtstar_paired") in at_checkpoints]
     if paired:
-        print(f"\nPaired, at {checkpoints[-1]:g} {unit}: PRRT* (cknn_t1) against OMPL's RRT* on PRRT*'s samples"
-              " and motion checks (ompl_rrtstar_paired), seed by seed.\n")
-        print("| scene | seeds | solved by both | by PRRT* only | by OMPL only | PRRT* cheaper / level / dearer |"
-              " median cost ratio PRRT* / OMPL |")
-        print("|---|---|---|---|---|---|---|")
-        for scene, c, o in paired:
+        print("\nPaired: PRRT* (cknn_t1) against OMPL's RRT* on PRRT*'s samples and motion checks"
+              " (ompl_rrtstar_paired), seed by seed.\n")
+        print(f"| scene | at ({unit}) | seeds | solved by both | by PRRT* only | by OMPL only |"
+              " PRRT* cheaper / level / dearer | median cost ratio PRRT* / OMPL |")
+        print("|---|---|---|---|---|---|---|---|")
+    for scene, c_all, o_all in paired:
+        for i, checkpoint in enumerate(checkpoints):
+            c = {r: v[i] for r, v in c_all.items()}
+            o = {r: v[i] for r, v in o_all.items()}
             seeds = sorted(set(c) & set(o))
             both = [(c[r], o[r]) for r in seeds if not math.isinf(c[r]) and not math.isinf(o[r])]
             only_c = sum(1 for r in seeds if not math.isinf(c[r]) and math.isinf(o[r]))
@@ -133,8 +138,18 @@ def main():
             level = sum(1 for a, b in both if abs(a - b) <= 1e-8 * b)
             cheaper = sum(1 for a, b in both if a < b and abs(a - b) > 1e-8 * b)
             ratio = f"{statistics.median(a / b for a, b in both):.3f}" if both else "none"
-            print(f"| {scene} | {len(seeds)} | {len(both)} | {only_c} | {only_o} | "
+            print(f"| {scene} | {checkpoint:g} | {len(seeds)} | {len(both)} | {only_c} | {only_o} | "
                   f"{cheaper} / {level} / {len(both) - cheaper - level} | {ratio} |")
+    if paired and axis == "time":
+        # On the same samples both reach the goal at the same sample, so this ratio is the ratio
+        # of their times per sample up to it.
+        print("\n| scene | seeds solved by both | PRRT*'s first solution sooner | median first-solution time ratio PRRT* / OMPL |")
+        print("|---|---|---|---|")
+        for scene, _, _ in paired:
+            c, o = first_of[(scene, "cknn_t1")], first_of[(scene, "ompl_rrtstar_paired")]
+            both = [(c[r], o[r]) for r in sorted(set(c) & set(o)) if not math.isinf(c[r]) and not math.isinf(o[r])]
+            ratio = f"{statistics.median(a / b for a, b in both):.2f}" if both else "none"
+            print(f"| {scene} | {len(both)} | {sum(1 for a, b in both if a < b)} | {ratio} |")
 
 
 if __name__ == "__main__":
