@@ -69,12 +69,17 @@ collision_checker::collision_checker(const scene& s, metric_weights w, double re
                                 std::to_string(resolution_fraction) + " is not in (0, 1]");
   extent_ = w.position * s.bounds.diagonal().norm() + w.rotation * std::numbers::pi / 2;
   resolution_ = resolution_fraction * extent_;
-  min_clearance_ = 1e-3 * s.bounds.diagonal().norm();
   for (const auto& v : s.robot.vertices) robot_radius_ = std::max(robot_radius_, v.norm());
   robot_model_ = make_model(s.robot, "robot");
   environment_model_ = make_model(s.environment, "environment");
   environment_ = std::make_unique<fcl::CollisionObjectd>(environment_model_);
   environment_->computeAABB();
+  // Every motion leaves the start or reaches the goal, so a floor above their clearance would
+  // reject them all (OMPL.app's Home starts 0.79 from the table, below its 1e-3 diagonal of 1.01).
+  min_clearance_ = 1e-3 * s.bounds.diagonal().norm();
+  auto ctx = make_context();
+  for (const pose& end : {s.start, s.goal})
+    if (const double c = clearance(ctx, end); c > 0) min_clearance_ = std::min(min_clearance_, c / 2);
 }
 
 bool collision_checker::valid(context& ctx, const pose& p) const {
@@ -100,14 +105,20 @@ double collision_checker::clearance(context& ctx, const pose& p) const {
   return std::max(0.0, result.min_distance / (1 + rel_err));
 }
 
+double collision_checker::sweep(const pose& a, const pose& b) const {
+  // A point at distance r from the reference point moves along an arc of r * angle under the
+  // slerp, and the reference point |p_b - p_a| under the lerp.
+  const Eigen::Vector4d qa = a.orientation.coeffs(), qb = b.orientation.coeffs();
+  const double s = qa.dot(qb) < 0 ? -1.0 : 1.0;
+  const double angle = 4 * std::asin(std::min(1.0, (qa - s * qb).norm() / 2));  // full rotation angle
+  return (b.position - a.position).norm() + robot_radius_ * angle;
+}
+
 bool collision_checker::motion_certified(context& ctx, const pose& a, const pose& b, double clearance_a,
                                          double clearance_b) const {
   if (!bounds_.contains(a.position) || !bounds_.contains(b.position)) return false;  // convex: the rest is in
   if (clearance_a < min_clearance_ || clearance_b < min_clearance_) return false;
-  const Eigen::Vector4d qa = a.orientation.coeffs(), qb = b.orientation.coeffs();
-  const double s = qa.dot(qb) < 0 ? -1.0 : 1.0;
-  const double angle = 4 * std::asin(std::min(1.0, (qa - s * qb).norm() / 2));  // full rotation angle
-  const double sweep = (b.position - a.position).norm() + robot_radius_ * angle;
+  const double sweep = this->sweep(a, b);
   struct piece {
     double t0, c0, t1, c1;
   };
@@ -132,8 +143,30 @@ bool collision_checker::motion_valid(context& ctx, const pose& a, const pose& b,
   return valid(ctx, b) && interior_valid(ctx, a, b, step);
 }
 
+bool collision_checker::motion_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a) const {
+  return valid(ctx, b) && interior_valid_cleared(ctx, a, b, clearance_a, 0.0);
+}
+
 bool collision_checker::interior_valid(context& ctx, const pose& a, const pose& b, double step) const {
   if (!(step > 0)) throw std::invalid_argument("cknn::planner::interior_valid: step must be positive");
+  return interior_valid_except(ctx, a, b, step, [](double) { return false; });
+}
+
+bool collision_checker::interior_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a,
+                                       double clearance_b) const {
+  const double s = sweep(a, b);
+  // Every robot point at t lies within t s of where it was at a, where the robot keeps at least
+  // clearance_a from everything: a contact at t needs t s >= clearance_a (and b alike).
+  return interior_valid_except(ctx, a, b, resolution_, [&](double t) {
+    const bool cleared = t * s < clearance_a || (1 - t) * s < clearance_b;
+    ctx.cleared_poses_ += cleared;
+    return cleared;
+  });
+}
+
+template <class Skip>
+bool collision_checker::interior_valid_except(context& ctx, const pose& a, const pose& b, double step,
+                                              Skip skip) const {
   const double d = distance(weights_, a, b);
   const auto segments = static_cast<long>(std::ceil(d / step));
   // Index i = stride x odd, for the strides 2^j from the largest below segments down to 1: every
@@ -141,8 +174,10 @@ bool collision_checker::interior_valid(context& ctx, const pose& a, const pose& 
   long top = 1;
   while (2 * top < segments) top *= 2;
   for (long stride = top; stride >= 1; stride /= 2)
-    for (long i = stride; i < segments; i += 2 * stride)
-      if (!valid(ctx, interpolate(a, b, double(i) / double(segments)))) return false;
+    for (long i = stride; i < segments; i += 2 * stride) {
+      const double t = double(i) / double(segments);
+      if (!skip(t) && !valid(ctx, interpolate(a, b, t))) return false;
+    }
   return true;
 }
 

@@ -226,7 +226,8 @@ bool prrt_star::reparent(worker& w, node* c) {
     if (!(p.cost < c->cost())) break;  // sorted: nothing cheaper follows
     if (p.n == c->parent()) continue;
     const auto t = clock_type::now();
-    bool ok = checker_.interior_valid(w.ctx, p.n->state, c->state);  // both ends are tree nodes
+    // Both ends are tree nodes; their clearances (where measured) clear the poses near them.
+    bool ok = checker_.interior_valid_cleared(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
     if (ok && options_.certify_edges)
       ok = checker_.motion_certified(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
     w.split.collision_ns += ns_since(t);
@@ -293,7 +294,7 @@ void prrt_star::run_worker(worker& w) {
     const pose x_new = reaches ? x_rand : interpolate(nearest->state, x_rand, range_ / near.distance);
 
     t = clock_type::now();
-    const bool free = checker_.motion_valid(w.ctx, nearest->state, x_new);
+    const bool free = checker_.motion_valid_cleared(w.ctx, nearest->state, x_new, nearest->clearance);
     split.collision_ns += ns_since(t);
     if (!free) {
       finish();
@@ -338,7 +339,8 @@ void prrt_star::run_worker(worker& w) {
     auto linkable = [&](candidate& c, const node* from, const node* to) {
       if (c.valid < 0 || c.valid == 2) {
         t = clock_type::now();
-        bool ok = c.valid == 2 || checker_.interior_valid(w.ctx, from->state, to->state);
+        bool ok = c.valid == 2 ||
+                  checker_.interior_valid_cleared(w.ctx, from->state, to->state, from->clearance, to->clearance);
         if (ok && options_.certify_edges)
           ok = checker_.motion_certified(w.ctx, from->state, to->state, from->clearance, to->clearance);
         c.valid = ok ? 1 : 0;
@@ -499,6 +501,7 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
     result.cost_updates += w->cost_updates;
     result.state_checks += w->ctx.state_checks();
     result.distance_queries += w->ctx.distance_queries();
+    result.cleared_poses += w->ctx.cleared_poses();
   }
   result.nodes += 1;  // the root
   result.best_cost = best_goal_cost();

@@ -161,3 +161,67 @@ TEST(collision_checker, certified_motions_pass_the_sampled_check_at_any_finer_st
   }
   EXPECT_GT(certified, 20u);
 }
+
+namespace {
+
+/// The thin wall at x = 0 with a 0.2 cube for a robot; bounds +-50 (1e-3 of the diagonal: 0.173).
+scene thin_wall(const pose& start, const pose& goal) {
+  scene s;
+  s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-50, -50, -50), Eigen::Vector3d(50, 50, 50));
+  add_box(s.environment, {-0.25, -40, -40}, {0.25, 40, 40});
+  add_box(s.robot, {-0.1, -0.1, -0.1}, {0.1, 0.1, 0.1});
+  s.start = start;
+  s.goal = goal;
+  return s;
+}
+
+}  // namespace
+
+TEST(collision_checker, a_start_closer_than_the_clearance_floor_can_still_be_left) {
+  // The start's robot is 0.05 from the wall, below 1e-3 of the diagonal: the floor comes down to
+  // half the start's clearance, so a motion away from the wall certifies; one through it never.
+  const collision_checker far{thin_wall(at(-10, 0, 0), at(-10, 20, 0)), {1.0, 100.0}};
+  EXPECT_DOUBLE_EQ(far.min_clearance(), 1e-3 * std::sqrt(3.0) * 100);
+  const collision_checker checker{thin_wall(at(-0.4, 0, 0), at(-10, 20, 0)), {1.0, 100.0}};
+  auto ctx = checker.make_context();
+  const double c = checker.clearance(ctx, at(-0.4, 0, 0));
+  EXPECT_GT(c, 0.0);
+  EXPECT_LE(c, 0.05);
+  EXPECT_LE(checker.min_clearance(), c / 2);
+  EXPECT_TRUE(checker.motion_certified(ctx, at(-0.4, 0, 0), at(-10, 20, 0)));
+  EXPECT_FALSE(checker.motion_certified(ctx, at(-0.4, 0, 0), at(10, 0, 0)));
+}
+
+TEST(collision_checker, the_cleared_interior_check_answers_as_the_full_one) {
+  // Motions between valid poses of the office, and the thin wall at a step that sees it: with the
+  // ends' clearances the interior check skips poses but must answer as the check of every pose.
+  const scene s = builtin_scene();
+  const collision_checker checker{s, {1.0, 100.0}};
+  auto ctx = checker.make_context();
+  std::srand(23);
+  const auto poses = random_poses(s.bounds, 1500, 19);
+  std::size_t valid = 0, invalid = 0;
+  for (std::size_t i = 1; i < poses.size(); ++i) {
+    pose a = poses[i - 1], b = poses[i];
+    b.position = a.position + (b.position - a.position) * 0.3;
+    b.orientation = a.orientation.slerp(0.3, b.orientation);
+    if (!checker.valid(ctx, a) || !checker.valid(ctx, b)) continue;
+    const bool full = checker.interior_valid(ctx, a, b);
+    EXPECT_EQ(checker.interior_valid_cleared(ctx, a, b, checker.clearance(ctx, a), checker.clearance(ctx, b)), full)
+        << "motion " << i;
+    ++(full ? valid : invalid);
+  }
+  EXPECT_GT(valid, 20u);
+  EXPECT_GT(invalid, 20u);
+  EXPECT_GT(ctx.cleared_poses(), 100u);
+
+  // Step 0.1, half the robot's side: some pose near x = -0.25 touches the wall, about 9.75 from
+  // either end's pose, where the ends' clearances are about 9.65.
+  const scene w = thin_wall(at(-10, 0, 0), at(-10, 20, 0));
+  const collision_checker fine{w, {1.0, 100.0}, 0.1 / (std::sqrt(3.0) * 100 + 50 * M_PI)};
+  auto fctx = fine.make_context();
+  const pose a = at(-10, 0, 0), b = at(10, 0, 0);
+  ASSERT_FALSE(fine.interior_valid(fctx, a, b));
+  EXPECT_FALSE(fine.interior_valid_cleared(fctx, a, b, fine.clearance(fctx, a), fine.clearance(fctx, b)));
+  EXPECT_GT(fctx.cleared_poses(), 5u);  // those it met before the contact
+}

@@ -173,3 +173,22 @@ TEST(prrt_star, rejects_bad_options_and_invalid_starts) {
     EXPECT_NE(std::string(e.what()).find("start"), std::string::npos) << e.what();
   }
 }
+
+TEST(prrt_star, certified_planning_leaves_a_start_closer_than_the_clearance_floor) {
+  // OMPL.app's Home starts 0.79 from the table, below 1e-3 of its diagonal (1.01): with a fixed
+  // floor no edge from the start certified and the tree never grew. Here the robot starts 0.05
+  // from a wall (the floor would be 0.173).
+  scene s;
+  s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-50, -50, -50), Eigen::Vector3d(50, 50, 50));
+  add_box(s.environment, {-0.25, -40, -40}, {0.25, 40, 40});
+  add_box(s.robot, {-0.1, -0.1, -0.1}, {0.1, 0.1, 0.1});
+  s.start.position = {-0.4, 0, 0};
+  s.goal.position = {-20, 20, 10};
+  prrt_options o = quick("cknn", 1, 60, 3);
+  o.max_samples = 3000;
+  prrt_star planner{s, o};
+  const prrt_result r = planner.solve();
+  EXPECT_GT(r.nodes, 100u);
+  verify_path(planner, s, r);
+  EXPECT_EQ(planner.check_tree(), "");
+}

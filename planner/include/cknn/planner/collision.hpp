@@ -45,6 +45,8 @@ class collision_checker {
    public:
     std::uint64_t state_checks() const noexcept { return state_checks_; }
     std::uint64_t distance_queries() const noexcept { return distance_queries_; }
+    /// Interior poses that known clearances cleared without a state check.
+    std::uint64_t cleared_poses() const noexcept { return cleared_poses_; }
 
    private:
     friend class collision_checker;
@@ -52,6 +54,7 @@ class collision_checker {
     std::unique_ptr<fcl::CollisionObjectd> robot_;
     std::uint64_t state_checks_ = 0;
     std::uint64_t distance_queries_ = 0;
+    std::uint64_t cleared_poses_ = 0;
   };
 
   /// resolution_fraction: the motion-check step as a fraction of the metric's extent.
@@ -79,6 +82,15 @@ class collision_checker {
     return interior_valid(ctx, a, b, resolution_);
   }
   bool interior_valid(context& ctx, const pose& a, const pose& b, double step) const;
+  /// interior_valid where lower bounds on the ends' clearances are known (as clearance()
+  /// returns; 0 for an end whose clearance is not known): no robot point moves more than t S
+  /// over the first t of the motion (S as in motion_certified), so a pose at t with t S <
+  /// clearance_a, or (1 - t) S < clearance_b, keeps the robot off the environment and is not
+  /// checked. The answer is interior_valid's; only fewer poses are checked.
+  bool interior_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a, double clearance_b) const;
+  /// motion_valid from an end a whose clearance is known: b is checked first, then the interior
+  /// poses that clearance_a does not clear. The answer is motion_valid's.
+  bool motion_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a) const;
 
   /// A lower bound on the distance between the robot at p and the environment, at least 0.8 of it
   /// (an approximate FCL distance query; 0 when touching).
@@ -96,8 +108,9 @@ class collision_checker {
   /// certified when c(t0) + c(t1) >= (t1 - t0) S, else its midpoint is measured (and must keep
   /// min_clearance) and both halves are tried.
   bool motion_certified(context& ctx, const pose& a, const pose& b, double clearance_a, double clearance_b) const;
-  /// Motions closer than this to the environment are rejected by motion_certified (1e-3 of the
-  /// bounds' diagonal).
+  /// Motions closer than this to the environment are rejected by motion_certified: 1e-3 of the
+  /// bounds' diagonal, or half the clearance of the scene's start or goal where that is less (so
+  /// that a start or goal close to the environment can still be left or reached).
   double min_clearance() const noexcept { return min_clearance_; }
   /// Largest distance from the robot's reference point to one of its vertices.
   double robot_radius() const noexcept { return robot_radius_; }
@@ -114,6 +127,12 @@ class collision_checker {
   std::shared_ptr<fcl::CollisionGeometryd> robot_model_;
   std::shared_ptr<fcl::CollisionGeometryd> environment_model_;
   std::unique_ptr<fcl::CollisionObjectd> environment_;  // identity pose; read only
+
+  /// How far, at most, any robot point travels along the motion from a to b, per unit of t.
+  double sweep(const pose& a, const pose& b) const;
+  /// The interior poses of the motion at step, coarse to fine, except those skip(t) clears.
+  template <class Skip>
+  bool interior_valid_except(context& ctx, const pose& a, const pose& b, double step, Skip skip) const;
 };
 
 }  // namespace cknn::planner

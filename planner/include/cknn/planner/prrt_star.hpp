@@ -127,6 +127,7 @@ struct prrt_result {
   std::vector<convergence_row> convergence;
   time_split split;
   std::uint64_t samples = 0, nodes = 0, rewires = 0, cost_updates = 0, state_checks = 0, distance_queries = 0;
+  std::uint64_t cleared_poses = 0;  ///< motion-check poses cleared by the ends' known clearances, unchecked
   std::uint64_t neighbours = 0;     ///< neighbourhood sizes summed over every neighbourhood searched
   std::size_t threads = 0;
 };
