@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <random>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -33,6 +34,34 @@ std::vector<pose> random_poses(const Eigen::AlignedBox3d& box, std::size_t n, st
     out.push_back(p);
   }
   return out;
+}
+
+/// Motions between consecutive random poses of the box, cut to `fraction` of their length
+/// (short motions: some free, some blocked).
+std::vector<std::pair<pose, pose>> short_motions(const Eigen::AlignedBox3d& box, std::size_t n, std::uint64_t seed,
+                                                 double fraction) {
+  std::srand(static_cast<unsigned>(seed));
+  const auto poses = random_poses(box, n, seed);
+  std::vector<std::pair<pose, pose>> out;
+  for (std::size_t i = 1; i < poses.size(); ++i) {
+    pose a = poses[i - 1], b = poses[i];
+    b.position = a.position + (b.position - a.position) * fraction;
+    b.orientation = a.orientation.slerp(fraction, b.orientation);
+    out.emplace_back(a, b);
+  }
+  return out;
+}
+
+/// A 0.5-thick wall at x = 0 with a 0.2 cube for a robot; bounds +-50 (1e-3 of the diagonal:
+/// 0.173). Start and goal by default far from the wall, so that they leave that floor as it is.
+scene thin_wall(const pose& start = at(-10, 0, 0), const pose& goal = at(-10, 20, 0)) {
+  scene s;
+  s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-50, -50, -50), Eigen::Vector3d(50, 50, 50));
+  add_box(s.environment, {-0.25, -40, -40}, {0.25, 40, 40});
+  add_box(s.robot, {-0.1, -0.1, -0.1}, {0.1, 0.1, 0.1});
+  s.start = start;
+  s.goal = goal;
+  return s;
 }
 
 double valid_fraction(const scene& s, std::size_t n) {
@@ -93,11 +122,7 @@ TEST(collision_checker, motions_through_walls_fail_and_through_free_space_pass) 
 
 TEST(collision_checker, a_coarse_step_can_miss_a_thin_wall_that_a_fine_step_sees) {
   // A 0.5-thick wall between two free states: steps of 20 jump over it, steps of 0.25 do not.
-  scene s;
-  s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-50, -50, -50), Eigen::Vector3d(50, 50, 50));
-  add_box(s.environment, {-0.25, -40, -40}, {0.25, 40, 40});
-  add_box(s.robot, {-0.1, -0.1, -0.1}, {0.1, 0.1, 0.1});
-  const collision_checker checker{s, {1.0, 100.0}};
+  const collision_checker checker{thin_wall(), {1.0, 100.0}};
   auto ctx = checker.make_context();
   EXPECT_TRUE(checker.motion_valid(ctx, at(-10, 0, 0), at(10, 0, 0), 20.0 / 3));  // samples at +-3.3
   EXPECT_FALSE(checker.motion_valid(ctx, at(-10, 0, 0), at(10, 0, 0), 0.25));
@@ -134,11 +159,7 @@ TEST(collision_checker, valid_fractions_match_the_measured_facts) {
 }
 
 TEST(collision_checker, certification_sees_the_thin_wall_the_coarse_step_misses) {
-  scene s;
-  s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-50, -50, -50), Eigen::Vector3d(50, 50, 50));
-  add_box(s.environment, {-0.25, -40, -40}, {0.25, 40, 40});
-  add_box(s.robot, {-0.1, -0.1, -0.1}, {0.1, 0.1, 0.1});
-  const collision_checker checker{s, {1.0, 100.0}};
+  const collision_checker checker{thin_wall(), {1.0, 100.0}};
   auto ctx = checker.make_context();
   EXPECT_FALSE(checker.motion_certified(ctx, at(-10, 0, 0), at(10, 0, 0)));
   EXPECT_TRUE(checker.motion_certified(ctx, at(-10, 0, 0), at(-10, 30, 20)));  // beside the wall
@@ -148,13 +169,9 @@ TEST(collision_checker, certified_motions_pass_the_sampled_check_at_any_finer_st
   const scene s = builtin_scene();
   const collision_checker checker{s, {1.0, 100.0}};
   auto ctx = checker.make_context();
-  std::srand(21);
-  const auto poses = random_poses(s.bounds, 1500, 17);
-  std::size_t certified = 0;
-  for (std::size_t i = 1; i < poses.size(); ++i) {
-    pose a = poses[i - 1], b = poses[i];
-    b.position = a.position + (b.position - a.position) * 0.2;  // short motions: some are free
-    b.orientation = a.orientation.slerp(0.2, b.orientation);
+  std::size_t certified = 0, i = 0;
+  for (const auto& [a, b] : short_motions(s.bounds, 1500, 21, 0.2)) {
+    ++i;
     if (!checker.valid(ctx, a) || !checker.motion_certified(ctx, a, b)) continue;
     ++certified;
     EXPECT_TRUE(checker.motion_valid(ctx, a, b, checker.resolution() / 16)) << "motion " << i;
@@ -162,25 +179,10 @@ TEST(collision_checker, certified_motions_pass_the_sampled_check_at_any_finer_st
   EXPECT_GT(certified, 20u);
 }
 
-namespace {
-
-/// The thin wall at x = 0 with a 0.2 cube for a robot; bounds +-50 (1e-3 of the diagonal: 0.173).
-scene thin_wall(const pose& start, const pose& goal) {
-  scene s;
-  s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-50, -50, -50), Eigen::Vector3d(50, 50, 50));
-  add_box(s.environment, {-0.25, -40, -40}, {0.25, 40, 40});
-  add_box(s.robot, {-0.1, -0.1, -0.1}, {0.1, 0.1, 0.1});
-  s.start = start;
-  s.goal = goal;
-  return s;
-}
-
-}  // namespace
-
 TEST(collision_checker, a_start_closer_than_the_clearance_floor_can_still_be_left) {
   // The start's robot is 0.05 from the wall, below 1e-3 of the diagonal: the floor comes down to
   // half the start's clearance, so a motion away from the wall certifies; one through it never.
-  const collision_checker far{thin_wall(at(-10, 0, 0), at(-10, 20, 0)), {1.0, 100.0}};
+  const collision_checker far{thin_wall(), {1.0, 100.0}};
   EXPECT_DOUBLE_EQ(far.min_clearance(), 1e-3 * std::sqrt(3.0) * 100);
   const collision_checker checker{thin_wall(at(-0.4, 0, 0), at(-10, 20, 0)), {1.0, 100.0}};
   auto ctx = checker.make_context();
@@ -198,13 +200,9 @@ TEST(collision_checker, the_cleared_interior_check_answers_as_the_full_one) {
   const scene s = builtin_scene();
   const collision_checker checker{s, {1.0, 100.0}};
   auto ctx = checker.make_context();
-  std::srand(23);
-  const auto poses = random_poses(s.bounds, 1500, 19);
-  std::size_t valid = 0, invalid = 0;
-  for (std::size_t i = 1; i < poses.size(); ++i) {
-    pose a = poses[i - 1], b = poses[i];
-    b.position = a.position + (b.position - a.position) * 0.3;
-    b.orientation = a.orientation.slerp(0.3, b.orientation);
+  std::size_t valid = 0, invalid = 0, i = 0;
+  for (const auto& [a, b] : short_motions(s.bounds, 3000, 23, 0.3)) {
+    ++i;
     if (!checker.valid(ctx, a) || !checker.valid(ctx, b)) continue;
     const bool full = checker.interior_valid(ctx, a, b);
     EXPECT_EQ(checker.interior_valid_cleared(ctx, a, b, checker.clearance(ctx, a), checker.clearance(ctx, b)), full)
@@ -217,8 +215,7 @@ TEST(collision_checker, the_cleared_interior_check_answers_as_the_full_one) {
 
   // Step 0.1, half the robot's side: some pose near x = -0.25 touches the wall, about 9.75 from
   // either end's pose, where the ends' clearances are about 9.65.
-  const scene w = thin_wall(at(-10, 0, 0), at(-10, 20, 0));
-  const collision_checker fine{w, {1.0, 100.0}, 0.1 / (std::sqrt(3.0) * 100 + 50 * M_PI)};
+  const collision_checker fine{thin_wall(), {1.0, 100.0}, 0.1 / (std::sqrt(3.0) * 100 + 50 * M_PI)};
   auto fctx = fine.make_context();
   const pose a = at(-10, 0, 0), b = at(10, 0, 0);
   ASSERT_FALSE(fine.interior_valid(fctx, a, b));
