@@ -234,11 +234,8 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
       }
     });
     if (n <= std::numeric_limits<std::uint32_t>::max() && looks_empty()) {
-      std::vector<std::uint32_t> order(n);
-      for (std::uint32_t e = 0; e < order.size(); ++e) order[e] = e;
       const typename builder::value_input in{v, flat, rps};
-      node* fresh = builder::build(in, order.data(), order.data() + n, root_->context, nullptr,
-                                   detail::thread_count(threads));
+      node* fresh = builder::build_all(in, n, root_->context, nullptr, detail::thread_count(threads));
       if (publish_into_empty(fresh, rps, n)) return;
       free_subtree(fresh);  // never shared
     }

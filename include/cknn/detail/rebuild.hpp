@@ -22,6 +22,7 @@
 #include <memory>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "node_store.hpp"
@@ -143,11 +144,9 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
       std::vector<scalar> rps(from.size() * layout_.rp);
       for (std::size_t e = 0; e < from.size(); ++e)
         space_.to_region_point(key_at(from[e], index[e]), rps.data() + e * layout_.rp);
-      std::vector<std::uint32_t> order(from.size());
-      for (std::uint32_t e = 0; e < order.size(); ++e) order[e] = e;
       const build_input in{from, index, rps};
       // l's region already holds every key below it: the new subtree's root does not grow it.
-      fresh = build(in, order.data(), order.data() + order.size(), l.context, nullptr);
+      fresh = build_all(in, from.size(), l.context, nullptr);
     } catch (...) {  // out of memory or a throwing copy: keep the old subtree, which is intact
       for (node* leaf : old_leaves) as_leaf(leaf).lock.unlock();
       return;
@@ -271,32 +270,8 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
     const scalar* key;
     const scalar* rps;  // entry e's region point at e * layout_.rp
   };
-  /// Entries of a subtree gathered next to each other: entry e is entry from[e] of `outer`,
-  /// with its region point copied to rps + e * layout_.rp (so that the levels below read
-  /// memory that stays in cache instead of the whole input's).
-  template <class Outer>
-  struct gathered_input {
-    const Outer& outer;
-    const std::uint32_t* from;
-    const scalar* rps;
-  };
-  template <class Outer>
-  const scalar* region_point(const gathered_input<Outer>& in, std::uint32_t e) const noexcept {
-    return in.rps + std::size_t{e} * layout_.rp;
-  }
-  template <class Outer>
-  void append_entry(node* leaf, const gathered_input<Outer>& in, std::uint32_t e) const {
-    append_entry(leaf, in.outer, in.from[e]);
-  }
-  /// Entries at and below which a subtree's region points are gathered (a few hundred KiB).
-  static constexpr std::size_t gather_below = std::size_t{1} << 13;
-
-  const scalar* region_point(const build_input& in, std::uint32_t e) const noexcept {
-    return in.rps.data() + std::size_t{e} * layout_.rp;
-  }
-  const scalar* region_point(const value_input& in, std::uint32_t e) const noexcept {
-    return in.rps + std::size_t{e} * layout_.rp;
-  }
+  const scalar* region_points(const build_input& in) const noexcept { return in.rps.data(); }
+  const scalar* region_points(const value_input& in) const noexcept { return in.rps; }
   void append_entry(node* leaf, const build_input& in, std::uint32_t e) const {
     append(leaf, nullptr, in.leaf[e], in.index[e]);
   }
@@ -304,67 +279,101 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
     append_value(leaf, in.value[e], in.key + std::size_t{e} * layout_.dim);
   }
 
+  // A build keeps its entries in position order: the entries of a subtree under construction
+  // lie at consecutive positions, each with a copy of its region point, so that every pass over
+  // a subtree's entries reads memory in order. A split writes its children's entries, each side
+  // at consecutive positions within the node's own, into the other of two generations of
+  // buffers; the generation it read from is then dead over those positions (its writer, the
+  // split above, has handed them on), and the children's splits write there in turn. Sibling
+  // subtrees own disjoint positions, so threads that build them share nothing.
+  //   (Comparing entries through an index into the input's region points instead, its reads all
+  // over memory took most of a bulk build of 10^6 R^3 keys.)
+  struct build_entries {
+    std::unique_ptr<std::uint32_t[]> id[2];  // the input entry at each position
+    std::unique_ptr<scalar[]> rps[2];        // its region point, at position * layout_.rp
+    std::unique_ptr<std::pair<scalar, std::uint32_t>[]> keyed;  // a split's (coordinate, position)
+  };
+  /// One generation: entry id[p] of the input (p itself where id is null) at position p.
+  struct generation {
+    const std::uint32_t* id;
+    const scalar* rps;
+  };
+
   /// Entries from which a binary split hands its second half to another thread: below this, a
   /// thread start costs more than the half it would take.
   static constexpr std::size_t parallel_build_min = std::size_t{1} << 14;
 
-  /// A balanced subtree over entries [b, e) whose link lies in context ctx; grows `into` (if any)
-  /// with the entries. Runs on up to `threads` threads (binary splits of at least
-  /// parallel_build_min entries build their halves at once). Frees what it made if anything
-  /// throws.
+  /// A balanced subtree over all m entries of `in` (a build_input or value_input), whose link
+  /// lies in context ctx; grows `into` (if any) with the entries. Runs on up to `threads`
+  /// threads (binary splits of at least parallel_build_min entries build their halves at once).
+  /// Frees what it made if anything throws.
   template <class Input>
-  node* build(const Input& in, std::uint32_t* b, std::uint32_t* e, const context_t& ctx, link* into,
-              std::size_t threads = 1) const {
-    const std::size_t m = static_cast<std::size_t>(e - b);
-    if constexpr (!requires { in.outer; }) {  // gathered once per subtree, never again below
-      if (m <= gather_below && m > rebuilt_fill) {
-        // Uninitialised: every element is written below (zeroing them was a measurable share of
-        // a bulk build, 2% of its instructions on 10^6 R^3 keys).
-        const auto local = std::make_unique_for_overwrite<std::uint32_t[]>(m);
-        const auto rps = std::make_unique_for_overwrite<scalar[]>(m * layout_.rp);
-        for (std::size_t i = 0; i < m; ++i) {
-          const scalar* from = region_point(in, b[i]);
-          std::copy(from, from + layout_.rp, rps.get() + i * layout_.rp);
-          local[i] = static_cast<std::uint32_t>(i);
-        }
-        const gathered_input<Input> near{in, b, rps.get()};
-        return build(near, local.get(), local.get() + m, ctx, into, 1);
+  node* build_all(const Input& in, std::size_t m, const context_t& ctx, link* into, std::size_t threads = 1) const {
+    build_entries scratch;
+    if (m > rebuilt_fill) {  // a leaf reads the input directly
+      // Uninitialised: every element is written before it is read (zeroing them was a
+      // measurable share of a bulk build, 2% of its instructions on 10^6 R^3 keys).
+      for (int g = 0; g < 2; ++g) {
+        scratch.id[g] = std::make_unique_for_overwrite<std::uint32_t[]>(m);
+        scratch.rps[g] = std::make_unique_for_overwrite<scalar[]>(m * layout_.rp);
       }
+      scratch.keyed = std::make_unique_for_overwrite<std::pair<scalar, std::uint32_t>[]>(m);
     }
-    auto rp = [&](std::uint32_t entry) { return region_point(in, entry); };
+    return build(in, scratch, generation{nullptr, region_points(in)}, 0, 0, m, ctx, into, threads);
+  }
+
+  /// The subtree over positions [lo, hi) of generation `from`, whose link lies in context ctx;
+  /// its splits write generation next (0 or 1) of `scratch`. Otherwise as build_all.
+  template <class Input>
+  node* build(const Input& in, build_entries& scratch, generation from, int next, std::size_t lo, std::size_t hi,
+              const context_t& ctx, link* into, std::size_t threads) const {
+    const std::size_t m = hi - lo;
+    auto rp = [&](std::size_t p) { return from.rps + p * layout_.rp; };
+    auto entry = [&](std::size_t p) { return from.id ? from.id[p] : static_cast<std::uint32_t>(p); };
     // The entries' region, once, in plain cells (nothing here is shared): it sets `into` and
     // chooses the split.
     const auto cells = std::make_unique<cell<scalar, false>[]>(layout_.region_cells);
     {
-      context_t scratch = ctx;
-      space_.region_clear(cells.get(), scratch.data());
+      context_t discarded = ctx;  // region_clear also resets a context
+      space_.region_clear(cells.get(), discarded.data());
     }
-    for (std::uint32_t* it = b; it != e; ++it) space_.region_grow(cells.get(), ctx.data(), rp(*it));
+    for (std::size_t p = lo; p < hi; ++p) space_.region_grow(cells.get(), ctx.data(), rp(p));
     if (into)  // unshared until published: plain copies of the cells
       for (std::size_t c = 0; c < layout_.region_cells; ++c)
         region(into)[c].store(cells[c].load(std::memory_order_relaxed), std::memory_order_relaxed);
     if (m <= rebuilt_fill) {
       node* leaf = make_leaf();
       try {
-        for (std::uint32_t* it = b; it != e; ++it) append_entry(leaf, in, *it);
+        for (std::size_t p = lo; p < hi; ++p) append_entry(leaf, in, entry(p));
       } catch (...) {
         free_node(leaf);
         throw;
       }
       return leaf;
     }
+    const generation to{scratch.id[next].get(), scratch.rps[next].get()};
+    std::uint32_t* const to_id = scratch.id[next].get();
+    scalar* const to_rps = scratch.rps[next].get();
+    auto move_to = [&](std::size_t p, std::size_t q) {  // the entry at position p of `from` to q of `to`
+      to_id[q] = entry(p);
+      std::copy(rp(p), rp(p) + layout_.rp, to_rps + q * layout_.rp);
+    };
+    auto child = [&](std::size_t clo, std::size_t chi, link* l, std::size_t t) {
+      return build(in, scratch, to, 1 - next, clo, chi, l->context, l, t);
+    };
     const std::size_t axis = space_.best_split(cells.get(), ctx.data()).axis;
     node* n = nullptr;
     try {
       if (space_.kind_of(axis) == split_kind::volume) {
+        std::array<std::size_t, 5> start{};  // volume v's positions: [lo + start[v], lo + start[v + 1])
+        for (std::size_t p = lo; p < hi; ++p) ++start[static_cast<std::size_t>(space_.volume(axis, rp(p))) + 1];
+        for (std::size_t v = 1; v < 5; ++v) start[v] += start[v - 1];
+        std::array<std::size_t, 4> fill{start[0], start[1], start[2], start[3]};
+        for (std::size_t p = lo; p < hi; ++p) move_to(p, lo + fill[static_cast<std::size_t>(space_.volume(axis, rp(p)))]++);
         n = make_volume(axis, ctx);
-        std::uint32_t* cut = b;
         for (std::size_t v = 0; v < 4; ++v) {
-          std::uint32_t* next = std::partition(
-              cut, e, [&](std::uint32_t x) { return static_cast<std::size_t>(space_.volume(axis, rp(x))) == v; });
           link* l = link_of(n, v);
-          l->child.store(build(in, cut, next, l->context, l, threads), std::memory_order_relaxed);  // unshared
-          cut = next;
+          l->child.store(child(lo + start[v], lo + start[v + 1], l, threads), std::memory_order_relaxed);  // unshared
         }
         return n;
       }
@@ -373,13 +382,16 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
       // rebuilds come out 0.6 full is surveyed as sparse again after a few erases: sliding-window
       // churn at 10^4 rebuilt the whole tree every survey, 1.2 us per erase + insert against 0.55).
       const std::size_t leaves = (m + rebuilt_fill - 1) / rebuilt_fill;
-      std::uint32_t* mid = b + rebuilt_fill * ((leaves + 1) / 2);
-      auto coord = [&](std::uint32_t x) { return space_.coordinate(axis, rp(x)); };
-      std::nth_element(b, mid, e, [&](std::uint32_t x, std::uint32_t y) { return coord(x) < coord(y); });
-      const scalar hi = coord(*mid);
-      scalar lo = coord(*b);
-      for (std::uint32_t* it = b; it != mid; ++it) lo = std::max(lo, coord(*it));
-      n = make_branch(axis, std::clamp(lo + (hi - lo) / 2, lo, hi), ctx);
+      const std::size_t half = rebuilt_fill * ((leaves + 1) / 2);
+      std::pair<scalar, std::uint32_t>* const keyed = scratch.keyed.get() + lo;
+      for (std::size_t p = lo; p < hi; ++p) keyed[p - lo] = {space_.coordinate(axis, rp(p)), static_cast<std::uint32_t>(p)};
+      std::nth_element(keyed, keyed + half, keyed + m, [](const auto& x, const auto& y) { return x.first < y.first; });
+      const scalar high = keyed[half].first;
+      scalar low = keyed[0].first;
+      for (std::size_t i = 1; i < half; ++i) low = std::max(low, keyed[i].first);
+      for (std::size_t i = 0; i < m; ++i) move_to(keyed[i].second, lo + i);
+      n = make_branch(axis, std::clamp(low + (high - low) / 2, low, high), ctx);
+      const std::size_t mid = lo + half;
       if (threads > 1 && m >= parallel_build_min) {
         // The second half on a thread of its own; both halves write disjoint, unshared nodes.
         const std::size_t left_threads = threads / 2;
@@ -387,7 +399,7 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
         std::exception_ptr right_error;
         std::thread other([&] {
           try {
-            right = build(in, mid, e, ctx, link_of(n, 1), threads - left_threads);
+            right = child(mid, hi, link_of(n, 1), threads - left_threads);
           } catch (...) {
             right_error = std::current_exception();
           }
@@ -395,7 +407,7 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
         node* left = nullptr;
         std::exception_ptr left_error;
         try {
-          left = build(in, b, mid, ctx, link_of(n, 0), left_threads);
+          left = child(lo, mid, link_of(n, 0), left_threads);
         } catch (...) {
           left_error = std::current_exception();
         }
@@ -406,8 +418,8 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
         if (right_error) std::rethrow_exception(right_error);
         return n;
       }
-      link_of(n, 0)->child.store(build(in, b, mid, ctx, link_of(n, 0)), std::memory_order_relaxed);  // unshared
-      link_of(n, 1)->child.store(build(in, mid, e, ctx, link_of(n, 1)), std::memory_order_relaxed);
+      link_of(n, 0)->child.store(child(lo, mid, link_of(n, 0), 1), std::memory_order_relaxed);  // unshared
+      link_of(n, 1)->child.store(child(mid, hi, link_of(n, 1), 1), std::memory_order_relaxed);
       return n;
     } catch (...) {
       if (n) free_subtree(n);  // children stored so far; unset links hold null
