@@ -154,6 +154,8 @@ bool collision_checker::interior_valid(context& ctx, const pose& a, const pose& 
 
 bool collision_checker::interior_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a,
                                        double clearance_b) const {
+  // Without a positive clearance no pose can be cleared: the plain check, without the sweep.
+  if (!(clearance_a > 0) && !(clearance_b > 0)) return interior_valid(ctx, a, b, resolution_);
   const double s = sweep(a, b);
   // Every robot point at t lies within t s of where it was at a, where the robot keeps at least
   // clearance_a from everything: a contact at t needs t s >= clearance_a (and b alike).
