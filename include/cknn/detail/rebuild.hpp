@@ -15,6 +15,7 @@
 //   std::vector<link*> path;                    // the insert's root-to-leaf links
 //   if (path.size() > depth_limit(n)) rebalance(path, root, n);
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cstddef>
 #include <cstdint>
@@ -286,8 +287,8 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
   // buffers; the generation it read from is then dead over those positions (its writer, the
   // split above, has handed them on), and the children's splits write there in turn. Sibling
   // subtrees own disjoint positions, so threads that build them share nothing.
-  //   (Comparing entries through an index into the input's region points instead, its reads all
-  // over memory took most of a bulk build of 10^6 R^3 keys.)
+  // (Selecting through indices into the input's region points instead read them all over
+  // memory, which took most of a bulk build of 10^6 R^3 keys.)
   struct build_entries {
     std::unique_ptr<std::uint32_t[]> id[2];  // the input entry at each position
     std::unique_ptr<scalar[]> rps[2];        // its region point, at position * layout_.rp
