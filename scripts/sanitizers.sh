@@ -18,10 +18,12 @@ TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" CKNN_STRESS_SCALE=0.1 \
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the test suite"
 # Left out here, checked in the release suite instead: the Python module (an instrumented extension
-# needs the ASan runtime preloaded into /usr/bin/python3), and cknn-bench and the examples: timing
-# programs over the library code the tests cover, each compiled with every peer, which keeps CI's
-# time within its budget.
+# needs the ASan runtime preloaded into /usr/bin/python3); cknn-bench and the examples: timing
+# programs over the library code the tests cover, each compiled with every peer; and the install
+# and Debian-package consumers, which test packaging (each builds a one-file consumer of its own).
+# Both sanitizer presets compile at -O1 with line tables only (-g1): reports keep their file and
+# line, and the builds take about half the time of -O2 -g. Together this keeps CI within its budget.
 cmake --preset asan -DCKNN_BUILD_PYTHON=OFF -DCKNN_BUILD_BENCH=OFF -DCKNN_BUILD_EXAMPLES=OFF >/dev/null
 cmake --build --preset asan -j "$jobs"
 ASAN_OPTIONS="detect_leaks=1 halt_on_error=1" UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1" \
-  CKNN_STRESS_SCALE=0.25 ctest --preset asan -j "$jobs"
+  CKNN_STRESS_SCALE=0.25 ctest --preset asan -j "$jobs" -E '^(install|package)_consumer$'

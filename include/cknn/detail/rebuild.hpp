@@ -352,9 +352,9 @@ class subtree_builder : protected node_store<T, Space, Policy, LeafSize> {
       }
       return leaf;
     }
-    const generation to{scratch.id[next].get(), scratch.rps[next].get()};
     std::uint32_t* const to_id = scratch.id[next].get();
     scalar* const to_rps = scratch.rps[next].get();
+    const generation to{to_id, to_rps};  // what the children read: these, once written
     auto move_to = [&](std::size_t p, std::size_t q) {  // the entry at position p of `from` to q of `to`
       to_id[q] = entry(p);
       std::copy(rp(p), rp(p) + layout_.rp, to_rps + q * layout_.rp);
