@@ -397,10 +397,16 @@ template <class Keys, bool WithNanoflann>
 void churn_pattern(const options& opt, churn_sink& sink, pattern p, const std::string& workload) {
   for (std::size_t n : opt.sizes) {
     if (n < 1000) continue;
-    // Windows measured; at most 2.2 * 10^7 keys are generated, so 10^6 stops after 20 windows.
+    // Windows measured (--churn-windows, in increasing order); at most 2.2 * 10^7 keys are
+    // generated past 10 windows, so by default 10^6 stops after 20.
     std::vector<std::size_t> checkpoints;
-    for (std::size_t cp : opt.quick ? std::vector<std::size_t>{1, 2} : std::vector<std::size_t>{1, 5, 10, 20, 40})
-      if (cp <= 10 || n * (cp + 1) <= 22000000) checkpoints.push_back(cp);
+    for (std::size_t cp : opt.churn_windows)
+      if (cp <= 10 || n * (cp + 1) <= 22000000)
+        checkpoints.push_back(cp);
+      else
+        std::fprintf(stderr, "churn: %s n=%zu: no comparison after %zu windows (more than 2.2 * 10^7 keys)\n",
+                     workload.c_str(), n, cp);
+    if (checkpoints.empty()) continue;
     // Beyond the last window's ids, the ids a checkpoint inserts into the fresh structure.
     const std::size_t total = n * (checkpoints.back() + 1) + later_inserts(n);
     churn_keys<Keys> w(p, n, total, opt.quick ? 256 : 2000, opt.seed);

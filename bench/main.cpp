@@ -3,7 +3,7 @@
 //
 //   cknn-bench [--quick] [--out DIR] [--threads 1,2,4] [--sizes 1000,10000] [--workloads r3,so3,se3,planner,se3-unit,planner-unit]
 //              [--structures cknn-concurrent,ompl-gnat] [--repeats N] [--budget-ms MS] [--samples N]
-//              [--seed N] [--planner-max N] [--churn-budget-s S] [--no-plots]
+//              [--seed N] [--planner-max N] [--churn-budget-s S] [--churn-windows N,...] [--no-plots]
 //
 // Runs every structure on identical keys and queries, checks every structure's answers against
 // brute force on a sample of queries, and writes DIR/results.csv, DIR/summary.md and (with Debian's
@@ -31,7 +31,7 @@ using cknn_bench::options;
 /// What the command line asks for beyond `options`: values that override the mode's defaults
 /// (0 or empty: keep the default) and whether to draw plots.
 struct request {
-  std::vector<std::size_t> extra_threads, sizes;
+  std::vector<std::size_t> extra_threads, sizes, churn_windows;
   std::size_t repeats = 0, samples = 0, planner_max = 0;
   double budget_ms = 0;
   bool plots = true;
@@ -92,6 +92,12 @@ void parse(int argc, char** argv, options& opt, request& req) {
       ->type_name("S")
       ->capture_default_str()
       ->check(real_positive);
+  app.add_option("--churn-windows", req.churn_windows,
+                 "churn workload: after how many windows of churn the churned structure is compared with a fresh one "
+                 "(default 1,5,10,20,40; quick: 1,2; past 10, only while n * (windows + 1) <= 2.2 * 10^7 keys)")
+      ->delimiter(',')
+      ->type_name("N,...")
+      ->check(whole_positive);
   app.add_option("--samples", req.samples, "queries per run compared with brute force (default 32; quick: 16)")
       ->type_name("N")
       ->check(whole_positive);
@@ -136,6 +142,11 @@ int main(int argc, char** argv) {
   if (req.samples) opt.samples = req.samples;
   if (req.budget_ms > 0) opt.budget_ms = req.budget_ms;
   if (req.planner_max) opt.planner_max = req.planner_max;
+  if (opt.quick) opt.churn_windows = {1, 2};
+  if (!req.churn_windows.empty()) {
+    std::set<std::size_t> windows(req.churn_windows.begin(), req.churn_windows.end());  // in order, once each
+    opt.churn_windows.assign(windows.begin(), windows.end());
+  }
   std::set<std::size_t> threads{1, 2};
   threads.insert(req.extra_threads.begin(), req.extra_threads.end());
   opt.threads.assign(threads.begin(), threads.end());
