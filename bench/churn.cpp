@@ -246,6 +246,14 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
   for (std::size_t t = 0; t < churners; ++t) live[t].ids.reserve(n / churners + 1);
   std::mt19937_64 pick(opt.seed + 7);
   const double heap0 = heap_in_use();
+  // Heap that the results take after heap0 (rows, error texts): not the churned structure's.
+  // With many checkpoints at 10^4 values it was 10-20 bytes per live value by the 40th.
+  double bookkeeping = 0;
+  auto record = [&](const row& r) {
+    const double before = heap_in_use();
+    sink.add(r);
+    bookkeeping += heap_in_use() - before;
+  };
   auto churned = std::make_unique<S>(w, w.total);
   for (id_t i = 0; i < n; ++i) churned->insert(i), live[i % churners].ids.push_back(i);
   std::size_t next = n;  // next id to insert; thread t inserts ids next + t, next + t + churners, ...
@@ -296,7 +304,7 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
       return;
     }
     next += steps, done_windows = cp;
-    const double churned_bytes = heap_in_use() - heap0;
+    const double churned_bytes = heap_in_use() - heap0 - bookkeeping;
 
     // A fresh structure holding the same live values, built by inserts in random order.
     std::vector<id_t> values;
@@ -315,9 +323,12 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     std::size_t checked = 0, errors = 0;
     std::vector<double> a, b;
     auto mismatch = [&](const char* what) {
-      if (errors++ < 3)
+      if (errors++ < 3) {
+        const double before = heap_in_use();
         res.errors.push_back(std::string(S::name) + " " + workload + " n=" + std::to_string(n) + " " + mode + " w" +
                              std::to_string(cp) + ": " + what);
+        bookkeeping += heap_in_use() - before;
+      }
     };
     for (std::size_t q = 0; q < w.queries; q += 16) {
       churned->nearest_k(w.query(q), k_query, a);
@@ -355,7 +366,7 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
         r.structure_bytes_per_value = sh.bytes / double(values.size());
         r.depth = sh.depth, r.mean_leaf_fill = sh.mean_leaf_fill;
         if (k == 1 && !which) r.checked = checked, r.errors = errors;
-        sink.add(r);
+        record(r);
       }
     }
     // Inserts into the fresh structure now that it holds n values: what one churn step's insert
@@ -371,20 +382,20 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     ch.op = mode + "/w" + std::to_string(cp) + "/erase+insert";
     const double churn_ns = *std::max_element(busy.begin(), busy.end()) * double(churners) / double(steps);
     ch.ns_min = ch.ns_median = ch.ns_max = churn_ns;
-    sink.add(ch);
+    record(ch);
     ch.op = mode + "/w" + std::to_string(cp) + "/insert-fresh";
     ch.ops = values.size();
     ch.ns_min = ch.ns_median = ch.ns_max = insert_ns;
-    sink.add(ch);
+    record(ch);
     ch.op = mode + "/w" + std::to_string(cp) + "/insert-at-n";
     ch.ops = later;
     ch.ns_min = ch.ns_median = ch.ns_max = insert_at_n_ns;
-    sink.add(ch);
+    record(ch);
     if (mode == "2q" && queried.load()) {
       ch.op = mode + "/w" + std::to_string(cp) + "/nearest-1/during-churn";
       ch.k = 1, ch.ops = queried.load();
       ch.ns_min = ch.ns_median = ch.ns_max = query_ns.load() / double(queried.load());
-      sink.add(ch);
+      record(ch);
     }
     std::fprintf(stderr, "churn: %s %s n=%zu threads %s w%zu (%.0f s): erase+insert %.0f ns, insert %.0f ns at n "
                  "(%.0f ns building); bytes %.0f vs %.0f\n",
