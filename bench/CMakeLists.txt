@@ -78,3 +78,7 @@ set_tests_properties(bench_quick PROPERTIES LABELS bench TIMEOUT 300)
 add_test(NAME bench_usage
   COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:cknn-bench> -P ${CMAKE_CURRENT_SOURCE_DIR}/usage_test.cmake)
 set_tests_properties(bench_usage PROPERTIES LABELS bench TIMEOUT 60)
+add_test(NAME bench_churn_windows
+  COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:cknn-bench> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/bench-churn-windows
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/churn_windows_test.cmake)
+set_tests_properties(bench_churn_windows PROPERTIES LABELS bench TIMEOUT 120)
