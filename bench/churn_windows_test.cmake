@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # The churn workload at 10^3 values with --churn-windows 1,3: every answer is checked against
 # brute force (the bench exits 1 on a mismatch), and each structure reports after exactly the
-# windows asked for, once each.
+# windows asked for, once each, with its erase on the fresh structure (the floor of erase+insert).
 # Run as cmake -DEXE=<cknn-bench> -DOUT=<dir> -P churn_windows_test.cmake.
 execute_process(COMMAND ${EXE} --quick --workloads churn --sizes 1000 --churn-windows 3,1,3 --no-plots --out ${OUT}
                 RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE log)
@@ -17,3 +17,19 @@ endforeach()
 if(NOT windows STREQUAL "1;3;1;3")
   message(FATAL_ERROR "cknn-concurrent's one-thread erase+insert rows came after windows '${windows}', not 1;3;1;3 (window, then random)")
 endif()
+# Beside each erase+insert row, the erase on the fresh structure that the summary's floor uses:
+# 125 erases at 10^3 values (n / 8), each with a positive time.
+file(STRINGS ${OUT}/results.csv erases REGEX "^cknn-concurrent,churn-(r3-window|se3-random),1000,1,1/w[0-9]+/erase-at-n,")
+list(LENGTH erases count)
+if(NOT count EQUAL 4)
+  message(FATAL_ERROR "expected 4 one-thread erase-at-n rows of cknn-concurrent, found ${count}")
+endif()
+foreach(r IN LISTS erases)
+  # locking, ns min, median, max, throughput, lock wait share, repeats, ops
+  string(REGEX MATCH "/erase-at-n,[^,]*,[^,]*,([^,]*),[^,]*,[^,]*,[^,]*,[^,]*,([^,]*)," m "${r}")
+  set(median "${CMAKE_MATCH_1}")
+  set(ops "${CMAKE_MATCH_2}")
+  if(NOT ops EQUAL 125 OR NOT median GREATER 0)
+    message(FATAL_ERROR "erase-at-n row with ${ops} erases (want 125) and ${median} ns each: ${r}")
+  endif()
+endforeach()

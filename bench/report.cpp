@@ -81,9 +81,11 @@ const char* op_title(const std::string& op) {
 
 /// Ratios of a churn row set (bench/churn.hpp) against the fresh structure of the same values:
 /// bytes, 1-nearest and 16-nearest time churned / fresh, and erase+insert time / an insert into
-/// the fresh structure at n values (`churn`) and / the mean insert of its build (`churn_build`).
+/// the fresh structure at n values (`churn`) and / the mean insert of its build (`churn_build`);
+/// `floor`: an erase plus an insert on the fresh structure at n values, no churn before them, /
+/// that insert (what erase+insert / insert-at-n would be if churn left nothing behind).
 struct churn_ratios {
-  std::optional<double> bytes, nearest1, nearest16, churn, churn_build;
+  std::optional<double> bytes, nearest1, nearest16, churn, churn_build, floor;
 };
 template <class Find>
 churn_ratios churn_at(const Find& find, const std::string& s, const std::string& w, std::size_t n,
@@ -98,9 +100,10 @@ churn_ratios churn_at(const Find& find, const std::string& s, const std::string&
     if (!(den > 0) || std::isnan(num)) return std::nullopt;
     return num / den;
   };
+  const std::optional<double> erase = ratio("erase-at-n", "insert-at-n", false);
   return {ratio("nearest-1/churned", "nearest-1/fresh", true), ratio("nearest-1/churned", "nearest-1/fresh", false),
           ratio("nearest-16/churned", "nearest-16/fresh", false), ratio("erase+insert", "insert-at-n", false),
-          ratio("erase+insert", "insert-fresh", false)};
+          ratio("erase+insert", "insert-fresh", false), erase ? std::optional<double>(1 + *erase) : std::nullopt};
 }
 const std::vector<std::size_t> churn_windows{10, 20, 40};
 const std::vector<std::string> churn_modes{"1", "2q", "2c"};
@@ -279,6 +282,9 @@ void write_summary(const std::string& path, const environment& env, const option
       target(w + ": 1-nearest time churned / fresh <= 1.25" + pat, c.nearest1, 1.25, true);
       target(w + ": 16-nearest time churned / fresh <= 1.25" + pat, c.nearest16, 1.25, true);
       target(w + ": erase+insert time / insert into fresh at n values <= 2" + pat, c.churn, 2, true);
+      if (c.floor)  // context for the row above, not a target
+        out << "| " << w << ": (erase + insert on the fresh structure at n values) / that insert, the floor of the "
+            << "row above" << pat << " | " << fmt(*c.floor) << "x | - |\n";
     }
   out << "\n";
 
