@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Churn: long runs of erases and inserts (and erase_if) must leave a tree that answers exactly,
 // holds exactly the live values, and stays as small and shallow as a tree built from them.
-//   churn_stress.*: threads erasing, inserting, querying and calling erase_if on one tree, then an
-//     exact multiset check and verify();
+//   churn_stress.*: threads erasing (one value or a range at a time), inserting, querying and
+//     calling erase_if on one tree, then an exact multiset check and verify();
 //   churn_differential.*: long random mixed sequences against cknn::linear, and with id values
 //     (equal keys under different ids) against the model's exact id set (seed printed on
 //     failure; CKNN_CHURN_SEED replays one);
+//   range_erase.*: erase(range) on R^3, SO(3) and SE(3) with uniform, grid and duplicate keys
+//     removes exactly the ids listed (ties, shared keys, ids listed twice or never inserted);
 //   churn_bounds.*: bytes, depth and erased slots after 20 windows of sliding-window and random
 //     churn;
 //   churn_compaction.*: an erase (or erase_if) that leaves a quarter of a leaf dead compacts it
@@ -86,10 +88,23 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
         if (doomed(v)) ++doomed_inserted[static_cast<std::size_t>(t)];
         tree.nearest(v.key, 1, out);  // my own insert has returned: found at distance 0
         if (!doomed(v) && (out.empty() || out.front().distance != 0)) wrong.fetch_add(1);
-        if (mine.size() <= window) continue;
-        std::size_t at = t == 0 ? 0 : std::uniform_int_distribution<std::size_t>(0, mine.size() - 1)(rng);
-        const item gone = mine[at];
-        mine.erase(mine.begin() + static_cast<std::ptrdiff_t>(at));
+        if (t == 1 && mine.size() >= window + 8) {  // random churn erases eight at a time, by range
+          std::vector<item> batch;
+          for (int j = 0; j < 8; ++j) {
+            const std::size_t at = std::uniform_int_distribution<std::size_t>(0, mine.size() - 1)(rng);
+            batch.push_back(mine[at]);
+            mine.erase(mine.begin() + static_cast<std::ptrdiff_t>(at));
+          }
+          const auto kept = static_cast<std::size_t>(std::count_if(batch.begin(), batch.end(), [&](const item& b) { return !doomed(b); }));
+          const std::size_t erased = tree.erase(batch);
+          if (erased < kept) wrong.fetch_add(1);  // only erase_if may have taken some first
+          else doomed_erased[1] += erased - kept;
+          if (tree.erase(batch) != 0) wrong.fetch_add(1);  // exactly one copy of each was stored
+          continue;
+        }
+        if (t == 1 || mine.size() <= window) continue;
+        const item gone = mine.front();  // the window erases its oldest, one at a time
+        mine.pop_front();
         const bool erased = tree.erase(gone);
         if (doomed(gone)) doomed_erased[static_cast<std::size_t>(t)] += erased ? 1 : 0;
         else if (!erased) wrong.fetch_add(1);  // only erase_if may have taken it first
@@ -179,6 +194,27 @@ TYPED_TEST(churn_differential, long_mixed_sequences_answer_as_linear_does) {
         ASSERT_FALSE(tree.erase(item{next_id + 1000000, uniform_key(rng)})) << "op " << op;
         continue;
       }
+      if (coin(rng) < 0.1) {
+        // A range erase of up to 40 values: the oldest, random ones (some listed twice: the
+        // second finds nothing) and a few never inserted.
+        std::vector<item> batch;
+        std::unordered_set<std::uint32_t> listed;
+        const std::size_t m = 1 + rng() % 40;
+        for (std::size_t j = 0; j < m; ++j) {
+          const double c = coin(rng);
+          if (c < 0.1) batch.push_back(item{next_id + 1000000 + std::uint32_t(j), uniform_key(rng)});
+          else if (c < 0.2 && !batch.empty()) batch.push_back(batch[rng() % batch.size()]);
+          else batch.push_back(live[c < 0.5 ? std::min(j, live.size() - 1) : rng() % live.size()]);
+        }
+        for (const item& v : batch) listed.insert(v.id);
+        const auto before = live.size();
+        live.erase(std::remove_if(live.begin(), live.end(), [&](const item& v) { return listed.count(v.id) != 0; }),
+                   live.end());
+        ASSERT_EQ(tree.erase(batch), before - live.size()) << "op " << op;
+        ASSERT_EQ(tree.erase(batch), 0u) << "op " << op;
+        ASSERT_EQ(tree.size(), live.size()) << "op " << op;
+        continue;
+      }
       const std::size_t at = coin(rng) < 0.5 ? 0 : rng() % live.size();
       ASSERT_TRUE(tree.erase(live[at])) << "op " << op;
       live.erase(live.begin() + static_cast<std::ptrdiff_t>(at));
@@ -264,6 +300,77 @@ TEST(churn_differential, id_values_erase_exactly_the_id_asked_for) {
     ASSERT_TRUE(std::any_of(got.begin(), got.end(), [&](const auto& g) { return g.value == id; })) << "id " << id;
   }
   ASSERT_NO_THROW(tree.verify());
+}
+
+/// Ids into a table of keys of any space.
+template <class Space>
+struct key_of_table {
+  const std::vector<typename Space::key_type>* keys;
+  const typename Space::key_type& operator()(std::uint32_t i) const { return (*keys)[i]; }
+};
+
+template <class Space>
+class range_erase : public ::testing::Test {};
+using range_erase_spaces = ::testing::Types<cknn::l2<3>, cknn::so3<>, cknn::se3<>>;
+TYPED_TEST_SUITE(range_erase, range_erase_spaces);
+
+// The range erase interleaves its descents (SO(3) and SE(3) through volume nodes too) and falls
+// back to the one-value descent on a tie: grid and duplicate keys make ties and shared keys, so
+// it must tell ids with equal keys apart and search both sides of a split equal to a coordinate.
+TYPED_TEST(range_erase, removes_exactly_the_listed_ids_on_every_shape) {
+  using space = TypeParam;
+  const std::uint64_t seed = seed_or_random();
+  SCOPED_TRACE("seed " + std::to_string(seed) + " (set CKNN_CHURN_SEED to replay)");
+  rng_t rng(seed);
+  const space s = gen<space>::make();
+  for (shape sh : {shape::uniform, shape::grid, shape::duplicates}) {
+    SCOPED_TRACE(name(sh));
+    constexpr std::uint32_t n = 6000;
+    std::vector<typename space::key_type> keys;
+    keys.reserve(n + n / 10);  // never reallocated: the tree reads keys through the table
+    for (std::uint32_t i = 0; i < n + n / 10; ++i) keys.push_back(gen<space>::key(s, rng, sh));
+    cknn::kd_tree<std::uint32_t, space, key_of_table<space>> tree(s, key_of_table<space>{&keys});
+    for (std::uint32_t i = 0; i < n; ++i) tree.insert(i);  // ids n .. n + n / 10 are never inserted
+    std::vector<std::uint32_t> batch;
+    std::vector<bool> gone(n, false);
+    std::size_t expected = 0;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      if (rng() % 2) continue;
+      batch.push_back(i);
+      if (rng() % 10 == 0) batch.push_back(i);  // listed twice: removed once
+      expected += !gone[i];
+      gone[i] = true;
+    }
+    for (std::uint32_t i = n; i < n + n / 10; i += 3) batch.push_back(i);  // absent, keys shared or not
+    std::shuffle(batch.begin(), batch.end(), rng);
+    ASSERT_EQ(tree.erase(batch), expected);
+    ASSERT_EQ(tree.size(), n - expected);
+    std::vector<std::uint32_t> stored, want;
+    tree.for_each([&](std::uint32_t id) { stored.push_back(id); });
+    for (std::uint32_t i = 0; i < n; ++i)
+      if (!gone[i]) want.push_back(i);
+    std::sort(stored.begin(), stored.end());
+    ASSERT_EQ(stored, want);
+    ASSERT_NO_THROW(tree.verify());
+    ASSERT_EQ(tree.erase(batch), 0u);  // nothing listed is left
+    // A range of another element type, converted to the tree's value type, erases the same way.
+    const std::vector<std::uint64_t> rest(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(want.size() / 2));
+    ASSERT_EQ(tree.erase(rest), want.size() / 2);
+    ASSERT_EQ(tree.size(), want.size() - want.size() / 2);
+    ASSERT_NO_THROW(tree.verify());
+  }
+}
+
+TEST(range_erase, an_invalid_key_throws_before_anything_is_erased) {
+  std::vector<vec3> keys{{0, 0, 0}, {1, 0, 0}, {0, std::numeric_limits<double>::quiet_NaN(), 0}};
+  cknn::kd_tree<std::uint32_t, cknn::l2<3>, key_of_id> tree({}, key_of_id{&keys});
+  tree.insert(0u), tree.insert(1u);
+  const std::vector<std::uint32_t> batch{0, 1, 2};
+  EXPECT_THROW(tree.erase(batch), std::invalid_argument);
+  EXPECT_EQ(tree.size(), 2u);
+  EXPECT_EQ(tree.erase(std::vector<std::uint32_t>{}), 0u);
+  EXPECT_EQ(tree.erase(std::vector<std::uint32_t>{1, 0}), 2u);
+  EXPECT_TRUE(tree.empty());
 }
 
 // ---- bounds -------------------------------------------------------------------------------------

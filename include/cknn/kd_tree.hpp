@@ -341,6 +341,67 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     return true;
   }
 
+  /// Removes, for each value of `items` (a sized range of T), one stored value equal to it, as
+  /// erase(value) does, and returns how many it removed (a value stored twice and listed twice
+  /// goes twice; one listed but absent counts nothing). Thread-safe under concurrent (beside
+  /// inserts, erases and queries) and locked. Each value is removed at its own [erase.mark] (the
+  /// call is not one atomic step): queries that overlap it may see some of the values removed and
+  /// others not yet; once it returns, every removed value is gone, as after erase(value).
+  /// Cost: as many erase(value) calls, less the waits: it descends for up to erase_batch values
+  /// at once, a level of each in turn, prefetching each next node, so that the cache misses of
+  /// the descents overlap instead of following one another (measured in docs/benchmarks.md).
+  /// Throws: std::invalid_argument if any key is invalid (checked before any change: the tree is
+  /// unchanged); std::bad_alloc before any change.
+  template <std::ranges::input_range R>
+    requires std::ranges::sized_range<R> && std::convertible_to<std::ranges::range_reference_t<R>, const T&> &&
+             (!std::convertible_to<R, const T&>)
+  std::size_t erase(R&& items) {
+    const std::size_t n = static_cast<std::size_t>(std::ranges::size(items));
+    if (n == 0) return 0;
+    using reference = std::ranges::range_reference_t<R>;
+    if constexpr (!std::is_lvalue_reference_v<reference> || !std::is_same_v<std::remove_cvref_t<reference>, T>) {
+      // Elements made on the fly (a transform view) or converted: erase copies, never pointers
+      // to temporaries.
+      std::vector<T> copied;
+      copied.reserve(n);
+      for (auto&& x : items) copied.emplace_back(x);
+      return erase(copied);
+    } else {
+      std::vector<const T*> v;
+      v.reserve(n);
+      for (const T& x : items) v.push_back(&x);
+      return erase_pointed(v);
+    }
+  }
+
+ private:
+  /// The range erase over the values v points to.
+  std::size_t erase_pointed(const std::vector<const T*>& v) {
+    const std::size_t n = v.size();
+    const auto flat_store = std::make_unique_for_overwrite<scalar[]>(n * layout_.dim);
+    const auto rps_store = std::make_unique_for_overwrite<scalar[]>(n * layout_.rp);
+    for (std::size_t i = 0; i < n; ++i) {
+      space_.encode(std::invoke(key_of_, *v[i]), flat_store.get() + i * layout_.dim);  // validates
+      space_.to_region_point(flat_store.get() + i * layout_.dim, rps_store.get() + i * layout_.rp);
+    }
+    std::lock_guard guard(structure_lock_);
+    std::size_t removed = 0;
+    for (std::size_t b = 0; b < n; b += erase_batch) {  // each batch as one erase(value) does
+      bool surveyed = false;
+      {
+        const read_guard reading(reclaimer_);
+        const std::size_t r = erase_interleaved(v.data() + b, flat_store.get() + b * layout_.dim,
+                                                rps_store.get() + b * layout_.rp, std::min(erase_batch, n - b));
+        size_.fetch_sub(r, std::memory_order_relaxed);  // [size.count]
+        surveyed = r != 0 && note_erased(r, *root_, size());
+        removed += r;
+      }
+      if (surveyed) collect_rebuilt();
+    }
+    return removed;
+  }
+
+ public:
   /// Removes every value v for which pred(v) holds, and returns how many it removed. Thread-safe
   /// under concurrent (beside inserts, erases and queries) and locked. It visits the leaves one
   /// at a time, each under its lock, and removes each value at its own [erase.mark] (it is not one
@@ -732,21 +793,29 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     node* n = at->child.load(std::memory_order_acquire);  // [child.read]
     while (n->kind != node_kind::leaf) {
       std::size_t c;
-      if (n->kind == node_kind::volume) {
-        c = static_cast<std::size_t>(space_.volume(as_volume(n).axis, rp));
-      } else {
-        const scalar x = space_.coordinate(as_branch(n).axis, rp);
-        if (x == as_branch(n).split) {  // a tie: insert sent it to a random side
-          const erase_result r = erase_below(*link_of(n, 0), q, rp, value);
-          if (r != erase_result::absent) return r;
-          c = 1;
-        } else {
-          c = x < as_branch(n).split ? 0 : 1;
-        }
+      if (!erase_step(n, rp, c)) {  // a tie: insert sent it to a random side
+        const erase_result r = erase_below(*link_of(n, 0), q, rp, value);
+        if (r != erase_result::absent) return r;
+        c = 1;
       }
       at = link_of(n, c);
       n = at->child.load(std::memory_order_acquire);  // [child.read]
     }
+    return erase_in_leaf(*at, n, q, value);
+  }
+  /// The child of branch or volume node n that a key with region point rp lies below, into c;
+  /// false for a tie (rp's coordinate equals n's split), where it may lie below either.
+  bool erase_step(const node* n, const scalar* rp, std::size_t& c) const {
+    if (n->kind == node_kind::volume) {
+      c = static_cast<std::size_t>(space_.volume(as_volume(n).axis, rp));
+      return true;
+    }
+    const scalar x = space_.coordinate(as_branch(n).axis, rp);
+    c = x < as_branch(n).split ? 0 : 1;
+    return x != as_branch(n).split;
+  }
+  /// Erases one live slot equal to (q, value) in leaf n, which link `at` held when read.
+  erase_result erase_in_leaf(link& at, node* n, const scalar* q, const T& value) {
     auto match = [&](std::uint32_t from, std::uint32_t m) -> std::uint32_t {
       for (std::uint32_t i = from; i < m; ++i)
         if (std::equal(q, q + layout_.dim, key_at(n, i)) && !erased(n, i) && detail::same_value(values(n)[i], value))
@@ -760,8 +829,8 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     // Lock the leaf so that no split copies it while a slot is marked. A replaced leaf stays
     // locked forever; the link then no longer holds it, and the caller descends again.
     while (!leaf.lock.try_lock()) {  // [lock.acquire]
-      if (at->child.load(std::memory_order_acquire) != n ||  // [child.read]: split
-          leaf.replaced.load(std::memory_order_acquire))     // [leaf.replaced]: rebuilt
+      if (at.child.load(std::memory_order_acquire) != n ||  // [child.read]: split
+          leaf.replaced.load(std::memory_order_acquire))    // [leaf.replaced]: rebuilt
         return erase_result::retry;
       detail::cpu_relax();
     }
@@ -772,11 +841,74 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
     if (i < m) {
       // [erase.mark] relaxed: queries that happen after this erase returns see it by coherence;
       // the next lock holder (a split or another erase) sees it through [lock.release].
-      leaf.erased[i].store(true, std::memory_order_relaxed);  // LINEARIZES erase
-      if (compact_if_due(n, *at)) return erase_result::erased;  // n stays locked
+      leaf.erased[i].store(true, std::memory_order_relaxed);  // LINEARIZES erase (each value of a range erase)
+      if (compact_if_due(n, at)) return erase_result::erased;  // n stays locked
     }
     leaf.lock.unlock();  // [lock.release]
     return i < m ? erase_result::erased : erase_result::absent;
+  }
+
+  /// Values whose descents the range erase interleaves: enough misses in flight to cover a
+  /// memory latency, few enough that their cursors stay in registers and L1.
+  static constexpr std::size_t erase_batch = 16;
+  /// Erases one stored value equal to each of v[0, m) (m <= erase_batch), whose encoded keys and
+  /// region points lie at q and rp, the caller holding a read guard; returns how many it erased.
+  /// Each round takes every unfinished value one node down and prefetches the node it reaches
+  /// (at a leaf: the leaf's keys), so a value's next load was issued a round earlier. A tie
+  /// (a coordinate equal to a split) or a leaf replaced on the way falls back to erase_below.
+  std::size_t erase_interleaved(const T* const* v, const scalar* q, const scalar* rp, std::size_t m) {
+    struct cursor {
+      link* at;
+      node* n;
+      enum { descending, at_leaf, done } state;
+    };
+    std::array<cursor, erase_batch> cur;
+    for (std::size_t j = 0; j < m; ++j) cur[j] = {root_, nullptr, cursor::descending};
+    std::size_t removed = 0, left = m;
+    auto finish = [&](std::size_t j, erase_result r) {
+      while (r == erase_result::retry)  // a leaf on the way was replaced: descend again
+        r = erase_below(*root_, q + j * layout_.dim, rp + j * layout_.rp, *v[j]);
+      removed += r == erase_result::erased;
+      cur[j].state = cursor::done;
+      --left;
+    };
+    while (left != 0) {
+      for (std::size_t j = 0; j < m; ++j) {
+        cursor& c = cur[j];
+        if (c.state == cursor::done) continue;
+        // [child.read] again: another value of this batch may have compacted the leaf since the
+        // last round, which under single_thread and locked frees it at once (links stay: only
+        // rebuilds replace branches, and none runs while this call holds the structure lock or,
+        // under concurrent, they retire what they replace through the read guard).
+        c.n = c.at->child.load(std::memory_order_acquire);
+        const scalar* qj = q + j * layout_.dim;
+        const scalar* rpj = rp + j * layout_.rp;
+        if (c.n->kind == node_kind::leaf) {
+          if (c.state == cursor::at_leaf) {  // its keys were requested a round ago
+            finish(j, erase_in_leaf(*c.at, c.n, qj, *v[j]));
+            continue;
+          }
+          // [leaf.read] acquire, as erase_in_leaf's own load: the keys below this size are
+          // written; only their cache lines are requested here.
+          const std::uint32_t size = as_leaf(c.n).size.load(std::memory_order_acquire);
+          const char* first = reinterpret_cast<const char*>(key_at(c.n, 0));
+          const char* end = reinterpret_cast<const char*>(key_at(c.n, size));
+          for (const char* line = first; line < end; line += detail::cache_line) detail::prefetch(line);
+          c.state = cursor::at_leaf;
+          continue;
+        }
+        c.state = cursor::descending;  // a concurrent insert may have split the leaf it had reached
+        std::size_t child;
+        if (!erase_step(c.n, rpj, child)) {  // a tie: both sides may hold it
+          finish(j, erase_below(*c.at, qj, rpj, *v[j]));
+          continue;
+        }
+        c.at = link_of(c.n, child);
+        c.n = c.at->child.load(std::memory_order_acquire);  // [child.read]
+        detail::prefetch(c.n);
+      }
+    }
+    return removed;
   }
 
   /// Marks every live slot below link l whose value satisfies pred, counting them in `removed`.

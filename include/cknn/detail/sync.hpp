@@ -38,6 +38,16 @@ inline void cpu_relax() noexcept {
 #endif
 }
 
+/// Asks for the cache line at p ahead of its load (a hint: no effect on what any load returns,
+/// and none where the compiler has no prefetch builtin).
+inline void prefetch(const void* p) noexcept {
+#if defined(__GNUC__) || defined(__clang__)
+  __builtin_prefetch(p);
+#else
+  (void)p;
+#endif
+}
+
 template <class T, bool Atomic>
 class cell;
 
