@@ -64,6 +64,7 @@ class cknn_churn {
   cknn_churn(const W& w, std::size_t) : w_(w), tree_(w.space, key_of_id<W>{&w}) {}
   void insert(id_t i) { tree_.insert(i); }
   void erase(id_t i) { tree_.erase(i); }
+  void erase_each(const std::vector<id_t>& ids) { tree_.erase(ids); }  // the range erase
   void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
     thread_local std::vector<cknn::neighbor<id_t, double>> found;
     tree_.nearest(w_.key(q), k, found);
@@ -95,6 +96,10 @@ class locked_churn {
   void erase(id_t i) {
     std::unique_lock l(m_);
     inner_.erase(i);
+  }
+  void erase_each(const std::vector<id_t>& ids) {  // one lock for them all
+    std::unique_lock l(m_);
+    for (id_t i : ids) inner_.erase(i);
   }
   void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
     if constexpr (SharedQueries) {
@@ -238,7 +243,7 @@ template <class S, class W>
 void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std::string& workload,
                const std::vector<std::size_t>& checkpoints, const std::string& mode) {
   results& res = sink.res;
-  const std::size_t n = w.n, churners = mode == "2c" ? 2 : 1;
+  const std::size_t n = w.n, churners = mode == "2c" ? 2 : 1, batch = opt.churn_batch;
   const auto run_start = clock_type::now();
   const double budget_ns = opt.churn_budget_s * 1e9;
   std::fprintf(stderr, "churn: %s %s n=%zu threads %s: started\n", S::name, workload.c_str(), n, mode.c_str());
@@ -281,16 +286,38 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     for (std::size_t t = 0; t < churners; ++t)
       pool.emplace_back([&, t] {
         std::mt19937_64 rng(opt.seed + 100 * t + cp);
+        std::vector<id_t> olds, news;
         const auto t0 = clock_type::now();
         for (std::size_t s = t, done = 0; s < steps; s += churners, ++done) {
           if ((done & 1023) == 0 && (over_budget.load(std::memory_order_relaxed) || ns_since(run_start) > budget_ns)) {
             over_budget.store(true, std::memory_order_relaxed);
             break;
           }
-          const id_t old_id = live[t].take(p, rng), new_id = static_cast<id_t>(next + s);
-          churned->erase(old_id);
-          churned->insert(new_id);
+          const id_t new_id = static_cast<id_t>(next + s);
+          if (batch == 1) {
+            const id_t old_id = live[t].take(p, rng);
+            churned->erase(old_id);
+            churned->insert(new_id);
+            live[t].replace(p, new_id);
+            continue;
+          }
+          // Batched: take `batch` values (random churn draws again rather than take an id of this
+          // batch, not inserted yet), erase them in one call, then insert the new ones.
+          id_t old_id;
+          do old_id = live[t].take(p, rng);
+          while (!olds.empty() && old_id >= news.front());
+          olds.push_back(old_id), news.push_back(new_id);
           live[t].replace(p, new_id);
+          if (olds.size() < batch && s + churners < steps) continue;
+          churned->erase_each(olds);
+          for (id_t i : news) churned->insert(i);
+          olds.clear(), news.clear();
+        }
+        // Stopped by the budget mid-batch: the checkpoint is dropped, but the structure must
+        // still hold the live sets.
+        if (!olds.empty()) {
+          churned->erase_each(olds);
+          for (id_t i : news) churned->insert(i);
         }
         busy[t] = ns_since(t0);
       });
@@ -382,8 +409,17 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     const std::size_t erases = std::min(later, n / 8);
     if (p == pattern::window)
       std::partial_sort(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(erases), values.end());
+    std::vector<id_t> chunk;
     const auto te = clock_type::now();
-    for (std::size_t i = 0; i < erases; ++i) fresh->erase(values[i]);
+    for (std::size_t i = 0; i < erases; i += batch) {
+      if (batch == 1) {
+        fresh->erase(values[i]);
+        continue;
+      }
+      chunk.assign(values.begin() + static_cast<std::ptrdiff_t>(i),
+                   values.begin() + static_cast<std::ptrdiff_t>(std::min(i + batch, erases)));
+      fresh->erase_each(chunk);
+    }
     const double erase_at_n_ns = ns_since(te) / double(erases);
     row ch;
     ch.structure = S::name, ch.workload = workload, ch.size = n, ch.threads = churners + (mode == "2q" ? 1 : 0);

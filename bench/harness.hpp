@@ -59,6 +59,7 @@ struct options {
   std::size_t samples = 32;        // oracle queries checked per run
   double budget_ms = 100;          // per op and repeat, per thread
   double churn_budget_s = 120;     // per churn run: structure, pattern, size and threads
+  std::size_t churn_batch = 1;  // churn: values erased per erase call (a range erase above 1)
   std::vector<std::size_t> churn_windows{1, 5, 10, 20, 40};  // churn: compare with a fresh structure after these (quick: 1, 2)
   std::string out_dir = "bench-out";
   bool wants(const std::string& structure) const {

@@ -92,6 +92,12 @@ void parse(int argc, char** argv, options& opt, request& req) {
       ->type_name("S")
       ->capture_default_str()
       ->check(real_positive);
+  app.add_option("--churn-batch", opt.churn_batch,
+                 "churn workload: values each churning thread erases in one call, a range erase above 1 "
+                 "(then inserts as many, one by one; at most 64); the erases on the fresh structure go the same way")
+      ->type_name("B")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{64}));  // below a thread's 500 live values at n = 10^3
   app.add_option("--churn-windows", req.churn_windows,
                  "churn workload: after how many windows of churn the churned structure is compared with a fresh one "
                  "(default 1,5,10,20,40; quick: 1,2; past 10, only while n * (windows + 1) <= 2.2 * 10^7 keys)")
