@@ -405,22 +405,23 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     // As many erases from the fresh structure, chosen as the pattern chooses them (the oldest
     // values for the window, random ones otherwise): an erase's own cost without the churn
     // behind it, too few to reach a survey (every n / 4 erases in cknn). With the insert above
-    // it is what one step costs on a fresh tree, the floor under the erase+insert row.
-    const std::size_t erases = std::min(later, n / 8);
+    // it is what one step costs on a fresh tree, the floor under the erase+insert row. Then as
+    // many again (the next oldest, or other random ones) erased 16 to a call (cknn's range
+    // erase), timed apart.
+    const std::size_t erases = std::min(later, n / 16);
     if (p == pattern::window)
-      std::partial_sort(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(erases), values.end());
-    std::vector<id_t> chunk;
+      std::partial_sort(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(2 * erases), values.end());
     const auto te = clock_type::now();
-    for (std::size_t i = 0; i < erases; i += batch) {
-      if (batch == 1) {
-        fresh->erase(values[i]);
-        continue;
-      }
+    for (std::size_t i = 0; i < erases; ++i) fresh->erase(values[i]);
+    const double erase_at_n_ns = ns_since(te) / double(erases);
+    std::vector<id_t> chunk;
+    const auto tr = clock_type::now();
+    for (std::size_t i = erases; i < 2 * erases; i += 16) {
       chunk.assign(values.begin() + static_cast<std::ptrdiff_t>(i),
-                   values.begin() + static_cast<std::ptrdiff_t>(std::min(i + batch, erases)));
+                   values.begin() + static_cast<std::ptrdiff_t>(std::min(i + 16, 2 * erases)));
       fresh->erase_each(chunk);
     }
-    const double erase_at_n_ns = ns_since(te) / double(erases);
+    const double erase16_at_n_ns = ns_since(tr) / double(erases);
     row ch;
     ch.structure = S::name, ch.workload = workload, ch.size = n, ch.threads = churners + (mode == "2q" ? 1 : 0);
     ch.locking = std::string(S::name) == "cknn-concurrent" ? "concurrent" : "locked (bench rwlock)";
@@ -441,6 +442,9 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     ch.ops = erases;
     ch.ns_min = ch.ns_median = ch.ns_max = erase_at_n_ns;
     record(ch);
+    ch.op = mode + "/w" + std::to_string(cp) + "/erase16-at-n";
+    ch.ns_min = ch.ns_median = ch.ns_max = erase16_at_n_ns;
+    record(ch);
     if (mode == "2q" && queried.load()) {
       ch.op = mode + "/w" + std::to_string(cp) + "/nearest-1/during-churn";
       ch.k = 1, ch.ops = queried.load();
@@ -448,9 +452,9 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
       record(ch);
     }
     std::fprintf(stderr, "churn: %s %s n=%zu threads %s w%zu (%.0f s): erase+insert %.0f ns, insert %.0f ns and "
-                 "erase %.0f ns at n (%.0f ns building); bytes %.0f vs %.0f\n",
+                 "erase %.0f ns (%.0f ns by 16) at n (%.0f ns building); bytes %.0f vs %.0f\n",
                  S::name, workload.c_str(), n, mode.c_str(), cp, ns_since(run_start) * 1e-9, churn_ns, insert_at_n_ns,
-                 erase_at_n_ns, insert_ns,
+                 erase_at_n_ns, erase16_at_n_ns, insert_ns,
                  churned_bytes / double(values.size()), fresh_bytes / double(values.size()));
   }
 }

@@ -19,19 +19,19 @@ if(NOT windows STREQUAL "1;3;1;3")
   message(FATAL_ERROR "cknn-concurrent's one-thread erase+insert rows came after windows '${windows}', not 1;3;1;3 (window, then random)")
 endif()
 # Beside each erase+insert row, the erase on the fresh structure that the summary's floor uses:
-# 125 erases at 10^3 values (n / 8), each with a positive time.
-file(STRINGS ${OUT}/results.csv erases REGEX "^cknn-concurrent,churn-(r3-window|se3-random),1000,1,1/w[0-9]+/erase-at-n,")
+# 62 erases at 10^3 values (n / 16), one at a time and 16 to a call, each with a positive time.
+file(STRINGS ${OUT}/results.csv erases REGEX "^cknn-concurrent,churn-(r3-window|se3-random),1000,1,1/w[0-9]+/erase(16)?-at-n,")
 list(LENGTH erases count)
-if(NOT count EQUAL 4)
-  message(FATAL_ERROR "expected 4 one-thread erase-at-n rows of cknn-concurrent, found ${count}")
+if(NOT count EQUAL 8)
+  message(FATAL_ERROR "expected 8 one-thread erase-at-n and erase16-at-n rows of cknn-concurrent, found ${count}")
 endif()
 foreach(r IN LISTS erases)
   # locking, ns min, median, max, throughput, lock wait share, repeats, ops
-  string(REGEX MATCH "/erase-at-n,[^,]*,[^,]*,([^,]*),[^,]*,[^,]*,[^,]*,[^,]*,([^,]*)," m "${r}")
-  set(median "${CMAKE_MATCH_1}")
-  set(ops "${CMAKE_MATCH_2}")
-  if(NOT ops EQUAL 125 OR NOT median GREATER 0)
-    message(FATAL_ERROR "erase-at-n row with ${ops} erases (want 125) and ${median} ns each: ${r}")
+  string(REGEX MATCH "/erase(16)?-at-n,[^,]*,[^,]*,([^,]*),[^,]*,[^,]*,[^,]*,[^,]*,([^,]*)," m "${r}")
+  set(median "${CMAKE_MATCH_2}")
+  set(ops "${CMAKE_MATCH_3}")
+  if(NOT ops EQUAL 62 OR NOT median GREATER 0)
+    message(FATAL_ERROR "erase-at-n row with ${ops} erases (want 62) and ${median} ns each: ${r}")
   endif()
 endforeach()
 # Batched churn (range erases of 8): the same checks against brute force, so the batch must keep

@@ -94,7 +94,7 @@ void parse(int argc, char** argv, options& opt, request& req) {
       ->check(real_positive);
   app.add_option("--churn-batch", opt.churn_batch,
                  "churn workload: values each churning thread erases in one call, a range erase above 1 "
-                 "(then inserts as many, one by one; at most 64); the erases on the fresh structure go the same way")
+                 "(then inserts as many, one by one; at most 64)")
       ->type_name("B")
       ->capture_default_str()
       ->check(CLI::Range(std::size_t{1}, std::size_t{64}));  // below a thread's 500 live values at n = 10^3

@@ -83,9 +83,10 @@ const char* op_title(const std::string& op) {
 /// bytes, 1-nearest and 16-nearest time churned / fresh, and erase+insert time / an insert into
 /// the fresh structure at n values (`churn`) and / the mean insert of its build (`churn_build`);
 /// `floor`: an erase plus an insert on the fresh structure at n values, no churn before them, /
-/// that insert (what erase+insert / insert-at-n would be if churn left nothing behind).
+/// that insert (what erase+insert / insert-at-n would be if churn left nothing behind);
+/// `floor16`: the same with the erases made 16 to a call (cknn's range erase).
 struct churn_ratios {
-  std::optional<double> bytes, nearest1, nearest16, churn, churn_build, floor;
+  std::optional<double> bytes, nearest1, nearest16, churn, churn_build, floor, floor16;
 };
 template <class Find>
 churn_ratios churn_at(const Find& find, const std::string& s, const std::string& w, std::size_t n,
@@ -100,10 +101,11 @@ churn_ratios churn_at(const Find& find, const std::string& s, const std::string&
     if (!(den > 0) || std::isnan(num)) return std::nullopt;
     return num / den;
   };
-  const std::optional<double> erase = ratio("erase-at-n", "insert-at-n", false);
+  auto plus_one = [](std::optional<double> x) { return x ? std::optional<double>(1 + *x) : std::nullopt; };
   return {ratio("nearest-1/churned", "nearest-1/fresh", true), ratio("nearest-1/churned", "nearest-1/fresh", false),
           ratio("nearest-16/churned", "nearest-16/fresh", false), ratio("erase+insert", "insert-at-n", false),
-          ratio("erase+insert", "insert-fresh", false), erase ? std::optional<double>(1 + *erase) : std::nullopt};
+          ratio("erase+insert", "insert-fresh", false), plus_one(ratio("erase-at-n", "insert-at-n", false)),
+          plus_one(ratio("erase16-at-n", "insert-at-n", false))};
 }
 const std::vector<std::size_t> churn_windows{10, 20, 40};
 const std::vector<std::string> churn_modes{"1", "2q", "2c"};
@@ -285,6 +287,9 @@ void write_summary(const std::string& path, const environment& env, const option
       if (c.floor)  // context for the row above, not a target
         out << "| " << w << ": (erase + insert on the fresh structure at n values) / that insert, the floor of the "
             << "row above" << pat << " | " << fmt(*c.floor) << "x | - |\n";
+      if (c.floor16)
+        out << "| " << w << ": the same, erased 16 to a call (range erase)" << pat << " | " << fmt(*c.floor16)
+            << "x | - |\n";
     }
   out << "\n";
 

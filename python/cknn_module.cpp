@@ -210,9 +210,7 @@ class tree_of final : public any_tree {
       std::sort(ids.begin() + static_cast<std::ptrdiff_t>(offsets[i]), ids.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]));
   }
   std::size_t erase(const id_t* ids, std::size_t n) override {
-    std::size_t removed = 0;
-    for (std::size_t i = 0; i < n; ++i) removed += tree_.erase(ids[i]) ? 1 : 0;
-    return removed;
+    return tree_.erase(std::span<const id_t>(ids, n));  // the range erase: descents interleaved
   }
 
  private:
