@@ -349,7 +349,8 @@ class kd_tree : private detail::subtree_builder<T, Space, Policy, LeafSize> {
   /// others not yet; once it returns, every removed value is gone, as after erase(value).
   /// Cost: as many erase(value) calls, less the waits: it descends for up to erase_batch values
   /// at once, a level of each in turn, prefetching each next node, so that the cache misses of
-  /// the descents overlap instead of following one another (measured in docs/benchmarks.md).
+  /// the descents overlap instead of following one another (on a tree of 10^6 SE(3) values about
+  /// half the time of single erases; no gain where the tree fits in the caches: docs/benchmarks.md).
   /// Throws: std::invalid_argument if any key is invalid (checked before any change: the tree is
   /// unchanged); std::bad_alloc before any change.
   template <std::ranges::input_range R>
