@@ -10,8 +10,8 @@
 // region's lower bound cannot beat the results so far.
 //
 // Thread contract (Policy = concurrent, the default):
-//   - insert, erase, erase_if, nearest, within, for_each, size and empty may all overlap, from any
-//     threads.
+//   - insert, erase (one value or a range), erase_if, nearest, within, for_each, size and empty
+//     may all overlap, from any threads.
 //   - insert(range, threads) into an empty tree builds a balanced tree off to the side and
 //     publishes it with one release store while it holds the empty root leaf's lock: all its
 //     values become visible at once ([bulk.publish]); if another writer got there first it
