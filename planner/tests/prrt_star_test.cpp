@@ -131,15 +131,22 @@ TEST(prrt_star, quick_first_keeps_the_nodes_and_searches_fewer_neighbours) {
 
 TEST(prrt_star, quick_first_under_threads_switches_neighbourhoods_and_keeps_the_tree_consistent) {
   // Threads read the goal list to pick the neighbourhood while another links the goal: the
-  // switch happens mid-run, and the tree stays a tree with exact costs.
-  const scene s = builtin_scene();
-  prrt_options o = quick("cknn", 3, 90, 4);  // a generous cap for sanitizer builds; typically < 5 s
+  // switch happens mid-run, and the tree stays a tree with exact costs. The goal sits in the
+  // start's room, in reach of the start along a free straight motion, so one of the first goal
+  // samples (1 in 100, about a hundred samples in) links it and the threads draw thousands of
+  // samples past the switch (no goal sample in the first 3000 has odds below e^-30):
+  // stopping on the solution instead would leave it to the scheduler whether any thread draws
+  // one more sample before the stop.
+  scene s = builtin_scene();
+  s.goal.position = {28, 28, 6};
+  prrt_options o = quick("cknn", 3, 90, 4);  // a generous cap for sanitizer builds; typically < 1 s
   o.quick_first = true;
-  o.stop_on_solution = true;  // the other threads sample on until the monitor stops them
+  o.goal_bias = 0.01;
+  o.max_samples = 6000;
   prrt_star planner{s, o};
   const prrt_result r = planner.solve();
   ASSERT_TRUE(r.solved) << "seed 4, " << r.samples << " samples";
-  EXPECT_LT(r.first_solution_samples, r.samples);  // samples on both sides of the switch
+  EXPECT_LT(r.first_solution_samples, r.samples / 2) << "samples on both sides of the switch";
   EXPECT_EQ(planner.check_tree(), "");
   verify_path(planner, s, r);
 }
