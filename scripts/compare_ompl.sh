@@ -25,7 +25,9 @@
 # OUT (default out/compare_ompl), SEEDS (default 1-5), SCENES (default "Home cubicles Easy"),
 # SAMPLES (default 20000; 0 skips), TIME (seconds, default 60; 0 skips), CHECKPOINTS (default
 # "10 30 60"), THREADS (default "1 2"), MPT (default ../shared/peers/mpt), MPT_THREADS (which of
-# THREADS MPT runs at, default all of them), PAIRED (default 1; 0 skips the paired OMPL runs).
+# THREADS MPT runs at, default all of them), PAIRED (default 1; 0 skips the paired OMPL runs),
+# OMPL (default 1; 0 skips OMPL's RRT* at equal time), PLAN_ARGS (more cknn-plan options for
+# every cknn-plan run, e.g. --quick-first; default none).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/release}
@@ -40,6 +42,8 @@ THREADS=${THREADS:-1 2}
 MPT=${MPT:-../shared/peers/mpt}
 MPT_THREADS=${MPT_THREADS:-$THREADS}
 PAIRED=${PAIRED:-1}
+OMPL=${OMPL:-1}
+read -r -a plan_args <<< "${PLAN_ARGS:-}"
 plan=$BUILD/apps/plan/cknn-plan
 ompl=$BUILD/apps/plan/cknn-plan-ompl
 for exe in "$plan" "$ompl"; do
@@ -77,6 +81,7 @@ fi
   echo "date: $(date -u +%FT%TZ)"; echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
   echo "cores: $(nproc)"; echo "load before: $(uptime)"; echo "seeds: $SEEDS"; echo "samples: $SAMPLES"
   echo "time: $TIME s"; echo "threads: $THREADS"; echo "mpt: ${mpt_exe:-none} at threads $MPT_THREADS"
+  echo "cknn-plan options: --no-certify ${PLAN_ARGS:-}"
 } > "$OUT/machine.txt"
 
 # MPT's log -> convergence.csv (time, best cost) and stats.json (first solution, best cost).
@@ -109,7 +114,7 @@ for scene in $SCENES; do
     if [ "$SAMPLES" != 0 ]; then
       echo "== $scene equal samples ($SAMPLES) seed $seed"
       "$plan" --scene "$cfg" --threads 1 --samples "$SAMPLES" --time 3600 --seed "$seed" --no-certify --no-plot \
-        --quiet --out "$OUT/samples/$scene/cknn_t1/seed$seed" | sed -n 2p || true
+        --quiet "${plan_args[@]}" --out "$OUT/samples/$scene/cknn_t1/seed$seed" | sed -n 2p || true
       "$ompl" --scene "$cfg" --samples "$SAMPLES" --time 3600 --seed "$seed" \
         --out "$OUT/samples/$scene/ompl_rrtstar/seed$seed" || true
       if [ "$PAIRED" != 0 ]; then
@@ -121,7 +126,7 @@ for scene in $SCENES; do
       for t in $THREADS; do
         echo "== $scene $TIME s cknn $t thread(s) seed $seed"
         "$plan" --scene "$cfg" --threads "$t" --time "$TIME" --seed "$seed" --no-certify --no-plot --quiet \
-          --out "$OUT/time/$scene/cknn_t$t/seed$seed" | sed -n 2p || true
+          "${plan_args[@]}" --out "$OUT/time/$scene/cknn_t$t/seed$seed" | sed -n 2p || true
         if [ -n "$mpt_exe" ] && [[ " $MPT_THREADS " == *" $t "* ]]; then  # MPT takes no seed: each run is one more draw
           dir=$OUT/time/$scene/mpt_t$t/seed$seed
           mkdir -p "$dir"
@@ -130,9 +135,11 @@ for scene in $SCENES; do
           mpt_outputs "$dir"
         fi
       done
-      echo "== $scene $TIME s OMPL RRT* seed $seed"
-      "$ompl" --scene "$cfg" --time "$TIME" --seed "$seed" --out "$OUT/time/$scene/ompl_rrtstar/seed$seed" || true
-      if [ "$PAIRED" != 0 ]; then
+      if [ "$OMPL" != 0 ]; then
+        echo "== $scene $TIME s OMPL RRT* seed $seed"
+        "$ompl" --scene "$cfg" --time "$TIME" --seed "$seed" --out "$OUT/time/$scene/ompl_rrtstar/seed$seed" || true
+      fi
+      if [ "$OMPL" != 0 ] && [ "$PAIRED" != 0 ]; then
         echo "== $scene $TIME s OMPL RRT* on cknn-plan's samples and checks, seed $seed"
         "$ompl" --scene "$cfg" --time "$TIME" --seed "$seed" --cknn-samples --cknn-motion-checks \
           --out "$OUT/time/$scene/ompl_rrtstar_paired/seed$seed" || true
