@@ -134,9 +134,9 @@ TEST(prrt_star, quick_first_under_threads_switches_neighbourhoods_and_keeps_the_
   // switch happens mid-run, and the tree stays a tree with exact costs. The goal sits in the
   // start's room, in reach of the start along a free straight motion, so one of the first goal
   // samples (1 in 100, about a hundred samples in) links it and the threads draw thousands of
-  // samples past the switch (no goal sample in the first 3000 has odds below e^-30):
-  // stopping on the solution instead would leave it to the scheduler whether any thread draws
-  // one more sample before the stop.
+  // samples past the switch (the odds that none of the first 3000 samples is a goal sample,
+  // 0.99^3000, are below e^-30). Stopping on the solution instead would leave it to the
+  // scheduler whether any thread draws one more sample before the stop.
   scene s = builtin_scene();
   s.goal.position = {28, 28, 6};
   prrt_options o = quick("cknn", 3, 90, 4);  // a generous cap for sanitizer builds; typically < 1 s
