@@ -76,11 +76,13 @@ target_compile_options(cknn_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
 
 # ---- parts beyond the library; each directory's CMakeLists finds its own dependencies ------------
 # (planner: assimp, FCL, OMPL; bench: Google Benchmark, nanoflann, FLANN, OMPL)
+if(CKNN_BUILD_TESTS)
+  enable_testing()
+endif()
 if(CKNN_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
 if(CKNN_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 if(CKNN_BUILD_PLANNER)

@@ -41,6 +41,7 @@
 #include <utility>
 #include <vector>
 
+#include <cknn/detail/kd/layout.hpp>
 #include <cknn/detail/results.hpp>
 #include <cknn/detail/sync.hpp>
 #include <cknn/neighbor.hpp>
@@ -67,10 +68,11 @@ class lockfree_kd_tree {
   static_assert(std::is_copy_constructible_v<T>, "lockfree_kd_tree: values must be copyable");
   using scalar = typename Space::scalar;
   using cell = region_cell<scalar>;
-  static constexpr std::size_t context_bytes = std::max<std::size_t>(1, Space::context_size);
+  static constexpr std::size_t context_bytes =
+      std::max<std::size_t>(1, cknn::detail::context_size_of<Space>());
   using context_t = std::array<std::int8_t, context_bytes>;
   /// Volume nodes (four children) exist only in spaces with an SO(3) component.
-  static constexpr std::size_t max_children = Space::context_size > 0 ? 4 : 2;
+  static constexpr std::size_t max_children = cknn::detail::context_size_of<Space>() > 0 ? 4 : 2;
 
  public:
   using value_type = T;
@@ -83,12 +85,12 @@ class lockfree_kd_tree {
         key_of_(std::move(key_of)),
         dim_(space_.dimension()),
         rp_(space_.region_point_size()),
-        cells_(space_.region_size()) {
+        box_(cknn::detail::box_size_of(space_)),
+        cells_(2 * box_) {
     key_off_ = align_up(sizeof(node), alignof(scalar));
     region_off_ = align_up(key_off_ + dim_ * sizeof(scalar), alignof(cell));
     node_bytes_ = align_up(region_off_ + cells_ * sizeof(cell), alignof(node));
-    const auto probe = std::make_unique<cell[]>(cells_);
-    space_.region_clear(probe.get(), root_context_.data());  // the context outside any volume
+    cknn::detail::kd::clear_context(space_, root_context_.data());  // outside any volume
   }
   lockfree_kd_tree(const lockfree_kd_tree&) = delete;
   lockfree_kd_tree& operator=(const lockfree_kd_tree&) = delete;
@@ -122,9 +124,9 @@ class lockfree_kd_tree {
         }
       }
       // n is a published node: grow its region, then go below it.
-      space_.region_grow(region(n), n->context.data(), rp.data());  // [lf.region.grow]
+      cknn::detail::kd::grow_box<0>(region(n), box_, rp.data());  // [lf.region.grow]
       const std::size_t c = child_of(n, rp.data());
-      if (n->volume_split) space_.enter_volume(ctx.data(), n->axis, static_cast<int>(c));
+      if (n->volume_split) cknn::detail::kd::enter_volume(space_, ctx.data(), n->axis, static_cast<int>(c));
       parent = n;
       slot = &n->child[c];
     }
@@ -199,6 +201,9 @@ class lockfree_kd_tree {
   scalar* key(const node* n) const noexcept {
     return std::launder(reinterpret_cast<scalar*>(reinterpret_cast<char*>(const_cast<node*>(n)) + key_off_));
   }
+  cknn::detail::kd::cell_region<scalar, cell, 0> view(const node* n) const noexcept {
+    return {region(n), n->context.data(), box_};
+  }
   cell* region(const node* n) const noexcept {
     return std::launder(reinterpret_cast<cell*>(reinterpret_cast<char*>(const_cast<node*>(n)) + region_off_));
   }
@@ -225,24 +230,22 @@ class lockfree_kd_tree {
   void rechoose_split(node* n, const context_t& ctx, const node* parent) const {
     scratch<scalar> rp(rp_);
     space_.to_region_point(key(n), rp.data());
-    context_t discarded = ctx;  // region_clear resets a context; the node keeps ctx
-    space_.region_clear(region(n), discarded.data());  // unpublished: plain stores suffice
+    cknn::detail::kd::clear_box<0>(region(n), box_);  // unpublished: plain stores suffice
     n->context = ctx;
-    space_.region_grow(region(n), n->context.data(), rp.data());
+    cknn::detail::kd::grow_box<0>(region(n), box_, rp.data());
     const bool same = parent && parent->context == ctx;
     const cknn::split_candidate<scalar> cand =
-        same ? space_.best_split(region(parent), parent->context.data())
-             : space_.best_split(region(n), n->context.data());
+        same ? space_.best_split(view(parent)) : space_.best_split(view(n));
     n->axis = static_cast<std::uint32_t>(cand.axis);
-    n->volume_split = space_.kind_of(cand.axis) == cknn::split_kind::volume;
-    n->split = n->volume_split ? scalar(0) : space_.coordinate(cand.axis, rp.data());
+    n->volume_split = cknn::detail::kd::is_volume_axis(space_, cand.axis);
+    n->split = n->volume_split ? scalar(0) : rp.data()[cand.axis];
   }
 
   /// The child slot a region point belongs to. Ties with the split go to a pseudo-random side,
   /// so that equal keys do not form a chain.
   std::size_t child_of(const node* n, const scalar* rp) const noexcept {
-    if (n->volume_split) return static_cast<std::size_t>(space_.volume(n->axis, rp));
-    const scalar c = space_.coordinate(n->axis, rp);
+    if (n->volume_split) return cknn::detail::kd::volume_of(n->axis, rp);
+    const scalar c = rp[n->axis];
     if (c < n->split) return 0;
     if (c > n->split) return 1;
     thread_local std::uint64_t state = 0x2545f4914f6cdd1dull ^ reinterpret_cast<std::uintptr_t>(&state);
@@ -323,7 +326,7 @@ class lockfree_kd_tree {
     // [lf.region.read] relaxed: every growth an insert made is sequenced before its
     // [lf.child.publish]; for every insert that happened before this query the region read here
     // already holds its key, and concurrent inserts may or may not be seen.
-    return space_.region_rbound(region(n), n->context.data(), q);
+    return space_.region_rbound(view(n), q);
   }
   template <class Set>
   void visit(const node* n, const scalar* q, Set& set, scalar b) const {
@@ -341,7 +344,7 @@ class lockfree_kd_tree {
 
   Space space_;
   [[no_unique_address]] KeyOf key_of_;
-  std::size_t dim_, rp_, cells_;
+  std::size_t dim_, rp_, box_, cells_;
   std::size_t key_off_ = 0, region_off_ = 0, node_bytes_ = 0;
   context_t root_context_{};
   std::atomic<node*> root_{nullptr};          // [lf.child.publish]/[lf.child.read], as a child slot

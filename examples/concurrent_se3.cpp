@@ -108,8 +108,8 @@ int main(int argc, char** argv) {
     for (std::size_t j = 0; same && j < a.size(); ++j) same = a[j].distance == b[j].distance;
     wrong += same ? 0 : 1;
   }
-  tree.verify();
-  const cknn::tree_stats st = tree.stats();
+  cknn::verify(tree);
+  const cknn::tree_stats st = cknn::stats(tree);
   std::printf("done in %.2f s: %zu inserts and %zu queries (%.0f operations/s)\n", secs, tree.size(),
               queries.load(), double(tree.size() + queries.load()) / secs);
   std::printf("tree: %zu values in %zu leaves (mean fill %.2f), depth %zu, %.0f bytes per value\n",

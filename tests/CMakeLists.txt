@@ -6,7 +6,7 @@ include(GoogleTest)
 function(cknn_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE cknn::cknn cknn_warnings GTest::gtest GTest::gtest_main)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
 endfunction()
 

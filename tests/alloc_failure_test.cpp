@@ -98,7 +98,7 @@ TYPED_TEST(alloc_failure, every_failing_allocation_of_insert_and_erase_keeps_the
       bool reached = false;
       const bool threw = run_failing(fail_at, reached, [&] { tree.insert(k); });
       ++attempts;
-      ASSERT_NO_THROW(tree.verify());
+      ASSERT_NO_THROW(cknn::verify(tree));
       if (threw) {
         ++failures;
         ASSERT_EQ(contents(tree), before) << "a failed insert changed the values";
@@ -117,7 +117,7 @@ TYPED_TEST(alloc_failure, every_failing_allocation_of_insert_and_erase_keeps_the
       const std::vector<double> before = contents(tree);
       bool reached = false, erased = false;
       const bool threw = run_failing(fail_at, reached, [&] { erased = tree.erase(keys[i]); });
-      ASSERT_NO_THROW(tree.verify());
+      ASSERT_NO_THROW(cknn::verify(tree));
       if (threw) {
         ASSERT_EQ(contents(tree), before);
         continue;
@@ -128,7 +128,7 @@ TYPED_TEST(alloc_failure, every_failing_allocation_of_insert_and_erase_keeps_the
   }
   // Nothing is left locked: more inserts complete.
   for (int i = 0; i < 2000; ++i) tree.insert(key(Eigen::Vector3d::Random()));
-  EXPECT_NO_THROW(tree.verify());
+  EXPECT_NO_THROW(cknn::verify(tree));
 }
 
 }  // namespace

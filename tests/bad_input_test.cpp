@@ -59,7 +59,7 @@ TYPED_TEST(bad_input, rejects_non_finite_and_non_unit_keys_and_leaves_tree_uncha
   expect_invalid([&] { tree.nearest(probe, 3, -0.5, out); }, "radius");
   EXPECT_EQ(tree.size(), 200u);
   EXPECT_EQ(fingerprint(tree, probe), before);
-  EXPECT_NO_THROW(tree.verify());
+  EXPECT_NO_THROW(cknn::verify(tree));
   // Within the tolerance: accepted and normalised.
   EXPECT_NO_THROW(tree.insert({Eigen::Vector3d(0, 0, 0), Eigen::Quaterniond(1 + 1e-8, 0, 0, 0)}));
   EXPECT_EQ(tree.nearest({Eigen::Vector3d(0, 0, 0), id})->distance, 0.0);

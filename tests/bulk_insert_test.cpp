@@ -31,7 +31,7 @@ class bulk_insert : public ::testing::Test {
 
   void compare(const tree_t& tree, const oracle_t& oracle, const space& s, rng_t& rng, shape sh) {
     ASSERT_EQ(tree.size(), oracle.size());
-    ASSERT_NO_THROW(tree.verify());
+    ASSERT_NO_THROW(cknn::verify(tree));
     std::vector<cknn::neighbor<key, typename space::scalar>> got, want;
     for (int i = 0; i < 60; ++i) {
       const key q = gen<space>::key(s, rng, sh);
@@ -58,7 +58,7 @@ TYPED_TEST(bulk_insert, build_into_empty_tree_equals_brute_force_and_is_balanced
       for (const auto& k : keys) oracle.insert(k);
       this->compare(tree, oracle, s, rng, sh);
       // full leaves and median splits: depth near log2(n / 8), far below the one-by-one bound
-      EXPECT_LE(tree.stats().depth, 2 + std::bit_width(keys.size() / 8) + 4);
+      EXPECT_LE(cknn::stats(tree).depth, 2 + std::bit_width(keys.size() / 8) + 4);
     }
   }
 }
@@ -93,7 +93,7 @@ TEST(bulk_insert_checks, invalid_key_anywhere_leaves_tree_unchanged) {
   keys[9000].y() = 2;
   tree.insert(keys);
   EXPECT_EQ(tree.size(), 10001u);
-  EXPECT_NO_THROW(tree.verify());
+  EXPECT_NO_THROW(cknn::verify(tree));
 }
 
 TEST(bulk_insert_checks, racing_single_inserts_into_empty_tree_lose_nothing) {
@@ -113,7 +113,7 @@ TEST(bulk_insert_checks, racing_single_inserts_into_empty_tree_lose_nothing) {
     tree.insert(bulk, 2);
     other.join();
     ASSERT_EQ(tree.size(), bulk.size() + single.size()) << "round " << round;
-    ASSERT_NO_THROW(tree.verify());
+    ASSERT_NO_THROW(cknn::verify(tree));
     cknn::linear<key, cknn::l2<3>, std::identity, cknn::single_thread> oracle;
     for (const auto& k : bulk) oracle.insert(k);
     for (const auto& k : single) oracle.insert(k);

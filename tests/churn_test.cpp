@@ -153,8 +153,8 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
   std::sort(got.begin(), got.end());
   EXPECT_EQ(got, expected);
   EXPECT_EQ(tree.size(), expected.size());
-  ASSERT_NO_THROW(tree.verify());
-  const cknn::tree_stats s = tree.stats();
+  ASSERT_NO_THROW(cknn::verify(tree));
+  const cknn::tree_stats s = cknn::stats(tree);
   EXPECT_LE(s.depth, 2 * std::bit_width(expected.size() / tree3<>::leaf_size + 1) + 7) << "depth " << s.depth;
 }
 
@@ -246,10 +246,10 @@ TYPED_TEST(churn_differential, long_mixed_sequences_answer_as_linear_does) {
       ASSERT_EQ(got.size(), want.size()) << "op " << op;
     }
     if (op % (97 * 50) == 0) {
-      ASSERT_NO_THROW(tree.verify()) << "op " << op;
+      ASSERT_NO_THROW(cknn::verify(tree)) << "op " << op;
     }
   }
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
 }
 
 /// Ids into a table of keys, as a planner stores its nodes: where ids share a key, erase must
@@ -299,7 +299,7 @@ TEST(churn_differential, id_values_erase_exactly_the_id_asked_for) {
     tree.within(keys[id], 0.0, got);
     ASSERT_TRUE(std::any_of(got.begin(), got.end(), [&](const auto& g) { return g.value == id; })) << "id " << id;
   }
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
 }
 
 /// Ids into a table of keys of any space.
@@ -351,13 +351,13 @@ TYPED_TEST(range_erase, removes_exactly_the_listed_ids_on_every_shape) {
       if (!gone[i]) want.push_back(i);
     std::sort(stored.begin(), stored.end());
     ASSERT_EQ(stored, want);
-    ASSERT_NO_THROW(tree.verify());
+    ASSERT_NO_THROW(cknn::verify(tree));
     ASSERT_EQ(tree.erase(batch), 0u);  // nothing listed is left
     // A range of another element type, converted to the tree's value type, erases the same way.
     const std::vector<std::uint64_t> rest(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(want.size() / 2));
     ASSERT_EQ(tree.erase(rest), want.size() / 2);
     ASSERT_EQ(tree.size(), want.size() - want.size() / 2);
-    ASSERT_NO_THROW(tree.verify());
+    ASSERT_NO_THROW(cknn::verify(tree));
   }
 }
 
@@ -385,7 +385,7 @@ tree3<> fresh_copy(std::vector<item> values, rng_t& rng) {
 
 void expect_within_bounds(const tree3<>& churned, const std::vector<item>& live, rng_t& rng, const char* what) {
   const tree3<> fresh = fresh_copy({live.begin(), live.end()}, rng);
-  const cknn::tree_stats c = churned.stats(), f = fresh.stats();
+  const cknn::tree_stats c = cknn::stats(churned), f = cknn::stats(fresh);
   EXPECT_EQ(c.values, live.size()) << what;
   // Without tightening these churns ended at 2.8x to 3.4x the bytes of a fresh tree.
   EXPECT_LE(double(c.bytes), 1.25 * double(f.bytes))
@@ -417,7 +417,7 @@ TEST(churn_bounds, sliding_window_stays_as_small_and_shallow_as_a_fresh_tree) {
     }
     if (w == 10 || w == 20) expect_within_bounds(tree, {window.begin(), window.end()}, rng, "sliding window");
   }
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
 }
 
 TEST(churn_bounds, random_churn_stays_as_small_and_shallow_as_a_fresh_tree) {
@@ -436,7 +436,7 @@ TEST(churn_bounds, random_churn_stays_as_small_and_shallow_as_a_fresh_tree) {
     }
     if (w == 10 || w == 20) expect_within_bounds(tree, live, rng, "random churn");
   }
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
 }
 
 TEST(churn_bounds, erase_if_of_most_values_frees_their_leaves) {
@@ -450,8 +450,8 @@ TEST(churn_bounds, erase_if_of_most_values_frees_their_leaves) {
   expect_within_bounds(tree, live, rng, "erase_if");
   EXPECT_EQ(tree.erase_if([](const item&) { return true; }), 5000u);
   EXPECT_TRUE(tree.empty());
-  EXPECT_LE(tree.stats().leaves, 1u);
-  ASSERT_NO_THROW(tree.verify());
+  EXPECT_LE(cknn::stats(tree).leaves, 1u);
+  ASSERT_NO_THROW(cknn::verify(tree));
 }
 
 // ---- compaction ---------------------------------------------------------------------------------
@@ -482,7 +482,7 @@ counted_tree near_and_far(std::vector<item>& near, std::vector<item>& far, rng_t
 /// After the far values are gone, a query next to where they were must not scan the leaf:
 /// the region that bounds it holds only the near values again.
 void expect_far_query_scans_nothing(const counted_tree& tree, const std::vector<item>& near) {
-  const cknn::tree_stats s = tree.stats();
+  const cknn::tree_stats s = cknn::stats(tree);
   EXPECT_EQ(s.values, near.size());
   EXPECT_EQ(s.erased_slots, 0u) << "the leaf was not compacted";
   std::vector<counted_tree::neighbor_type> got;
@@ -495,7 +495,7 @@ void expect_far_query_scans_nothing(const counted_tree& tree, const std::vector<
   double best = std::numeric_limits<double>::infinity();
   for (const item& v : near) best = std::min(best, (v.key - vec3(50, 50, 50)).norm());
   EXPECT_EQ(nearest->distance, best);
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
 }
 
 TEST(churn_compaction, erase_compacts_the_leaf_and_tightens_its_region) {
@@ -503,12 +503,12 @@ TEST(churn_compaction, erase_compacts_the_leaf_and_tightens_its_region) {
   std::vector<item> near, far;
   counted_tree tree = near_and_far(near, far, rng);
   for (std::size_t i = 0; i < far.size(); ++i) {
-    EXPECT_EQ(tree.stats().erased_slots, i) << "compacted before a quarter of the live values was dead";
+    EXPECT_EQ(cknn::stats(tree).erased_slots, i) << "compacted before a quarter of the live values was dead";
     ASSERT_TRUE(tree.erase(far[i]));
   }
   expect_far_query_scans_nothing(tree, near);
   for (const item& v : near) tree.insert(item{v.id + 100, v.key + vec3(0.5, 0, 0)});  // the leaf grows again
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
   EXPECT_EQ(tree.size(), 32u);
 }
 

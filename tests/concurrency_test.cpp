@@ -63,7 +63,7 @@ TYPED_TEST(concurrent_use, eight_threads_insert_and_query_then_tree_equals_brute
   for (auto& th : pool) th.join();
   EXPECT_EQ(wrong.load(), 0u);
   ASSERT_EQ(tree.size(), std::size_t{threads} * per_thread);
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
   std::vector<std::uint32_t> ids;
   tree.for_each([&](const item& it) { ids.push_back(it.id); });
   std::sort(ids.begin(), ids.end());
@@ -190,7 +190,7 @@ TYPED_TEST(concurrent_erase, erasers_inserters_and_readers_agree_at_the_end) {
   for (auto& th : pool) th.join();
   EXPECT_EQ(wrong.load(), 0u);
   ASSERT_EQ(tree.size(), std::size_t{threads} * per_thread / 2);
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
   std::vector<std::uint32_t> ids, want;
   tree.for_each([&](const value& v) { ids.push_back(v.id); });
   for (const auto& k : kept)
@@ -235,8 +235,8 @@ TYPED_TEST(concurrent_erase, erases_racing_rebuilds_leave_exactly_the_survivors)
     });
   for (auto& th : pool) th.join();
   EXPECT_EQ(failed_erases.load(), 0u) << "erases of inserted values that found nothing";
-  EXPECT_GT(tree.stats().rebuilds, 0u) << "sorted inserts must have rebuilt subtrees";
-  ASSERT_NO_THROW(tree.verify());
+  EXPECT_GT(cknn::stats(tree).rebuilds, 0u) << "sorted inserts must have rebuilt subtrees";
+  ASSERT_NO_THROW(cknn::verify(tree));
   std::vector<std::uint32_t> ids, want;
   tree.for_each([&](const value& v) { ids.push_back(v.id); });
   std::sort(ids.begin(), ids.end());

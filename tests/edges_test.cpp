@@ -120,8 +120,8 @@ TEST(kd_tree_move, moves_values_and_leaves_an_empty_usable_tree) {
   tree_t b(std::move(a));
   EXPECT_EQ(b.size(), 1000u);
   EXPECT_EQ(a.size(), 0u);  // NOLINT(bugprone-use-after-move): moved-from trees are empty and usable
-  EXPECT_NO_THROW(b.verify());
-  EXPECT_NO_THROW(a.verify());
+  EXPECT_NO_THROW(cknn::verify(b));
+  EXPECT_NO_THROW(cknn::verify(a));
   a.insert(Eigen::Vector3d::Zero());
   EXPECT_EQ(a.nearest(Eigen::Vector3d::Zero())->distance, 0);
   tree_t c;
@@ -129,7 +129,7 @@ TEST(kd_tree_move, moves_values_and_leaves_an_empty_usable_tree) {
   c = std::move(b);
   EXPECT_EQ(c.size(), 1000u);
   EXPECT_EQ(b.size(), 0u);  // NOLINT(bugprone-use-after-move)
-  EXPECT_NO_THROW(c.verify());
+  EXPECT_NO_THROW(cknn::verify(c));
   std::vector<tree_t> many;  // a vector of trees grows by moving them
   for (int i = 0; i < 5; ++i) many.emplace_back().insert(Eigen::Vector3d::Constant(i));
   for (int i = 0; i < 5; ++i) EXPECT_EQ(many[std::size_t(i)].nearest(Eigen::Vector3d::Zero())->value.x(), i);

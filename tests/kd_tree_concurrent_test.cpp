@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // kd_tree against brute force under the concurrent policy: every space, and SE(3) with leaves of
-// 2 and 32 as well as the default 8.
+// 2 and 32 as well as the suite's 8.
 #include "kd_tree_vs_brute_force.hpp"
 
 namespace cknn_test {

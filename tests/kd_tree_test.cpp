@@ -39,7 +39,7 @@ TEST(kd_tree, a_million_identical_keys_keep_depth_logarithmic) {
   cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>, std::identity, cknn::single_thread> tree;
   const Eigen::Vector3d p(1, 2, 3);
   for (int i = 0; i < 1'000'000; ++i) tree.insert(p);
-  const cknn::tree_stats st = tree.stats();
+  const cknn::tree_stats st = cknn::stats(tree);
   EXPECT_EQ(st.values, 1'000'000u);
   EXPECT_LE(st.depth, 40u) << "ties must spread over both children";
   std::vector<cknn::neighbor<Eigen::Vector3d, double>> out;
@@ -55,11 +55,11 @@ void check_sorted(std::vector<Eigen::Vector3d> keys) {
   cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>, std::identity, Policy> tree;
   cknn::linear<Eigen::Vector3d, cknn::l2<3>, std::identity, cknn::single_thread> oracle;
   for (const auto& k : keys) tree.insert(k), oracle.insert(k);
-  const cknn::tree_stats st = tree.stats();
+  const cknn::tree_stats st = cknn::stats(tree);
   EXPECT_GT(st.rebuilds, 0u);
   EXPECT_LE(st.depth, 2 * std::size_t(std::bit_width(keys.size() / 8 + 1)) + 8);
   EXPECT_GE(st.mean_leaf_fill, 0.4) << "rebuilt leaves must not be mostly empty";
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
   std::vector<cknn::neighbor<Eigen::Vector3d, double>> got, want;
   rng_t rng(8);
   for (int i = 0; i < 100; ++i) {
@@ -86,8 +86,8 @@ TEST(kd_tree, keys_sorted_by_one_coordinate_keep_depth_logarithmic) {
   std::sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) { return a.x() < b.x(); });
   cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>> tree;
   for (const auto& k : keys) tree.insert(k);
-  EXPECT_LE(tree.stats().depth, 2 * std::size_t(std::bit_width(keys.size() / 8 + 1)) + 8);
-  ASSERT_NO_THROW(tree.verify());
+  EXPECT_LE(cknn::stats(tree).depth, 2 * std::size_t(std::bit_width(keys.size() / 8 + 1)) + 8);
+  ASSERT_NO_THROW(cknn::verify(tree));
 }
 
 TEST(kd_tree, identical_se3_keys_with_both_quaternion_signs) {
@@ -96,8 +96,8 @@ TEST(kd_tree, identical_se3_keys_with_both_quaternion_signs) {
   Eigen::Quaterniond nq = q;
   nq.coeffs() = -q.coeffs();
   for (int i = 0; i < 100'000; ++i) tree.insert({Eigen::Vector3d(5, 5, 5), i % 2 ? q : nq});
-  EXPECT_LE(tree.stats().depth, 36u);
-  ASSERT_NO_THROW(tree.verify());
+  EXPECT_LE(cknn::stats(tree).depth, 36u);
+  ASSERT_NO_THROW(cknn::verify(tree));
   std::vector<cknn::neighbor<std::tuple<Eigen::Vector3d, Eigen::Quaterniond>, double>> out;
   tree.nearest({Eigen::Vector3d(5, 5, 5), q}, 10, out);
   ASSERT_EQ(out.size(), 10u);
@@ -150,8 +150,8 @@ TYPED_TEST(value_lifetime, every_copy_is_destroyed_through_splits_erases_rebuild
     for (int i = 0; i < 20'000; ++i) tree.insert(counted{i, Eigen::Vector3d(i, 0, 0)});  // sorted: rebuilds
     for (int i = 0; i < 20'000; i += 3) ASSERT_TRUE(tree.erase(counted{i, Eigen::Vector3d(i, 0, 0)}));
     for (int i = 0; i < 5'000; ++i) tree.insert(counted{-i - 1, Eigen::Vector3d(0.5 + i, 1, 0)});
-    EXPECT_GT(tree.stats().rebuilds, 0u);
-    ASSERT_NO_THROW(tree.verify());
+    EXPECT_GT(cknn::stats(tree).rebuilds, 0u);
+    ASSERT_NO_THROW(cknn::verify(tree));
     tree.clear();
     EXPECT_TRUE(tree.empty());
     for (int i = 0; i < 1'000; ++i) tree.insert(counted{i, Eigen::Vector3d(0, i, 0)});
@@ -175,11 +175,11 @@ TYPED_TEST(value_lifetime, a_throwing_copy_leaves_the_tree_intact) {
       counted::copies_until_throw = -1;
       EXPECT_GE(tree.size(), before);
       if (round % 40 == 0) {
-        ASSERT_NO_THROW(tree.verify());
+        ASSERT_NO_THROW(cknn::verify(tree));
       }
     }
     EXPECT_GT(thrown, 0);
-    ASSERT_NO_THROW(tree.verify());
+    ASSERT_NO_THROW(cknn::verify(tree));
     std::size_t seen = 0;
     tree.for_each([&](const counted&) { ++seen; });
     EXPECT_EQ(seen, tree.size());

@@ -1,6 +1,7 @@
 #pragma once
 // SPDX-License-Identifier: BSD-3-Clause
-// kd_tree against brute force, for one policy at a time: every space x query type, on uniform,
+// kd_tree against brute force, for one policy at a time: every space (the library's and a user's,
+// examples/joint_space.hpp) x query type, on uniform,
 // clustered, duplicate-heavy, grid (on-split-plane), antipodal and volume-border data; invariants
 // after every build; erase interleaved with inserts and queries. A typed-parameterised suite:
 // kd_tree_<policy>_test.cpp instantiate it per policy, in one test executable.
@@ -25,7 +26,9 @@ using configs = ::testing::Types<
     config<cknn::lp<4, 3>, Policy>, config<cknn::l2<Eigen::Dynamic>, Policy>, config<cknn::l2<3, float>, Policy>,
     config<cknn::so2<>, Policy>, config<cknn::so3<>, Policy>, config<cknn::so3<float>, Policy>,
     config<cknn::se2<>, Policy>, config<cknn::se3<>, Policy>, config<cknn::se3<float>, Policy>,
-    config<cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>, Policy>, Extra...>;
+    config<cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>, Policy>,
+    config<cknn::cartesian<cknn::so3<>, cknn::l2<2>>, Policy>, config<arm::joint_space<3>, Policy>,
+    Extra...>;
 
 template <class C>
 class kd_tree_vs_brute_force : public ::testing::Test {
@@ -52,7 +55,7 @@ class kd_tree_vs_brute_force : public ::testing::Test {
       oracle.insert(keys.back());
     }
     ASSERT_EQ(tree.size(), n);
-    ASSERT_NO_THROW(tree.verify());
+    ASSERT_NO_THROW(cknn::verify(tree));
     result got, want;
     for (std::size_t i = 0; i < queries; ++i) {
       const key q = i % 2 ? keys[rng() % keys.size()] : gen<space>::key(s, rng, sh);
@@ -132,7 +135,7 @@ TYPED_TEST_P(kd_tree_vs_brute_force, erase_interleaved_with_inserts_and_queries)
     }
     ASSERT_EQ(tree.size(), live.size());
   }
-  ASSERT_NO_THROW(tree.verify());
+  ASSERT_NO_THROW(cknn::verify(tree));
   std::size_t seen = 0;
   tree.for_each([&](const key_t&) { ++seen; });
   EXPECT_EQ(seen, live.size());

@@ -2,6 +2,8 @@
 // Properties of every space: d(a, a) = 0, symmetry, triangle inequality, q ~ -q on SO(3), and the
 // region bound never exceeding the true distance to any key in the region (random regions,
 // random queries, both quaternion signs).
+#include <cknn/detail/kd/layout.hpp>
+
 #include "test_support.hpp"
 
 namespace {
@@ -14,7 +16,8 @@ using spaces = ::testing::Types<cknn::l1<3>, cknn::l2<3>, cknn::linf<3>, cknn::l
                                 cknn::l2<Eigen::Dynamic>, cknn::l2<3, float>, cknn::so2<>,
                                 cknn::so2<float>, cknn::so3<>, cknn::so3<float>, cknn::se2<>,
                                 cknn::se3<>, cknn::se3<float>,
-                                cknn::cartesian<cknn::l1<2>, cknn::so2<>, cknn::so3<>>>;
+                                cknn::cartesian<cknn::l1<2>, cknn::so2<>, cknn::so3<>>,
+                                cknn::cartesian<cknn::so3<>, cknn::l2<2>>, arm::joint_space<3>>;
 TYPED_TEST_SUITE(space_properties, spaces);
 
 TYPED_TEST(space_properties, metric_axioms_hold) {
@@ -90,46 +93,56 @@ TYPED_TEST(floored_space, distance_floor_never_exceeds_the_squared_distance) {
   }
 }
 
-/// Builds regions the way the tree does -- descend by random splits from a root region, growing
-/// each region with the keys that fall in it -- and checks bound <= distance for random queries.
+/// Builds regions the way the tree does -- boxes grown with the tree's own region code, inside
+/// the volumes a random number of volume splits would enter -- and checks bound <= distance for
+/// random queries, and that the proposed split axis is a coordinate of the region point.
 TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
   using scalar = typename TypeParam::scalar;
   using cell = cknn::detail::cell<scalar, false>;
   const TypeParam s = gen<TypeParam>::make();
   rng_t rng(23);
   const std::size_t dim = s.dimension(), rpn = s.region_point_size();
+  const std::size_t box = cknn::detail::box_size_of(s);
+  ASSERT_LE(box, rpn);
+  auto volume_axis = [&](std::size_t axis) { return cknn::detail::kd::is_volume_axis(s, axis); };
   for (shape sh : all_shapes) {
     for (int trial = 0; trial < 60; ++trial) {
-      // Keys of one region: a random sample, restricted to one SO(3) volume per component
-      // after a random number of volume splits (as a subtree below a volume node would be).
+      // Keys of one region: a random sample, restricted to one volume per component after the
+      // volume splits (as a subtree below a volume node would be).
       std::vector<std::vector<scalar>> flats, rps;
-      std::vector<std::int8_t> ctx(std::max<std::size_t>(1, TypeParam::context_size));
-      std::vector<cell> cells(s.region_size());
-      s.region_clear(cells.data(), ctx.data());
+      std::vector<std::int8_t> ctx(std::max<std::size_t>(1, cknn::detail::context_size_of<TypeParam>()));
+      cknn::detail::kd::clear_context(s, ctx.data());
+      std::vector<cell> cells(2 * box);
+      cknn::detail::kd::clear_box<0>(cells.data(), box);
       const bool enter = trial % 2 == 1;
       std::vector<scalar> first(dim), first_rp(rpn);
       s.encode(gen<TypeParam>::key(s, rng, sh), first.data());
       s.to_region_point(first.data(), first_rp.data());
-      if (enter)
-        for (std::size_t axis = 0; axis < s.axis_count(); ++axis)
-          if (s.kind_of(axis) == cknn::split_kind::volume)
-            s.enter_volume(ctx.data(), axis, s.volume(axis, first_rp.data()));
+      if constexpr (cknn::declares<TypeParam>(cknn::feature::volumes)) {
+        if (enter)
+          for (std::size_t axis = 0; axis < rpn; ++axis)
+            if (volume_axis(axis))
+              s.enter_volume(ctx.data(), axis, static_cast<int>(cknn::detail::kd::volume_of(axis, first_rp.data())));
+      }
       for (int i = 0; i < 200 && flats.size() < 12; ++i) {
         std::vector<scalar> f(dim), rp(rpn);
         s.encode(gen<TypeParam>::key(s, rng, sh), f.data());
         s.to_region_point(f.data(), rp.data());
         bool same_volume = true;
         if (enter)
-          for (std::size_t axis = 0; axis < s.axis_count(); ++axis)
-            if (s.kind_of(axis) == cknn::split_kind::volume)
-              same_volume = same_volume && s.volume(axis, rp.data()) == s.volume(axis, first_rp.data());
+          for (std::size_t axis = 0; axis < rpn; ++axis)
+            if (volume_axis(axis))
+              same_volume = same_volume && rp[axis] == first_rp[axis];
         if (!same_volume) continue;
-        s.region_grow(cells.data(), ctx.data(), rp.data());
-        ASSERT_TRUE(s.region_contains(cells.data(), ctx.data(), rp.data()));
+        cknn::detail::kd::grow_box<0>(cells.data(), box, rp.data());
+        const cknn::detail::kd::cell_region<scalar, cell, 0> region{cells.data(), ctx.data(), box};
+        ASSERT_TRUE(cknn::detail::kd::box_contains(region, box, rp.data()));
         flats.push_back(f);
         rps.push_back(rp);
       }
       ASSERT_FALSE(flats.empty());
+      const cknn::detail::kd::cell_region<scalar, cell, 0> region{cells.data(), ctx.data(), box};
+      ASSERT_LT(s.best_split(region).axis, rpn);
       for (int qi = 0; qi < 40; ++qi) {
         std::vector<scalar> q(dim);
         if (qi % 4 == 0) {
@@ -137,7 +150,7 @@ TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
         } else {
           s.encode(gen<TypeParam>::key(s, rng, qi % 4 == 1 ? shape::uniform : sh), q.data());
         }
-        const scalar bound = s.unreduce(s.region_rbound(cells.data(), ctx.data(), q.data()));
+        const scalar bound = s.unreduce(s.region_rbound(region, q.data()));
         scalar nearest = std::numeric_limits<scalar>::infinity();
         for (const auto& f : flats) nearest = std::min(nearest, s.unreduce(s.rdistance(q.data(), f.data())));
         ASSERT_LE(bound, nearest) << name(sh) << " trial " << trial << " query " << qi;

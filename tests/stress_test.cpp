@@ -195,8 +195,8 @@ struct stress {
       for (std::uint32_t i = 0; i < done[t].load(); ++i) want.push_back(static_cast<std::uint32_t>(t * per_thread + i));
     ASSERT_EQ(ids.size(), want.size()) << "lost or duplicated values";
     EXPECT_TRUE(ids == want) << "the stored ids differ from the inserted ones";
-    EXPECT_NO_THROW(tree.verify());
-    const cknn::tree_stats st = tree.stats();
+    EXPECT_NO_THROW(cknn::verify(tree));
+    const cknn::tree_stats st = cknn::stats(tree);
     std::printf("%zu threads: depth %zu, %zu rebuilds, %zu inserts waited for a leaf lock\n", threads,
                 st.depth, st.rebuilds, st.lock_waits);
     if (sorted) {

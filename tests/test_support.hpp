@@ -5,6 +5,8 @@
 #include <cknn/cknn.hpp>
 #include <gtest/gtest.h>
 
+#include "joint_space.hpp"  // a space from outside the library (examples/)
+
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -184,6 +186,33 @@ struct gen<cknn::cartesian<Spaces...>> {
       ((std::get<I>(k) = gen<Spaces>::key(s.template component<I>(), rng, sh)), ...);
       return k;
     }(std::index_sequence_for<Spaces...>{});
+  }
+};
+
+/// Joint angles of a planar arm: uniform over three turns, clustered across the cut at +-pi,
+/// duplicated, or on a grid of multiples of pi / 4 (keys on split planes, and +-pi both).
+template <std::size_t N>
+struct gen<arm::joint_space<N>> {
+  static arm::joint_space<N> make() {
+    std::array<double, N> w;
+    for (std::size_t i = 0; i < N; ++i) w[i] = 2.0 / double(i + 1);
+    return arm::joint_space<N>{w};
+  }
+  static std::array<double, N> key(const arm::joint_space<N>&, rng_t& rng, shape sh) {
+    constexpr double pi = std::numbers::pi;
+    std::uniform_real_distribution<double> u(-3 * pi, 3 * pi);
+    std::normal_distribution<double> g(0, 0.01);
+    std::uniform_int_distribution<int> pick(0, 3), grid(-4, 4);
+    std::array<double, N> k;
+    for (double& x : k) {
+      switch (sh) {
+        case shape::clustered: x = pick(rng) % 2 ? pi + g(rng) : -pi + g(rng); break;
+        case shape::duplicates: x = pick(rng) * 1.5 - 2; break;
+        case shape::grid: x = grid(rng) * pi / 4; break;
+        default: x = u(rng);
+      }
+    }
+    return k;
   }
 };
 

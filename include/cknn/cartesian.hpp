@@ -12,6 +12,7 @@
 //   cknn::se3<> s{1.0, 100.0};
 //   std::tuple<Eigen::Vector3d, Eigen::Quaterniond> a{{0, 0, 0}, Eigen::Quaterniond::Identity()};
 //   double d = s.distance(a, a);   // 0
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -39,7 +40,11 @@ struct cartesian {
   using distance_type = scalar;
   using key_type = std::tuple<typename Spaces::key_type...>;
   static constexpr std::size_t components = sizeof...(Spaces);
-  static constexpr std::size_t context_size = (Spaces::context_size + ...);
+  /// Whether every component's region point has a size fixed at compile time.
+  static constexpr bool fixed = ((detail::fixed_region_point_size<Spaces>() != 0) && ...);
+  static constexpr std::size_t context_size = (detail::context_size_of<Spaces>() + ...);
+  static constexpr feature features = (context_size > 0 ? feature::volumes : feature::none) |
+                                      feature::capped_distance | feature::capped_bound;
 
   /// Default components, all weights 1.
   cartesian() requires(std::is_default_constructible_v<Spaces> && ...) : cartesian(std::tuple<Spaces...>{}) {}
@@ -63,13 +68,14 @@ struct cartesian {
       inverse_weights_[i] = 1 / weights_[i];
       squared_weights_[i] = weights_[i] * weights_[i];
     }
-    std::size_t f = 0, r = 0, g = 0, a = 0, c = 0;
+    std::size_t f = 0, r = 0, c = 0;
     for_each_component([&](auto i, const auto& s) {
-      flat_[i] = f, rp_[i] = r, region_[i] = g, axis_[i] = a, ctx_[i] = c;
-      f += s.dimension(), r += s.region_point_size(), g += s.region_size(), a += s.axis_count();
-      c += std::decay_t<decltype(s)>::context_size;
+      flat_[i] = f, rp_[i] = r, ctx_[i] = c;
+      f += s.dimension(), r += s.region_point_size();
+      c += detail::context_size_of<std::decay_t<decltype(s)>>();
     });
-    flat_[components] = f, rp_[components] = r, region_[components] = g, axis_[components] = a;
+    flat_[components] = f, rp_[components] = r;
+    for_each_component([&](auto i, const auto& s) { box_ = std::max(box_, rp_[i] + detail::box_size_of(s)); });
   }
 
   scalar weight(std::size_t i) const { return weights_.at(i); }
@@ -85,9 +91,32 @@ struct cartesian {
   }
 
   std::size_t dimension() const noexcept { return flat_[components]; }
-  std::size_t region_point_size() const noexcept { return rp_[components]; }
-  std::size_t region_size() const noexcept { return region_[components]; }
-  std::size_t axis_count() const noexcept { return axis_[components]; }
+  static constexpr std::size_t region_point_size() noexcept
+    requires(fixed)
+  {
+    return (detail::fixed_region_point_size<Spaces>() + ...);
+  }
+  std::size_t region_point_size() const noexcept
+    requires(!fixed)
+  {
+    return rp_[components];
+  }
+  /// Where a component has volumes: the box covers every coordinate up to the last one a
+  /// component's box covers (labels inside it are bounded too, which is harmless).
+  static constexpr std::size_t box_size() noexcept
+    requires(fixed && context_size > 0)
+  {
+    std::size_t offset = 0, box = 0;
+    ((box = std::max(box, offset + detail::fixed_box_size<Spaces>()),
+      offset += detail::fixed_region_point_size<Spaces>()),
+     ...);
+    return box;
+  }
+  std::size_t box_size() const noexcept
+    requires(!fixed && context_size > 0)
+  {
+    return box_;
+  }
 
   /// Throws: std::invalid_argument naming the component whose key is invalid.
   void encode(const key_type& k, scalar* out) const {
@@ -132,7 +161,7 @@ struct cartesian {
       if (over) return;
       const scalar* x = a + flat_[i];
       const scalar* y = b + flat_[i];
-      if constexpr (requires { s.distance_within(x, y, cap); }) {
+      if constexpr (declares<std::decay_t<decltype(s)>>(feature::distance_within)) {
         // What is left of the cap for this component, widened so that rounding never makes a
         // component that is within it answer +inf: by a few ulps of the cap itself, because
         // cap - d loses the ulps of d when this component's share is small (an SE(3) key at
@@ -150,67 +179,59 @@ struct cartesian {
   static scalar reduce(scalar d) noexcept { return d; }
   static scalar unreduce(scalar r) noexcept { return r; }
 
-  template <class Cell>
-  void region_clear(Cell* c, std::int8_t* ctx) const noexcept {
-    for_each_component([&](auto i, const auto& s) { s.region_clear(c + region_[i], ctx + ctx_[i]); });
-  }
-  template <class Cell>
-  void region_grow(Cell* c, const std::int8_t* ctx, const scalar* rp) const noexcept {
-    for_each_component(
-        [&](auto i, const auto& s) { s.region_grow(c + region_[i], ctx + ctx_[i], rp + rp_[i]); });
-  }
-  template <class Cell>
-  scalar region_rbound(const Cell* c, const std::int8_t* ctx, const scalar* q) const noexcept {
-    return region_rbound_capped(c, ctx, q, std::numeric_limits<scalar>::infinity());
+  // Regions: component i sees the coordinates and context bytes from its own offsets.
+  template <region_view<scalar> Region>
+  scalar region_rbound(Region r, const scalar* q) const noexcept {
+    return region_rbound_capped(r, q, std::numeric_limits<scalar>::infinity());
   }
   /// region_rbound, but it stops after the component whose partial sum exceeds cap (the partial
   /// sum, a lower bound of the whole, then exceeds cap too).
-  template <class Cell>
-  scalar region_rbound_capped(const Cell* c, const std::int8_t* ctx, const scalar* q, scalar cap) const noexcept {
+  template <region_view<scalar> Region>
+  scalar region_rbound_capped(Region r, const scalar* q, scalar cap) const noexcept {
     scalar b = 0;
     bool over = false;
     for_each_component([&](auto i, const auto& s) {
       if (over) return;
-      b += weights_[i] * s.unreduce(s.region_rbound(c + region_[i], ctx + ctx_[i], q + flat_[i]));
+      b += weights_[i] * s.unreduce(s.region_rbound(r.offset(rp_[i], ctx_[i]), q + flat_[i]));
       over = b > cap;
     });
     return b;
   }
-  template <class Cell>
-  bool region_contains(const Cell* c, const std::int8_t* ctx, const scalar* rp) const noexcept {
-    bool all = true;
-    for_each_component([&](auto i, const auto& s) {
-      all = all && s.region_contains(c + region_[i], ctx + ctx_[i], rp + rp_[i]);
-    });
-    return all;
-  }
-  template <class Cell>
-  split_candidate<scalar> best_split(const Cell* c, const std::int8_t* ctx) const noexcept {
+  /// The components' best splits, by weighted extent.
+  template <region_view<scalar> Region>
+  split_candidate<scalar> best_split(Region r) const noexcept {
     split_candidate<scalar> best{0, -std::numeric_limits<scalar>::infinity()};
     for_each_component([&](auto i, const auto& s) {
-      const auto cand = s.best_split(c + region_[i], ctx + ctx_[i]);
+      const auto cand = s.best_split(r.offset(rp_[i], ctx_[i]));
       const scalar extent = weights_[i] * cand.extent;
-      if (extent > best.extent) best = {axis_[i] + cand.axis, extent};
+      if (extent > best.extent) best = {rp_[i] + cand.axis, extent};
     });
     return best;
   }
-  split_kind kind_of(std::size_t axis) const noexcept {
-    split_kind k = split_kind::binary;
-    with_axis(axis, [&](auto, const auto& s, std::size_t local) { k = s.kind_of(local); });
-    return k;
+
+  // Volumes (feature::volumes, where a component has them): the component's own.
+  void clear_context(std::int8_t* ctx) const noexcept
+    requires(context_size > 0)
+  {
+    for_each_component([&](auto i, const auto& s) {
+      if constexpr (volume_space<std::decay_t<decltype(s)>>) s.clear_context(ctx + ctx_[i]);
+    });
   }
-  scalar coordinate(std::size_t axis, const scalar* rp) const noexcept {
-    scalar x = 0;
-    with_axis(axis, [&](auto i, const auto& s, std::size_t local) { x = s.coordinate(local, rp + rp_[i]); });
-    return x;
+  bool is_volume_axis(std::size_t axis) const noexcept
+    requires(context_size > 0)
+  {
+    bool volume = false;
+    with_axis(axis, [&](auto, const auto& s, std::size_t local) {
+      if constexpr (volume_space<std::decay_t<decltype(s)>>) volume = s.is_volume_axis(local);
+    });
+    return volume;
   }
-  int volume(std::size_t axis, const scalar* rp) const noexcept {
-    int v = 0;
-    with_axis(axis, [&](auto i, const auto& s, std::size_t local) { v = s.volume(local, rp + rp_[i]); });
-    return v;
-  }
-  void enter_volume(std::int8_t* ctx, std::size_t axis, int v) const noexcept {
-    with_axis(axis, [&](auto i, const auto& s, std::size_t local) { s.enter_volume(ctx + ctx_[i], local, v); });
+  void enter_volume(std::int8_t* ctx, std::size_t axis, int v) const noexcept
+    requires(context_size > 0)
+  {
+    with_axis(axis, [&](auto i, const auto& s, std::size_t local) {
+      if constexpr (volume_space<std::decay_t<decltype(s)>>) s.enter_volume(ctx + ctx_[i], local, v);
+    });
   }
 
  private:
@@ -219,10 +240,8 @@ struct cartesian {
     w.fill(scalar(1));
     return w;
   }
-  /// Whether every component has a cheap lower bound on its squared distance (`distance_floor_sq`).
-  template <class S>
-  static constexpr bool floored = requires(const S& s, const scalar* p) { s.distance_floor_sq(p, p); };
-  static constexpr bool all_floored = (floored<Spaces> && ...);
+  /// Whether every component has a cheap lower bound on its squared distance.
+  static constexpr bool all_floored = (declares<Spaces>(feature::distance_floor) && ...);
   template <class F>
   void for_each_component(F&& f) const {
     [&]<std::size_t... I>(std::index_sequence<I...>) {
@@ -233,7 +252,7 @@ struct cartesian {
   template <class F>
   void with_axis(std::size_t axis, F&& f) const {
     for_each_component([&](auto i, const auto& s) {
-      if (axis >= axis_[i] && axis < axis_[i + 1]) f(i, s, axis - axis_[i]);
+      if (axis >= rp_[i] && axis < rp_[i + 1]) f(i, s, axis - rp_[i]);
     });
   }
 
@@ -241,10 +260,11 @@ struct cartesian {
   std::array<scalar, components> weights_;
   std::array<scalar, components> inverse_weights_{};  // 1 / weights_, for distance budgets
   std::array<scalar, components> squared_weights_{};  // weights_^2, for the floor in rdistance_capped
-  // Offsets of each component in the stored form, region form, region cells, axes and context;
-  // the last entry of the first four is the total.
-  std::array<std::size_t, components + 1> flat_{}, rp_{}, region_{}, axis_{};
+  // Offsets of each component in the stored form, the region point (its axes) and the context;
+  // the last entry of the first two is the total.
+  std::array<std::size_t, components + 1> flat_{}, rp_{};
   std::array<std::size_t, components> ctx_{};
+  std::size_t box_ = 0;  // box_size() where some component has volumes
 };
 
 /// SE(2) = R^2 x SO(2); key std::tuple<Eigen::Matrix<Scalar, 2, 1>, Scalar>.

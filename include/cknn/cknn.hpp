@@ -11,6 +11,7 @@
 //   tree.insert({1, 2, 3}); auto n = tree.nearest({1, 2, 2.5});
 #include "batch.hpp"
 #include "cartesian.hpp"
+#include "inspect.hpp"
 #include "kd_tree.hpp"
 #include "linear.hpp"
 #include "lp.hpp"

@@ -44,7 +44,8 @@ namespace cknn {
 
 template <class T, class Space, class KeyOf = std::identity, class Policy = concurrent>
 class linear {
-  static_assert(space<Space>, "cknn: Space does not satisfy cknn::space (see cknn/space.hpp)");
+  static_assert(metric_space<Space>, "cknn: Space does not satisfy cknn::metric_space (see cknn/space.hpp)");
+  static_assert(detail::checked_features<Space>::ok);
   using traits = detail::policy_traits<Policy>;
   using scalar = typename Space::scalar;
   template <class X>

@@ -40,7 +40,8 @@ class minkowski {
   using scalar = Scalar;
   using distance_type = Scalar;
   using key_type = Eigen::Matrix<Scalar, N, 1>;
-  static constexpr std::size_t context_size = 0;
+  static constexpr feature features =
+      feature::distance_within | (P == 2 ? feature::distance_floor : feature::none);
 
   /// Fixed dimension.
   minkowski() requires(N != Eigen::Dynamic) = default;
@@ -55,9 +56,16 @@ class minkowski {
   }
 
   std::size_t dimension() const noexcept { return dim(); }
-  std::size_t region_point_size() const noexcept { return dim(); }
-  std::size_t region_size() const noexcept { return 2 * dim(); }
-  std::size_t axis_count() const noexcept { return dim(); }
+  static constexpr std::size_t region_point_size() noexcept
+    requires(N != Eigen::Dynamic)
+  {
+    return static_cast<std::size_t>(N);
+  }
+  std::size_t region_point_size() const noexcept
+    requires(N == Eigen::Dynamic)
+  {
+    return dim_;
+  }
 
   /// Throws: std::invalid_argument for a key of the wrong size or with a NaN or infinite entry.
   void encode(const key_type& k, Scalar* out) const {
@@ -107,59 +115,27 @@ class minkowski {
     else return std::pow(r, Scalar(1) / Scalar(P));
   }
 
-  // Region: cells [0, dim) hold the box's lower corner, [dim, 2 dim) its upper corner.
-  // region_clear's stores are relaxed in every space: a region is cleared before its node or link
-  // is shared, and published with it ([branch.publish]).
-  template <class Cell>
-  void region_clear(Cell* c, std::int8_t*) const noexcept {
-    for (std::size_t i = 0; i < dim(); ++i) {
-      c[i].store(std::numeric_limits<Scalar>::infinity(), std::memory_order_relaxed);
-      c[dim() + i].store(-std::numeric_limits<Scalar>::infinity(), std::memory_order_relaxed);
-    }
-  }
-  template <class Cell>
-  void region_grow(Cell* c, const std::int8_t*, const Scalar* p) const noexcept {
-    for (std::size_t i = 0; i < dim(); ++i) {
-      c[i].lower(p[i]);
-      c[dim() + i].raise(p[i]);
-    }
-  }
+  // Region: the box of the keys below a node ([lo(i), hi(i)] on coordinate i).
   /// Reduced distance from q to the nearest point of the box; +inf for the empty box.
-  template <class Cell>
-  Scalar region_rbound(const Cell* c, const std::int8_t*, const Scalar* q) const noexcept {
+  template <region_view<Scalar> Region>
+  Scalar region_rbound(Region r, const Scalar* q) const noexcept {
     Scalar acc = 0;
     for (std::size_t i = 0; i < dim(); ++i) {
-      // relaxed: a region is read without synchronising with its writers; see kd_tree.hpp
-      // [region.read] for why a stale (smaller) box is still a valid bound for what the query saw.
-      const Scalar lo = c[i].load(std::memory_order_relaxed);
-      const Scalar hi = c[dim() + i].load(std::memory_order_relaxed);
-      const Scalar gap = std::max(std::max(lo - q[i], q[i] - hi), Scalar(0));
+      const Scalar gap = std::max(std::max(r.lo(i) - q[i], q[i] - r.hi(i)), Scalar(0));
       acc = accumulate(acc, gap);
     }
     return acc;
   }
-  template <class Cell>
-  bool region_contains(const Cell* c, const std::int8_t*, const Scalar* p) const noexcept {
-    for (std::size_t i = 0; i < dim(); ++i)
-      if (!(c[i].load(std::memory_order_relaxed) <= p[i] &&
-            p[i] <= c[dim() + i].load(std::memory_order_relaxed)))
-        return false;
-    return true;
-  }
-  template <class Cell>
-  split_candidate<Scalar> best_split(const Cell* c, const std::int8_t*) const noexcept {
+  /// The coordinate of widest extent.
+  template <region_view<Scalar> Region>
+  split_candidate<Scalar> best_split(Region r) const noexcept {
     split_candidate<Scalar> best{0, -std::numeric_limits<Scalar>::infinity()};
     for (std::size_t i = 0; i < dim(); ++i) {
-      const Scalar extent =
-          c[dim() + i].load(std::memory_order_relaxed) - c[i].load(std::memory_order_relaxed);
+      const Scalar extent = r.hi(i) - r.lo(i);
       if (extent > best.extent) best = {i, extent};
     }
     return best;
   }
-  static constexpr split_kind kind_of(std::size_t) noexcept { return split_kind::binary; }
-  static Scalar coordinate(std::size_t axis, const Scalar* p) noexcept { return p[axis]; }
-  static constexpr int volume(std::size_t, const Scalar*) noexcept { return 0; }
-  static constexpr void enter_volume(std::int8_t*, std::size_t, int) noexcept {}
 
  private:
   std::size_t dim() const noexcept {

@@ -29,7 +29,6 @@ struct so2 {
   using scalar = Scalar;
   using distance_type = Scalar;
   using key_type = Scalar;
-  static constexpr std::size_t context_size = 0;
 
   distance_type distance(key_type a, key_type b) const noexcept {
     const Scalar x = wrap(a), y = wrap(b);
@@ -38,8 +37,6 @@ struct so2 {
 
   static constexpr std::size_t dimension() noexcept { return 1; }
   static constexpr std::size_t region_point_size() noexcept { return 1; }
-  static constexpr std::size_t region_size() noexcept { return 2; }
-  static constexpr std::size_t axis_count() noexcept { return 1; }
 
   /// Throws: std::invalid_argument for a NaN or infinite angle.
   static void encode(key_type angle, Scalar* out) {
@@ -56,42 +53,21 @@ struct so2 {
   static Scalar reduce(Scalar d) noexcept { return d; }
   static Scalar unreduce(Scalar r) noexcept { return r; }
 
-  // Region: cell 0 = lo, cell 1 = hi (stored angles).
-  template <class Cell>
-  static void region_clear(Cell* c, std::int8_t*) noexcept {
-    c[0].store(std::numeric_limits<Scalar>::infinity(), std::memory_order_relaxed);
-    c[1].store(-std::numeric_limits<Scalar>::infinity(), std::memory_order_relaxed);
-  }
-  template <class Cell>
-  static void region_grow(Cell* c, const std::int8_t*, const Scalar* p) noexcept {
-    c[0].lower(p[0]);
-    c[1].raise(p[0]);
-  }
-  /// Distance from q to the arc [lo, hi]: 0 inside, else the shorter way round to an end.
-  template <class Cell>
-  static Scalar region_rbound(const Cell* c, const std::int8_t*, const Scalar* q) noexcept {
-    // relaxed: see kd_tree.hpp [region.read].
-    const Scalar lo = c[0].load(std::memory_order_relaxed);
-    const Scalar hi = c[1].load(std::memory_order_relaxed);
+  /// Distance from q to the arc [lo(0), hi(0)] of a region: 0 inside, else the shorter way
+  /// round to an end; +inf for the empty region.
+  template <region_view<Scalar> Region>
+  static Scalar region_rbound(Region r, const Scalar* q) noexcept {
+    const Scalar lo = r.lo(0), hi = r.hi(0);
     if (lo > hi) return std::numeric_limits<Scalar>::infinity();  // empty
     const Scalar x = q[0];
     if (x > hi) return std::min(x - hi, two_pi - (x - lo));
     if (x < lo) return std::min(lo - x, two_pi - (hi - x));
     return 0;
   }
-  template <class Cell>
-  static bool region_contains(const Cell* c, const std::int8_t*, const Scalar* p) noexcept {
-    return c[0].load(std::memory_order_relaxed) <= p[0] &&
-           p[0] <= c[1].load(std::memory_order_relaxed);
+  template <region_view<Scalar> Region>
+  static split_candidate<Scalar> best_split(Region r) noexcept {
+    return {0, r.hi(0) - r.lo(0)};
   }
-  template <class Cell>
-  static split_candidate<Scalar> best_split(const Cell* c, const std::int8_t*) noexcept {
-    return {0, c[1].load(std::memory_order_relaxed) - c[0].load(std::memory_order_relaxed)};
-  }
-  static constexpr split_kind kind_of(std::size_t) noexcept { return split_kind::binary; }
-  static Scalar coordinate(std::size_t, const Scalar* p) noexcept { return p[0]; }
-  static constexpr int volume(std::size_t, const Scalar*) noexcept { return 0; }
-  static constexpr void enter_volume(std::int8_t*, std::size_t, int) noexcept {}
 
  private:
   static constexpr Scalar pi = std::numbers::pi_v<Scalar>;

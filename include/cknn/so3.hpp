@@ -47,6 +47,8 @@ struct so3 {
   using distance_type = Scalar;
   using key_type = Eigen::Quaternion<Scalar>;
   static constexpr std::size_t context_size = 1;
+  static constexpr feature features = feature::volumes | feature::capped_distance |
+                                      feature::distance_within | feature::distance_floor;
   /// Largest accepted | |q| - 1 |: 1e-6 for double, 1e-4 for float.
   static constexpr Scalar norm_tolerance = std::is_same_v<Scalar, float> ? Scalar(1e-4) : Scalar(1e-6);
 
@@ -58,12 +60,11 @@ struct so3 {
   }
 
   static constexpr std::size_t dimension() noexcept { return 4; }
-  /// Region form: t_0..t_3 (t_v = 0) and v, the key's volume.
-  static constexpr std::size_t region_point_size() noexcept { return 5; }
-  /// Cells: lo_0..lo_3, hi_0..hi_3 (the pair of the node's own volume stays unused).
-  static constexpr std::size_t region_size() noexcept { return 8; }
-  /// Axes 0..3: the coordinates t_j; axis 4: the volume split.
-  static constexpr std::size_t axis_count() noexcept { return 5; }
+  /// Region point: the three coordinates t_j of the axes j = v + 1, v + 2, v + 3 (mod 4), which
+  /// axes 0..2 split binary and the box bounds, and v, the key's volume (axis 3, the volume
+  /// split). Inside a volume every key has the same v, so the coordinates mean the same axes.
+  static constexpr std::size_t region_point_size() noexcept { return 4; }
+  static constexpr std::size_t box_size() noexcept { return 3; }
 
   /// Throws: std::invalid_argument for a non-finite component or a norm off 1 by more than
   /// norm_tolerance.
@@ -82,8 +83,8 @@ struct so3 {
   }
   static void to_region_point(const Scalar* p, Scalar* out) noexcept {
     const int v = volume_of(p);
-    for (int j = 0; j < 4; ++j) out[j] = j == v ? Scalar(0) : p[j] / p[v];
-    out[4] = Scalar(v);
+    for (int a = 0; a < 3; ++a) out[a] = p[(v + 1 + a) & 3] / p[v];
+    out[3] = Scalar(v);
   }
   /// The volume of a stored quaternion: index of its first largest-magnitude component.
   static int volume_of(const Scalar* p) noexcept {
@@ -129,86 +130,54 @@ struct so3 {
   static Scalar reduce(Scalar d) noexcept { return d; }
   static Scalar unreduce(Scalar r) noexcept { return r; }
 
-  template <class Cell>
-  static void region_clear(Cell* c, std::int8_t* ctx) noexcept {
-    for (int j = 0; j < 4; ++j) {
-      c[j].store(std::numeric_limits<Scalar>::infinity(), std::memory_order_relaxed);
-      c[4 + j].store(-std::numeric_limits<Scalar>::infinity(), std::memory_order_relaxed);
-    }
-    ctx[0] = no_volume;
+  // Volumes (feature::volumes): axis 3 is the volume split, its coordinate the key's volume;
+  // a region's context byte is the volume it lies in, or no_volume above the volume split.
+  static void clear_context(std::int8_t* ctx) noexcept { ctx[0] = no_volume; }
+  static constexpr bool is_volume_axis(std::size_t axis) noexcept { return axis == volume_axis; }
+  static void enter_volume(std::int8_t* ctx, std::size_t, int v) noexcept {
+    ctx[0] = static_cast<std::int8_t>(v);
   }
-  /// Outside a volume there is nothing to grow: the region is all of SO(3).
-  template <class Cell>
-  static void region_grow(Cell* c, const std::int8_t* ctx, const Scalar* rp) noexcept {
-    const int v = ctx[0];
-    if (v == no_volume) return;
-    for (int j = 0; j < 4; ++j) {
-      if (j == v) continue;
-      c[j].lower(rp[j]);
-      c[4 + j].raise(rp[j]);
-    }
-  }
+
   /// Lower bound on the distance from stored key x to any key in the region: asin of the
   /// largest half-space violation, through polynomials that stay below the normal factors and
-  /// below asin (one square root, no division, no asin).
-  template <class Cell>
-  static Scalar region_rbound(const Cell* c, const std::int8_t* ctx, const Scalar* x) noexcept {
-    const Scalar s = violation(c, ctx, x);
+  /// below asin (one square root, no division, no asin). 0 outside a volume.
+  template <region_view<Scalar> Region>
+  static Scalar region_rbound(Region r, const Scalar* x) noexcept {
+    const Scalar s = violation(r, x);
     return s > 1 ? s : asin_below(s);  // +inf: an empty region
   }
-  template <class Cell>
-  static bool region_contains(const Cell* c, const std::int8_t* ctx, const Scalar* rp) noexcept {
-    const int v = ctx[0];
-    if (v == no_volume) return true;
-    if (static_cast<int>(rp[4]) != v) return false;
-    for (int j = 0; j < 4; ++j) {
-      if (j == v) continue;
-      if (!(c[j].load(std::memory_order_relaxed) <= rp[j] &&
-            rp[j] <= c[4 + j].load(std::memory_order_relaxed)))
-        return false;
-    }
-    return true;
-  }
   /// Outside a volume: the volume split, extent pi/2 (the diameter of SO(3)). Inside volume v:
-  /// the axis j != v whose angle range atan(hi_j) - atan(lo_j) is widest.
-  template <class Cell>
-  static split_candidate<Scalar> best_split(const Cell* c, const std::int8_t* ctx) noexcept {
-    const int v = ctx[0];
+  /// the axis j != v whose angle range atan(hi_j) - atan(lo_j) is widest, the first in j's order
+  /// on a tie.
+  template <region_view<Scalar> Region>
+  static split_candidate<Scalar> best_split(Region r) noexcept {
+    const int v = r.context()[0];
     if (v == no_volume) return {volume_axis, std::numbers::pi_v<Scalar> / 2};
     split_candidate<Scalar> best{0, -std::numeric_limits<Scalar>::infinity()};
     for (int j = 0; j < 4; ++j) {
       if (j == v) continue;
-      const Scalar extent = std::atan(c[4 + j].load(std::memory_order_relaxed)) -
-                            std::atan(c[j].load(std::memory_order_relaxed));
-      if (extent > best.extent) best = {static_cast<std::size_t>(j), extent};
+      const auto a = static_cast<std::size_t>((j - v - 1) & 3);  // j's coordinate in the point
+      const Scalar extent = std::atan(r.hi(a)) - std::atan(r.lo(a));
+      if (extent > best.extent) best = {a, extent};
     }
     return best;
-  }
-  static constexpr split_kind kind_of(std::size_t axis) noexcept {
-    return axis == volume_axis ? split_kind::volume : split_kind::binary;
-  }
-  static Scalar coordinate(std::size_t axis, const Scalar* rp) noexcept { return rp[axis]; }
-  static int volume(std::size_t, const Scalar* rp) noexcept { return static_cast<int>(rp[4]); }
-  static void enter_volume(std::int8_t* ctx, std::size_t, int v) noexcept {
-    ctx[0] = static_cast<std::int8_t>(v);
   }
 
  private:
   /// A value in [0, 1] no larger than sin theta, theta the geodesic distance from x (or -x, the
   /// same rotation) to the region: the largest violation of any of its half-spaces, less the
   /// rounding it may carry. +inf for an empty region.
-  template <class Cell>
-  static Scalar violation(const Cell* c, const std::int8_t* ctx, const Scalar* x) noexcept {
-    const int v = ctx[0];
+  template <class Region>
+  static Scalar violation(Region r, const Scalar* x) noexcept {
+    const int v = r.context()[0];
     if (v == no_volume) return 0;
     // Largest violation of any half-space, for x (sq) and for -x (snq).
     Scalar sq = std::max(-x[v], Scalar(0));  // half-space p_v >= 0
     Scalar snq = std::max(x[v], Scalar(0));
     for (int t = 1; t < 4; ++t) {
-      const int j = (v + t) & 3;  // the three axes other than v, without a branch on v
-      // relaxed: see kd_tree.hpp [region.read].
-      const Scalar lo = c[j].load(std::memory_order_relaxed);
-      const Scalar hi = c[4 + j].load(std::memory_order_relaxed);
+      const int j = (v + t) & 3;  // the axes other than v, without a branch on v
+      const Scalar lo = r.lo(static_cast<std::size_t>(t - 1));
+      const Scalar hi = r.hi(static_cast<std::size_t>(t - 1));
       if (!(lo <= hi)) return std::numeric_limits<Scalar>::infinity();  // empty
       // x . n(lo) and x . -n(hi), each scaled by a little less than its true norm factor, which
       // shrinks the positive (violated) ones, the only ones the maximum can take.
@@ -244,7 +213,7 @@ struct so3 {
     return std::max(Scalar(0), half_pi - std::sqrt(1 - s) * p - asin_margin);
   }
   static constexpr std::int8_t no_volume = -1;
-  static constexpr std::size_t volume_axis = 4;
+  static constexpr std::size_t volume_axis = 3;
   static constexpr Scalar half_pi = std::numbers::pi_v<Scalar> / 2;
   /// Where distance switches from the chord form to acos: |a . b| = 7/8, an angle of 0.505.
   static constexpr Scalar acos_switch = Scalar(0.875);

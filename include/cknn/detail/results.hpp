@@ -1,13 +1,13 @@
 #pragma once
 // SPDX-License-Identifier: BSD-3-Clause
-// cknn/detail/results.hpp -- result sets shared by kd_tree and linear, and a small scratch buffer.
+// cknn/detail/results.hpp -- the result sets shared by kd_tree and linear.
 //
 // A result set collects candidates by *reduced* distance (see space.hpp) and decides whether a
 // node whose reduced lower bound is b can still contribute (`admits(b)`). Ties at the cut-off are
 // not searched for: a k-nearest set that is full only takes strictly closer candidates, so that a
 // million identical keys cost no more than one. `cap()` is a reduced distance beyond which no
 // candidate can enter the set, so a distance may stop accumulating once it exceeds it (see
-// `reduced_distance` below); `prune_cap()` is the cap for lower bounds, below `cap()` when a
+// `reduced_distance` in space.hpp); `prune_cap()` is the cap for lower bounds, below `cap()` when a
 // search is approximate (k_nearest with eps > 0), so that distances stay exact while subtrees
 // are pruned early. Radius limits are inclusive (d <= r) and checked on
 // the true distance, so the reduced comparison only filters.
@@ -27,20 +27,9 @@
 #include <vector>
 
 #include "../neighbor.hpp"
+#include "scratch.hpp"
 
 namespace cknn::detail {
-
-/// Scratch of n scalars: on the stack up to Inline, on the heap beyond (large dynamic spaces).
-template <class Scalar, std::size_t Inline = 64>
-class scratch {
- public:
-  explicit scratch(std::size_t n) : heap_(n > Inline ? std::make_unique<Scalar[]>(n) : nullptr) {}
-  Scalar* data() noexcept { return heap_ ? heap_.get() : local_; }
-
- private:
-  Scalar local_[Inline];
-  std::unique_ptr<Scalar[]> heap_;
-};
 
 /// Throws: std::invalid_argument for a NaN or negative radius (+inf is allowed).
 template <class Scalar>
@@ -67,17 +56,6 @@ typename Space::scalar reduced_limit(const Space& s, typename Space::scalar radi
   if (std::isinf(radius)) return radius;
   return s.reduce(radius) * (1 + 64 * std::numeric_limits<scalar>::epsilon()) +
          std::numeric_limits<scalar>::denorm_min();
-}
-
-/// The reduced distance of stored keys a and b, or, if the space can stop early
-/// (`rdistance_capped`, e.g. a cartesian product once its first components exceed the cap), some
-/// value greater than `cap` when the distance is. Either way a result set rejects what exceeds
-/// its cap, and every distance it accepts is exact.
-template <class Space>
-typename Space::scalar reduced_distance(const Space& s, const typename Space::scalar* a,
-                                        const typename Space::scalar* b, typename Space::scalar cap) {
-  if constexpr (requires { s.rdistance_capped(a, b, cap); }) return s.rdistance_capped(a, b, cap);
-  else return s.rdistance(a, b);
 }
 
 /// The single nearest value.
