@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
 # Sanitizer builds, each in its own folder:
-#   ThreadSanitizer (clang): the concurrency, stress and churn tests (kd_tree under concurrent and
-#   locked, linear's concurrent erase), at a reduced stress scale;
+#   ThreadSanitizer (clang): the concurrency, stress, churn and rebuild depth tests (kd_tree under
+#   concurrent and locked, linear's concurrent erase), at a reduced stress scale;
 #   AddressSanitizer + UndefinedBehaviorSanitizer (gcc): the test suite (library, planner, OMPL
 #   adapter), without the bench and the examples.
 # Any report fails the run (halt_on_error / -fno-sanitize-recover). No suppressions.
@@ -10,11 +10,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="$(nproc)"
 
-echo "== ThreadSanitizer: concurrency, stress and churn tests"
+echo "== ThreadSanitizer: concurrency, stress, churn and rebuild depth tests"
 cmake --preset tsan -DCKNN_BUILD_BENCH=OFF -DCKNN_BUILD_PLANNER=OFF -DCKNN_BUILD_EXAMPLES=OFF >/dev/null
-cmake --build --preset tsan -j "$jobs" --target concurrency_test stress_test linear_test churn_test
+cmake --build --preset tsan -j "$jobs" --target concurrency_test stress_test linear_test churn_test rebuild_depth_test
 TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" CKNN_STRESS_SCALE=0.1 \
-  ctest --preset tsan -j "$jobs" -R '^(concurrent_use|concurrent_erase|linear_concurrent|stress|churn_stress|churn_differential)\.'
+  ctest --preset tsan -j "$jobs" -R '^(concurrent_use|concurrent_erase|linear_concurrent|stress|churn_stress|churn_differential|rebuild_depth)\.'
 
 echo "== AddressSanitizer + UndefinedBehaviorSanitizer: the test suite"
 # Left out here, checked in the release suite instead: the Python module (an instrumented extension

@@ -25,6 +25,7 @@ cknn_test(batch_test batch_test.cpp)
 cknn_test(approx_test approx_test.cpp)
 cknn_test(alloc_failure_test alloc_failure_test.cpp)  # replaces the global operator new
 cknn_test(churn_test churn_test.cpp)
+cknn_test(rebuild_depth_test rebuild_depth_test.cpp)
 
 # A consumer built against an installed copy: proves install(EXPORT) + find_package(cknn) work.
 add_test(NAME install_consumer

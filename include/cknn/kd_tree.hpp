@@ -17,7 +17,8 @@
 //   - An insert or erase waits only (a) while another writer holds the leaf it needs (a per-leaf
 //     spin lock; rare, paper Lemma 4); (b) while a rebuild holds that leaf: a rebuild of a
 //     too-deep subtree (sorted input) or of one that erases left sparse, which the insert that
-//     lands too deep, or the erase that finds the tree sparse, performs itself; (c) when its split
+//     lands too deep, or the erase that finds the tree sparse, performs itself (one that finds
+//     another rebuild running leaves its own to that rebuild's thread); (c) when its split
 //     or compaction retires a node, while another thread holds the reclaimer's lock. erase_if also
 //     waits for a running rebuild to finish.
 //   - insert(range, threads) into an empty tree builds a balanced tree off to the side and

@@ -80,6 +80,8 @@ class cell<T, true> {
            !v_.compare_exchange_weak(cur, v, std::memory_order_relaxed, std::memory_order_relaxed)) {
     }
   }
+  /// Atomic exchange; the caller names the order.
+  T exchange(T v, std::memory_order order) noexcept { return v_.exchange(v, order); }
   /// Atomic increment; the caller names the order.
   T fetch_add(T d, std::memory_order order) noexcept { return v_.fetch_add(d, order); }
   /// Atomic decrement; the caller names the order.
@@ -106,6 +108,11 @@ class cell<T, false> {
   }
   void raise(T v) noexcept {
     if (v_ < v) v_ = v;
+  }
+  T exchange(T v, std::memory_order) noexcept {
+    T old = v_;
+    v_ = v;
+    return old;
   }
   T fetch_add(T d, std::memory_order) noexcept {
     T old = v_;

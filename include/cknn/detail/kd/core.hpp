@@ -95,6 +95,9 @@ struct core {
   // [survey.count] relaxed: erases since the last survey (kd/rebuild.hpp), a heuristic trigger.
   cell<std::size_t> erased_since_survey{0};
   spin_lock rebuild_lock;  // one rebuild or survey at a time; erase_if holds it while it walks
+  // [rebalance.pending] acq_rel exchanges: the size n of an insert that landed deeper than
+  // depth_limit(n) and found rebuild_lock held, whose rebalance a later holder owes; 0 if none.
+  cell<std::size_t> deep_pending{0};
 };
 
 }  // namespace cknn::detail::kd

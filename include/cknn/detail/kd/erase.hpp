@@ -240,7 +240,8 @@ template <class C, class Pred>
 std::size_t erase_all_matching(C& c, Pred& pred) {
   std::lock_guard guard(c.structure_lock);
   std::size_t removed = 0;
-  auto account = [&] {  // under a read guard
+  auto account = [&] {  // under a read guard, rebuild_lock released
+    settle_pending(c);  // [rebalance.pending]: inserts that found the lock held while it walked
     c.size.fetch_sub(removed, std::memory_order_relaxed);  // [size.count]
     return note_erased(c, removed, c.live());
   };

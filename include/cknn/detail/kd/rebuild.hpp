@@ -15,10 +15,12 @@
 // retires the old nodes; queries never wait and read the old or the new subtree, which hold the
 // same values.
 // Thread contract: rebalance and note_erased may run beside every other operation; one rebuild or
-// survey runs at a time per tree (a try-lock on core::rebuild_lock: one that finds it held skips).
+// survey runs at a time per tree (a try-lock on core::rebuild_lock): a survey that finds it held
+// skips, a rebalance that finds it held leaves its work to the holder ([rebalance.pending]).
 //
 //   if (path.size() > depth_limit<LeafSize>(n)) rebalance(c, path, n);
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cstddef>
 #include <cstdint>
@@ -114,22 +116,26 @@ void rebuild(C& c, typename C::link& l) noexcept {
     for (node* n : *list) retire(c, n);
 }
 
+/// Index value for "no link was rebuilt".
+inline constexpr std::size_t none_rebuilt = static_cast<std::size_t>(-1);
+
 /// Rebuilds the subtree that brings the last link of `path` (an insert's root-to-leaf links) within
-/// depth_limit(n), if there is one. Under rebuild_lock; throws std::bad_alloc before any change.
+/// depth_limit(n), if there is one, and returns the index in `path` of the link it rebuilt (or
+/// none_rebuilt). Under rebuild_lock; throws std::bad_alloc before any change.
 template <class C>
-void rebalance_locked(C& c, const std::vector<typename C::link*>& path, std::size_t n) {
+std::size_t rebalance_locked(C& c, const std::vector<typename C::link*>& path, std::size_t n) {
   const auto& lay = c.layout;
   // The path is still linked iff each link lies in the node its predecessor holds (only rebuilds
   // replace branches, and they are serialised by rebuild_lock). The nodes are not freed: the
-  // insert's read guard is still held.
-  if (path.empty() || path.front() != c.root) return;
+  // caller's read guard is still held.
+  if (path.empty() || path.front() != c.root) return none_rebuilt;
   std::vector<const node*> nodes(path.size());
   for (std::size_t i = 0; i < path.size(); ++i) {
     nodes[i] = path[i]->child.load(std::memory_order_acquire);  // [child.read]
     if (i + 1 < path.size()) {
       bool linked = false;
       for (std::size_t j = 0; j < arity(nodes[i]); ++j) linked = linked || lay.link_of(nodes[i], j) == path[i + 1];
-      if (!linked) return;
+      if (!linked) return none_rebuilt;
     }
   }
   const std::size_t limit = depth_limit<C::leaf_size>(n);
@@ -142,21 +148,70 @@ void rebalance_locked(C& c, const std::vector<typename C::link*>& path, std::siz
     const std::size_t balanced = log2_ceil(total / built_fill<C::leaf_size> + 1) + 1;
     if (height > 2 * balanced && i + balanced <= limit) {
       rebuild(c, *path[i]);
-      return;
+      return i;
+    }
+  }
+  return none_rebuilt;
+}
+
+/// One pass below path.back(), the caller holding rebuild_lock and a read guard: for every leaf
+/// deeper than depth_limit(n), the rebalance an insert landing there runs. Returns the index in
+/// `path` of a link it rebuilt (the caller unwinds to that link's parent), or no_rebuild.
+template <class C>
+std::size_t rebalance_deep(C& c, std::vector<typename C::link*>& path, std::size_t n) {
+  const node* at = path.back()->child.load(std::memory_order_acquire);  // [child.read]
+  if (at->kind == node_kind::leaf)
+    return path.size() > depth_limit<C::leaf_size>(n) ? rebalance_locked(c, path, n) : none_rebuilt;
+  for (std::size_t i = 0; i < arity(at); ++i) {
+    path.push_back(c.layout.link_of(at, i));
+    const std::size_t rebuilt = rebalance_deep(c, path, n);
+    path.pop_back();
+    if (rebuilt < path.size()) return rebuilt;  // `at` was replaced: its other children are gone
+  }
+  return none_rebuilt;
+}
+
+/// [rebalance.pending] Invariant: every insert that lands deeper than depth_limit(n) has its
+/// rebalance run, by itself or, if it found rebuild_lock held, by a later holder of the lock
+/// (a sorted stream may never reach that leaf again). Such an insert stores n in deep_pending,
+/// and every thread that releases rebuild_lock or fails to take it then calls settle_pending:
+/// the seq_cst fences make either the releaser see the store or the insert's try-lock see the
+/// release, so one of them takes the lock and rebalances every leaf deeper than the limit.
+/// Never waits, never throws. The caller holds a read guard and not rebuild_lock.
+template <class C>
+void settle_pending(C& c) noexcept {
+  for (;;) {
+    std::atomic_thread_fence(std::memory_order_seq_cst);  // [rebalance.pending]
+    if (c.deep_pending.load(std::memory_order_relaxed) == 0) return;
+    std::unique_lock one_rebuild(c.rebuild_lock, std::try_to_lock);
+    if (!one_rebuild.owns_lock()) return;  // its holder settles after releasing
+    // acq_rel, as the inserts' exchanges: this pass sees the leaves of every insert it settles.
+    const std::size_t n = c.deep_pending.exchange(0, std::memory_order_acq_rel);
+    try {
+      std::vector<typename C::link*> path{c.root};
+      if (n != 0) rebalance_deep(c, path, n);
+    } catch (...) {  // std::bad_alloc from the path: what was rebuilt so far stays rebuilt
     }
   }
 }
 
-/// Rebalances after an insert whose path is too deep, unless another rebuild runs. Never throws:
-/// a rebuild only restores speed, so when memory runs out the tree simply stays as it is.
+/// Rebalances after an insert whose path is too deep; if another rebuild runs, leaves it to that
+/// rebuild's thread ([rebalance.pending]). Never throws: a rebuild only restores speed, so when
+/// memory runs out the tree simply stays as it is.
 template <class C>
 void rebalance(C& c, const std::vector<typename C::link*>& path, std::size_t n) noexcept {
-  std::unique_lock one_rebuild(c.rebuild_lock, std::try_to_lock);
-  if (!one_rebuild.owns_lock()) return;
-  try {
-    rebalance_locked(c, path, n);
-  } catch (...) {  // std::bad_alloc from the scratch vectors; nothing was changed
+  {
+    std::unique_lock one_rebuild(c.rebuild_lock, std::try_to_lock);
+    if (!one_rebuild.owns_lock()) {
+      c.deep_pending.exchange(n, std::memory_order_acq_rel);  // [rebalance.pending]
+    } else {
+      try {
+        rebalance_locked(c, path, n);
+      } catch (...) {  // std::bad_alloc from the scratch vectors; nothing was changed
+      }
+    }
   }
+  settle_pending(c);
 }
 
 /// A survey visits the tree once every live / survey_period erases.
@@ -216,6 +271,8 @@ bool note_erased(C& c, std::size_t count, std::size_t live) noexcept {
     for (auto* l : rebuild_at) rebuild(c, *l);
   } catch (...) {  // std::bad_alloc from the list; what was rebuilt so far stays rebuilt
   }
+  one_rebuild.unlock();
+  settle_pending(c);  // [rebalance.pending]
   return true;
 }
 
