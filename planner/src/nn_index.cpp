@@ -3,11 +3,11 @@
 #include "cknn/planner/nn_index.hpp"
 
 #include "cknn/planner/nn_direct.hpp"
+#include "timing.hpp"
 
 #include <ompl/datastructures/NearestNeighborsGNAT.h>
 
 #include <atomic>
-#include <chrono>
 #include <cknn/cknn.hpp>
 #include <mutex>
 #include <optional>
@@ -21,12 +21,6 @@ namespace cknn::planner {
 
 namespace {
 
-std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 /// A single-threaded structure behind a reader/writer lock; lock waits are timed. SharedQueries:
 /// queries take the lock shared (they may overlap); otherwise every call takes it exclusively.
 template <class Tree, bool SharedQueries = true>
@@ -37,31 +31,23 @@ class rw_locked_index final : public nn_index {
  public:
   explicit rw_locked_index(metric_weights w) : tree_(make_space(w), node_key{}) {}
   void insert(node* n, std::int64_t& wait) override {
-    const std::int64_t t0 = now_ns();
-    std::unique_lock guard(mutex_);
-    wait += now_ns() - t0;
+    const auto guard = timing::lock_timed<std::unique_lock<std::shared_mutex>>(mutex_, wait);
     tree_.insert(n);
     // [size.count] relaxed: a statistic for k = ceil(k_rrt ln n) and progress; publishes nothing.
     size_.fetch_add(1, std::memory_order_relaxed);
   }
   nn_neighbor nearest(const se3_key& key, std::int64_t& wait) const override {
-    const std::int64_t t0 = now_ns();
-    query_lock guard(mutex_);
-    wait += now_ns() - t0;
+    const auto guard = timing::lock_timed<query_lock>(mutex_, wait);
     return *tree_.nearest(key);
   }
   void nearest_k(const se3_key& key, std::size_t k, std::vector<nn_neighbor>& out,
                  std::int64_t& wait) const override {
-    const std::int64_t t0 = now_ns();
-    query_lock guard(mutex_);
-    wait += now_ns() - t0;
+    const auto guard = timing::lock_timed<query_lock>(mutex_, wait);
     tree_.nearest(key, k, out);
   }
   void nearest_r(const se3_key& key, double radius, std::vector<nn_neighbor>& out,
                  std::int64_t& wait) const override {
-    const std::int64_t t0 = now_ns();
-    query_lock guard(mutex_);
-    wait += now_ns() - t0;
+    const auto guard = timing::lock_timed<query_lock>(mutex_, wait);
     tree_.within(key, radius, out);
   }
   /// Lock-free, so that reading n for k does not queue behind inserts.
