@@ -2,11 +2,14 @@
 // PRRT* (see prrt_star.hpp; the concurrency argument is in docs/planner.md).
 #include "cknn/planner/prrt_star.hpp"
 
+#include "timing.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <latch>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <thread>
@@ -16,30 +19,60 @@ namespace cknn::planner {
 
 namespace {
 
-using clock_type = std::chrono::steady_clock;
-
-std::int64_t ns_since(clock_type::time_point t0) {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now() - t0).count();
-}
+using timing::clock_type;
+using timing::ns_since;
+using timing::scoped_timer;
 
 se3_key key_of(const pose& p) { return {p.position, p.orientation}; }
 
-/// A neighbour of the new state: the distance to it, the cost through it, and whether the motion
-/// between them is valid (-1: not checked yet). The distance is the one the nearest-neighbour
-/// structure returned: the planner's metric, but computed from the structure's stored keys, so it
-/// may differ from edge_length in the last bits. It orders and screens the candidates; every cost
-/// a link records is computed from edge_length (invariant COST and check_tree need those bits).
-struct candidate {
-  node* n;
-  double d;
-  double cost;
-  int valid;
+/// Times one call into the nearest-neighbour structure, which adds its lock wait to `wait`: on
+/// destruction, adds the time it lived less that wait to split.nn_ns, and the wait to
+/// split.lock_wait_ns.
+class nn_call_timer {
+ public:
+  explicit nn_call_timer(time_split& split) : split_(split), start_(clock_type::now()) {}
+  nn_call_timer(const nn_call_timer&) = delete;
+  nn_call_timer& operator=(const nn_call_timer&) = delete;
+  ~nn_call_timer() { split_.nn_ns += ns_since(start_) - wait, split_.lock_wait_ns += wait; }
+  std::int64_t wait = 0;
+
+ private:
+  time_split& split_;
+  clock_type::time_point start_;
+};
+
+/// What is known of the motion between a candidate and the new state.
+enum class edge_state {
+  unchecked,
+  sampled,  ///< passed the sampled check; certification (certify_edges) is still to do
+  valid,    ///< may be linked
+  invalid,
 };
 
 /// State dimension of SE(3), for OMPL's k_rrt and r_rrt.
 constexpr double se3_dimension = 6;
 
 }  // namespace
+
+/// A neighbour of the new state: the distance to it, the cost through it, and what is known of
+/// the motion between them. The distance is the one the nearest-neighbour structure returned:
+/// the planner's metric, but computed from the structure's stored keys, so it may differ from
+/// edge_length in the last bits. It orders and screens the candidates; every cost a link records
+/// is computed from edge_length (invariant COST and check_tree need those bits).
+struct prrt_star::candidate {
+  node* n;
+  double d;
+  double cost;
+  edge_state edge;
+};
+
+/// The new state a sample extends the tree to, the tree node it is steered from, and whether it
+/// is the sample itself (within the range of that node).
+struct prrt_star::extension {
+  pose state;
+  node* nearest;
+  bool reaches;
+};
 
 struct prrt_star::worker {
   worker(std::size_t i, sample_stream s, collision_checker::context c)
@@ -83,6 +116,7 @@ prrt_star::prrt_star(const scene& s, prrt_options options)
     throw std::invalid_argument("report period must be positive");
   nn_ = options_.make_nn ? options_.make_nn(options_.weights) : make_nn_index(options_.nn, options_.weights);
   range_ = options_.range_fraction * checker_.extent();
+  min_edge_ = 1e-9 * checker_.extent();
   // OMPL 1.5's RRT* constants: k_rrt = f 2^(d+1) e (1 + 1/d); r_rrt = f (2 (1 + 1/d))^(1/d)
   // (mu / zeta_d)^(1/d), with mu the measure of the space scaled by the metric weights and zeta_d
   // the unit d-ball; and Karaman and Frazzoli's k_rrg = f e (1 + 1/d) (see neighbours()).
@@ -180,8 +214,8 @@ bool prrt_star::try_rewire(worker& w, node* c, node* p, double d) {
 
 void prrt_star::neighbours(worker& w, const pose& x) {
   const std::size_t n = nn_->size();
-  std::int64_t wait = 0;
-  const auto t = clock_type::now();
+  nn_call_timer timer(w.split);
+  std::int64_t& wait = timer.wait;
   // Karaman and Frazzoli's count, k_rrg = 1.1 e (1 + 1/d) ln(n + 1).
   const auto k_far = static_cast<std::size_t>(std::ceil(k_rrg_ * std::log(double(n + 1))));
   // [goals.push] read relaxed: it only picks the neighbourhood's size, and any neighbourhood
@@ -208,7 +242,6 @@ void prrt_star::neighbours(worker& w, const pose& x) {
         if (!(f.distance < range_)) w.near.push_back(f);  // still sorted: these are >= range
     }
   }
-  w.split.nn_ns += ns_since(t) - wait, w.split.lock_wait_ns += wait;
   w.neighbours += w.near.size();
 }
 
@@ -218,19 +251,23 @@ bool prrt_star::reparent(worker& w, node* c) {
   const double current = c->cost();
   for (const nn_neighbor& nb : w.near) {  // only a neighbour that is cheaper through can be chosen
     const double through = nb.value->cost() + nb.distance;
-    if (nb.value != c && through < current) w.candidates.push_back({nb.value, nb.distance, through, -1});
+    if (nb.value != c && through < current)
+      w.candidates.push_back({nb.value, nb.distance, through, edge_state::unchecked});
   }
   std::sort(w.candidates.begin(), w.candidates.end(),
             [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
   for (const candidate& p : w.candidates) {
     if (!(p.cost < c->cost())) break;  // sorted: nothing cheaper follows
     if (p.n == c->parent()) continue;
-    const auto t = clock_type::now();
-    // Both ends are tree nodes; their clearances (where measured) clear the poses near them.
-    bool ok = checker_.interior_valid_cleared(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
-    if (ok && options_.certify_edges)
-      ok = checker_.motion_certified(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
-    w.split.collision_ns += ns_since(t);
+    bool ok = false;
+    {
+      const scoped_timer collision(w.split.collision_ns);
+      // Both ends are tree nodes; their clearances (where measured) clear the poses near them.
+      ok = checker_.interior_valid_cleared(w.ctx, p.n->state, c->state, p.n->clearance,
+                                           c->clearance);
+      if (ok && options_.certify_edges)
+        ok = checker_.motion_certified(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
+    }
     if (ok && try_rewire(w, c, p.n, edge_length(p.n, c))) {  // COST rules out p below c: p would cost more than c
       ++w.rewires;
       return true;
@@ -262,164 +299,171 @@ sample_stream::sample sample_stream::next() {
 }
 
 void prrt_star::run_worker(worker& w) {
-  const double min_edge = 1e-9 * checker_.extent();
   const std::uint64_t quota =
       options_.max_samples ? (options_.max_samples + options_.threads - 1) / options_.threads : 0;
-  time_split& split = w.split;
-
   while (!stop_.load(std::memory_order_relaxed)) {  // [stop.flag]
     const std::uint64_t done_samples = w.samples.load(std::memory_order_relaxed);  // own counter
     if (quota && done_samples >= quota) break;
     w.samples.store(done_samples + 1, std::memory_order_relaxed);  // [samples.count]
-    const auto t_iter = clock_type::now();
-    ++split.iterations;
-    auto finish = [&] { split.total_ns += ns_since(t_iter); };
-
-    const auto [x_rand, goal_sample] = w.stream.next();
-
-    std::int64_t wait = 0;
-    auto t = clock_type::now();
-    const nn_neighbor near = nn_->nearest(key_of(x_rand), wait);
-    split.nn_ns += ns_since(t) - wait, split.lock_wait_ns += wait;
-    node* nearest = near.value;
-    if (near.distance < min_edge) {
-      // The sample is already in the tree: the goal, sampled again. OMPL's RRT* would insert it
-      // once more with the cheapest parent among its neighbours; here the existing node gets
-      // that parent instead, so the goal keeps up with neighbours whose costs have fallen.
-      if (goal_sample) reparent(w, nearest);
-      finish();
-      continue;
-    }
-    const bool reaches = near.distance <= range_;
-    const pose x_new = reaches ? x_rand : interpolate(nearest->state, x_rand, range_ / near.distance);
-
-    t = clock_type::now();
-    const bool free = checker_.motion_valid_cleared(w.ctx, nearest->state, x_new, nearest->clearance);
-    split.collision_ns += ns_since(t);
-    if (!free) {
-      finish();
-      continue;
-    }
-
-    neighbours(w, x_new);
-
-    t = clock_type::now();
-    const double x_clearance = options_.certify_edges ? checker_.clearance(w.ctx, x_new) : 0.0;
-    split.collision_ns += ns_since(t);
-    if (options_.certify_edges && x_clearance < checker_.min_clearance()) {
-      finish();
-      continue;
-    }
-    node* x = &w.nodes.emplace_back(x_new, goal_sample && reaches, x_clearance);  // unpublished until linked
-    // The motion from the nearest node is known to pass the sampled check; certification (when
-    // on) is still to do: state 2.
-    const int known = options_.certify_edges ? 2 : 1;
-    w.candidates.clear();
-    bool duplicate = false, has_nearest = false;
-    for (const nn_neighbor& nb : w.near) {
-      duplicate = duplicate || nb.distance < min_edge;
-      has_nearest = has_nearest || nb.value == nearest;
-      w.candidates.push_back({nb.value, nb.distance, nb.value->cost() + nb.distance, nb.value == nearest ? known : -1});
-    }
-    if (duplicate) {  // the state is already in the tree
-      w.nodes.pop_back();
-      finish();
-      continue;
-    }
-    if (!has_nearest) {
-      const double d = edge_length(nearest, x);
-      w.candidates.push_back({nearest, d, nearest->cost() + d, known});
-    }
-
-    // Whether the edge between c and x may be linked: the sampled check at the planning
-    // resolution, then (certify_edges) the continuous one. c.valid: -1 unchecked, 0 no, 1 yes,
-    // 2 sampled check passed, certification pending. Both ends are known to be valid (x passed
-    // as the end of the motion from the nearest node, c is in the tree), so the sampled check
-    // needs only the interior poses.
-    auto linkable = [&](candidate& c, const node* from, const node* to) {
-      if (c.valid < 0 || c.valid == 2) {
-        t = clock_type::now();
-        bool ok = c.valid == 2 ||
-                  checker_.interior_valid_cleared(w.ctx, from->state, to->state, from->clearance, to->clearance);
-        if (ok && options_.certify_edges)
-          ok = checker_.motion_certified(w.ctx, from->state, to->state, from->clearance, to->clearance);
-        c.valid = ok ? 1 : 0;
-        split.collision_ns += ns_since(t);
-      }
-      return c.valid == 1;
-    };
-    // The parent: the cheapest candidate with a linkable edge. The candidates form a min-heap on
-    // the cost through them (linear to build) and are popped cheapest first until one is
-    // linkable -- without certification the nearest node ends the search at the latest -- so
-    // only the few candidates tried pay the logarithmic pop, not all of them a sort.
-    const auto costlier = [](const candidate& a, const candidate& b) { return a.cost > b.cost; };
-    std::make_heap(w.candidates.begin(), w.candidates.end(), costlier);
-    node* parent = nullptr;
-    for (auto end = w.candidates.end(); end != w.candidates.begin(); --end) {
-      std::pop_heap(w.candidates.begin(), end, costlier);
-      candidate& c = *(end - 1);
-      if (linkable(c, c.n, x)) {
-        parent = c.n;
-        break;
-      }
-    }
-    if (!parent) {  // only when certification rejected every candidate, the nearest included
-      w.nodes.pop_back();
-      finish();
-      continue;
-    }
-    const double pc = parent->cost();
-    const double cost = pc + edge_length(parent, x);
-    if (!(cost > pc)) {  // an edge too short to add to the cost: COST needs a strict increase
-      w.nodes.pop_back();
-      finish();
-      continue;
-    }
-    x->current.store(new_link(w, parent, cost), std::memory_order_relaxed);  // published by the push
-    push_child(w, parent, x);
-    wait = 0;
-    t = clock_type::now();
-    nn_->insert(x, wait);
-    split.nn_ns += ns_since(t) - wait, split.lock_wait_ns += wait;
-    if (x->goal) {
-      child_entry* e = &w.entries.emplace_back(child_entry{x, nullptr});
-      child_entry* head = goals_.load(std::memory_order_acquire);  // [goals.push]
-      do e->next = head;
-      while (!goals_.compare_exchange_weak(head, e, std::memory_order_acq_rel, std::memory_order_acquire));
-      std::int64_t first = first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
-      const std::int64_t now = ns_since(start_time_);
-      if (first < 0 && first_solution_ns_.compare_exchange_strong(first, now, std::memory_order_relaxed)) {
-        std::uint64_t drawn = 0;
-        for (const auto& other : workers_) drawn += other->samples.load(std::memory_order_relaxed);  // [samples.count]
-        first_solution_samples_.store(drawn, std::memory_order_relaxed);  // [first.samples]
-      }
-    }
-    // The parent's cost may have fallen since we read it (see try_rewire).
-    if (relax_child(w, parent, x)) relax_subtree(w, x);
-
-    // Rewire: the neighbours that get cheaper through x, cheapest through them first (when a
-    // neighbour and one of its descendants both qualify, the ancestor goes first, and the
-    // descendant is then judged at its lowered cost). The screen reads the costs once: a neighbour
-    // it leaves out cannot qualify later in this loop from anything this thread does, since
-    // rewiring only lowers the neighbours' costs and x, whose ancestors all cost less than it,
-    // is in none of the subtrees rewired under it. The few that pass are sorted, and each is
-    // tested again when its turn comes (an earlier rewire may have lowered it).
-    w.rewire.clear();
-    const double x_cost = x->cost();
-    for (std::size_t i = 0; i < w.candidates.size(); ++i) {
-      const candidate& c = w.candidates[i];
-      if (c.n != parent && x_cost + c.d < c.n->cost()) w.rewire.push_back(i);
-    }
-    std::sort(w.rewire.begin(), w.rewire.end(),
-              [&](std::size_t a, std::size_t b) { return w.candidates[a].cost < w.candidates[b].cost; });
-    for (const std::size_t i : w.rewire) {
-      candidate& c = w.candidates[i];
-      if (!(x->cost() + c.d < c.n->cost())) continue;
-      if (linkable(c, x, c.n) && try_rewire(w, c.n, x, edge_length(x, c.n))) ++w.rewires;
-    }
-    finish();
+    const scoped_timer iteration(w.split.total_ns);
+    ++w.split.iterations;
+    iterate(w);
   }
   w.done.store(true, std::memory_order_relaxed);  // [worker.done]
+}
+
+void prrt_star::iterate(worker& w) {
+  const auto [x_rand, goal_sample] = w.stream.next();
+  const std::optional<extension> e = extend(w, x_rand, goal_sample);
+  if (!e) return;
+  neighbours(w, e->state);
+  node* x = make_node(w, *e, goal_sample);
+  if (!x) return;
+  node* parent = choose_parent(w, x);
+  if (!parent || !link_node(w, parent, x)) {
+    w.nodes.pop_back();
+    return;
+  }
+  if (x->goal) record_goal(w, x);
+  // The parent's cost may have fallen since we read it (see try_rewire).
+  if (relax_child(w, parent, x)) relax_subtree(w, x);
+  rewire_neighbours(w, x, parent);
+}
+
+std::optional<prrt_star::extension> prrt_star::extend(worker& w, const pose& x_rand,
+                                                      bool goal_sample) {
+  const nn_neighbor near = [&] {
+    nn_call_timer timer(w.split);
+    return nn_->nearest(key_of(x_rand), timer.wait);
+  }();
+  node* nearest = near.value;
+  if (near.distance < min_edge_) {
+    // The sample is already in the tree: the goal, sampled again. OMPL's RRT* would insert it
+    // once more with the cheapest parent among its neighbours; here the existing node gets
+    // that parent instead, so the goal keeps up with neighbours whose costs have fallen.
+    if (goal_sample) reparent(w, nearest);
+    return std::nullopt;
+  }
+  const bool reaches = near.distance <= range_;
+  const pose x_new = reaches ? x_rand : interpolate(nearest->state, x_rand, range_ / near.distance);
+  bool free = false;
+  {
+    const scoped_timer collision(w.split.collision_ns);
+    free = checker_.motion_valid_cleared(w.ctx, nearest->state, x_new, nearest->clearance);
+  }
+  if (!free) return std::nullopt;
+  return extension{x_new, nearest, reaches};
+}
+
+node* prrt_star::make_node(worker& w, const extension& e, bool goal_sample) {
+  double x_clearance = 0.0;
+  {
+    const scoped_timer collision(w.split.collision_ns);
+    if (options_.certify_edges) x_clearance = checker_.clearance(w.ctx, e.state);
+  }
+  if (options_.certify_edges && x_clearance < checker_.min_clearance()) return nullptr;
+  // Unpublished until linked.
+  node* x = &w.nodes.emplace_back(e.state, goal_sample && e.reaches, x_clearance);
+  // The motion from the nearest node is known to pass the sampled check; certification (when
+  // on) is still to do.
+  const edge_state known = options_.certify_edges ? edge_state::sampled : edge_state::valid;
+  w.candidates.clear();
+  bool duplicate = false, has_nearest = false;
+  for (const nn_neighbor& nb : w.near) {
+    duplicate = duplicate || nb.distance < min_edge_;
+    has_nearest = has_nearest || nb.value == e.nearest;
+    w.candidates.push_back({nb.value, nb.distance, nb.value->cost() + nb.distance,
+                            nb.value == e.nearest ? known : edge_state::unchecked});
+  }
+  if (duplicate) {  // the state is already in the tree
+    w.nodes.pop_back();
+    return nullptr;
+  }
+  if (!has_nearest) {
+    const double d = edge_length(e.nearest, x);
+    w.candidates.push_back({e.nearest, d, e.nearest->cost() + d, known});
+  }
+  return x;
+}
+
+bool prrt_star::linkable(worker& w, candidate& c, const node* from, const node* to) {
+  if (c.edge == edge_state::unchecked || c.edge == edge_state::sampled) {
+    const scoped_timer collision(w.split.collision_ns);
+    bool ok = c.edge == edge_state::sampled ||
+              checker_.interior_valid_cleared(w.ctx, from->state, to->state, from->clearance,
+                                              to->clearance);
+    if (ok && options_.certify_edges)
+      ok = checker_.motion_certified(w.ctx, from->state, to->state, from->clearance, to->clearance);
+    c.edge = ok ? edge_state::valid : edge_state::invalid;
+  }
+  return c.edge == edge_state::valid;
+}
+
+node* prrt_star::choose_parent(worker& w, const node* x) {
+  // The candidates form a min-heap on the cost through them (linear to build) and are popped
+  // cheapest first until one is linkable -- without certification the nearest node ends the
+  // search at the latest -- so only the few candidates tried pay the logarithmic pop, not all of
+  // them a sort.
+  const auto costlier = [](const candidate& a, const candidate& b) { return a.cost > b.cost; };
+  std::make_heap(w.candidates.begin(), w.candidates.end(), costlier);
+  for (auto end = w.candidates.end(); end != w.candidates.begin(); --end) {
+    std::pop_heap(w.candidates.begin(), end, costlier);
+    candidate& c = *(end - 1);
+    if (linkable(w, c, c.n, x)) return c.n;
+  }
+  return nullptr;  // only when certification rejected every candidate, the nearest included
+}
+
+bool prrt_star::link_node(worker& w, node* parent, node* x) {
+  const double pc = parent->cost();
+  const double cost = pc + edge_length(parent, x);
+  if (!(cost > pc)) return false;  // an edge too short to add to the cost: COST needs a rise
+  x->current.store(new_link(w, parent, cost), std::memory_order_relaxed);  // published by the push
+  push_child(w, parent, x);
+  nn_call_timer timer(w.split);
+  nn_->insert(x, timer.wait);
+  return true;
+}
+
+void prrt_star::record_goal(worker& w, node* x) {
+  child_entry* e = &w.entries.emplace_back(child_entry{x, nullptr});
+  child_entry* head = goals_.load(std::memory_order_acquire);  // [goals.push]
+  do e->next = head;
+  while (!goals_.compare_exchange_weak(head, e, std::memory_order_acq_rel,
+                                       std::memory_order_acquire));
+  std::int64_t first = first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
+  const std::int64_t now = ns_since(start_time_);
+  if (first < 0 &&
+      first_solution_ns_.compare_exchange_strong(first, now, std::memory_order_relaxed)) {
+    std::uint64_t drawn = 0;
+    for (const auto& other : workers_)
+      drawn += other->samples.load(std::memory_order_relaxed);  // [samples.count]
+    first_solution_samples_.store(drawn, std::memory_order_relaxed);  // [first.samples]
+  }
+}
+
+void prrt_star::rewire_neighbours(worker& w, node* x, const node* parent) {
+  // The neighbours that get cheaper through x, cheapest through them first (when a neighbour and
+  // one of its descendants both qualify, the ancestor goes first, and the descendant is then
+  // judged at its lowered cost). The screen reads the costs once: a neighbour it leaves out
+  // cannot qualify later in this loop from anything this thread does, since rewiring only lowers
+  // the neighbours' costs and x, whose ancestors all cost less than it, is in none of the
+  // subtrees rewired under it. The few that pass are sorted, and each is tested again when its
+  // turn comes (an earlier rewire may have lowered it).
+  w.rewire.clear();
+  const double x_cost = x->cost();
+  for (std::size_t i = 0; i < w.candidates.size(); ++i) {
+    const candidate& c = w.candidates[i];
+    if (c.n != parent && x_cost + c.d < c.n->cost()) w.rewire.push_back(i);
+  }
+  std::sort(w.rewire.begin(), w.rewire.end(), [&](std::size_t a, std::size_t b) {
+    return w.candidates[a].cost < w.candidates[b].cost;
+  });
+  for (const std::size_t i : w.rewire) {
+    candidate& c = w.candidates[i];
+    if (!(x->cost() + c.d < c.n->cost())) continue;
+    if (linkable(w, c, x, c.n) && try_rewire(w, c.n, x, edge_length(x, c.n))) ++w.rewires;
+  }
 }
 
 double prrt_star::best_goal_cost() const {

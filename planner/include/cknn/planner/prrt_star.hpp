@@ -29,6 +29,7 @@
 #include <deque>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -160,7 +161,21 @@ class prrt_star {
 
  private:
   struct worker;
+  struct candidate;
+  struct extension;
+  // One worker's loop, and the named steps of its iterations: iterate draws a sample, extends the
+  // tree towards it, searches the new state's neighbours, makes its node and candidate parents,
+  // chooses the parent, links the node, records it if it reaches the goal, and rewires the
+  // neighbours through it. A step that returns null or false ends the iteration.
   void run_worker(worker& w);
+  void iterate(worker& w);
+  std::optional<extension> extend(worker& w, const pose& x_rand, bool goal_sample);
+  node* make_node(worker& w, const extension& e, bool goal_sample);  // into w.candidates too
+  node* choose_parent(worker& w, const node* x);  // the cheapest candidate with a linkable edge
+  bool linkable(worker& w, candidate& c, const node* from, const node* to);
+  bool link_node(worker& w, node* parent, node* x);  // false: x's cost would not rise
+  void record_goal(worker& w, node* x);
+  void rewire_neighbours(worker& w, node* x, const node* parent);
   void relax_subtree(worker& w, node* from);
   void neighbours(worker& w, const pose& x);  // k- or r-nearest of x into w.near, timed
   bool reparent(worker& w, node* c);          // the cheapest valid parent among c's neighbours
@@ -176,6 +191,7 @@ class prrt_star {
   collision_checker checker_;
   std::unique_ptr<nn_index> nn_;
   double range_, k_rrt_, k_rrg_, r_rrt_;
+  double min_edge_;  // a neighbour this close to a new state is that state (1e-9 of the extent)
   node* root_ = nullptr;
   std::deque<node> root_arena_;
   std::deque<link> root_links_;
