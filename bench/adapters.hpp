@@ -8,20 +8,25 @@
 //   static constexpr bool thread_safe  (false: only one thread at a time, see rw_locked)
 //   lock_wait_ns()                     (time spent waiting for the bench's lock; 0 if none)
 //   shape()                            (depth, leaf fill, structure bytes where the structure says)
-// A static index (inserts == false) has build(n, threads) instead of insert; one that answers
-// batches of queries in one call also has
-//   batch_k(first, count, k, threads); batch_r(first, count, r, threads)  -- query keys
-//                                      [first, first + count) on `threads` threads, answers kept
-//   batch_hits(i, out)                 (query first + i's answer in the last batch)
-//   static constexpr bool batch_parallel (false: its batches run on one thread whatever asked)
+// A static index (inserts == false) has build(n, threads) instead of insert. The concept
+// `adapter` checks that much; the optional capabilities, each a named concept that the runs test
+// with `if constexpr`, are:
+//   erases:          erase(id); erase_each(ids)  -- ids: a std::vector<id_t>, erased in one call
+//   answers_batches: batch_k(first, count, k, threads); batch_r(first, count, r, threads)  --
+//                    query keys [first, first + count) on `threads` threads, answers kept;
+//                    batch_hits(i, out) (query first + i's answer in the last batch);
+//                    static constexpr bool batch_parallel (false: one thread whatever asked)
+//   approximates:    nearest_k_approx(q, k, eps, out)  -- the rows of approximate k-nearest
+//   counts_visits:   a type `counted`, the same structure on a counting_space, constructible
+//                    like A  -- the rows' key distances and region bounds per query
 // A hit carries the distance the structure reported, or NaN where it reports none (OMPL); the
 // checker recomputes every distance from the id anyway. rw_locked<A> puts any adapter behind a
 // std::shared_mutex (insert exclusive, queries shared unless A says otherwise) and accounts for the
 // time spent waiting for it: the paper's shaded regions.
 // Thread contract: as each structure's; rw_locked adapters are safe from any threads.
 #include <atomic>
-#include <chrono>
 #include <cmath>
+#include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -36,6 +41,7 @@
 #include <cknn/cknn.hpp>
 
 #include "lockfree_kd_tree.hpp"
+#include "timing.hpp"
 #include "workloads.hpp"
 
 namespace cknn_bench {
@@ -54,6 +60,46 @@ struct shape_info {
 
 inline constexpr double no_distance = std::numeric_limits<double>::quiet_NaN();
 
+/// The protocol every structure in the bench follows (see the top of this file).
+template <class A>
+concept adapter = requires(const A& a, id_t q, std::size_t k, double r, std::vector<hit>& out) {
+  requires std::same_as<decltype(A::inserts), const bool>;
+  requires std::same_as<decltype(A::thread_safe), const bool>;
+  a.nearest(q, out);
+  a.nearest_k(q, k, out);
+  a.within(q, r, out);
+  { a.lock_wait_ns() } -> std::convertible_to<std::uint64_t>;
+  { a.shape() } -> std::same_as<shape_info>;
+};
+
+/// Erases single values and lists of them (the churn workload).
+template <class A>
+concept erases = adapter<A> && requires(A& a, id_t i, const std::vector<id_t>& ids) {
+  a.erase(i);
+  a.erase_each(ids);
+};
+
+/// Answers a range of query keys in one call (a static index's batch rows).
+template <class A>
+concept answers_batches =
+    adapter<A> && requires(A& a, id_t first, std::size_t n, std::vector<hit>& out) {
+  requires std::same_as<decltype(A::batch_parallel), const bool>;
+  a.batch_k(first, n, n, n);
+  a.batch_r(first, n, 0.0, n);
+  a.batch_hits(n, out);
+};
+
+/// Answers approximate k-nearest queries (the approximate rows).
+template <class A>
+concept approximates =
+    adapter<A> && requires(const A& a, id_t q, std::size_t k, std::vector<hit>& out) {
+  a.nearest_k_approx(q, k, 0.0, out);
+};
+
+/// Names the same structure on a counting_space (the rows' visits per query).
+template <class A>
+concept counts_visits = adapter<A> && requires { typename A::counted; };
+
 /// Looks a key up by id: the KeyOf of cknn structures that store ids.
 template <class W>
 struct key_of_id {
@@ -67,19 +113,6 @@ void copy_hits(const std::vector<N>& in, std::vector<hit>& out) {
   for (const auto& n : in) out.push_back(hit{n.value, n.distance});
 }
 
-/// Calls f(b, e) on `threads` contiguous blocks of [0, count), one block per thread (the caller
-/// takes the first): how a user would split a loop of queries over threads.
-template <class F>
-void split_across(std::size_t threads, std::size_t count, F f) {
-  const std::size_t per = (count + threads - 1) / std::max<std::size_t>(threads, 1);
-  std::vector<std::jthread> pool;
-  for (std::size_t t = 1; t < threads; ++t) {
-    const std::size_t b = std::min(count, t * per), e = std::min(count, b + per);
-    if (b < e) pool.emplace_back([&f, b, e] { f(b, e); });
-  }
-  f(0, std::min(count, per));
-}  // the jthreads join here
-
 // ---- cknn ------------------------------------------------------------------------------------
 
 /// cknn::kd_tree or cknn::linear (Structure) over ids.
@@ -91,6 +124,17 @@ class cknn_adapter {
   static constexpr bool shared_queries = true;
   cknn_adapter(const W& w, std::size_t) : s_(w.space, key_of_id<W>{&w}), w_(w) {}
   void insert(id_t i) { s_.insert(i); }
+  void erase(id_t i)
+    requires requires(Structure& s) { s.erase(i); }
+  {
+    s_.erase(i);
+  }
+  /// One range erase of every id in `ids`.
+  void erase_each(const std::vector<id_t>& ids)
+    requires requires(Structure& s) { s.erase(ids); }
+  {
+    s_.erase(ids);
+  }
   void nearest(id_t q, std::vector<hit>& out) const {
     out.clear();
     if (const auto n = s_.nearest(w_.key(q))) out.push_back(hit{n->value, n->distance});
@@ -103,15 +147,6 @@ class cknn_adapter {
   void within(id_t q, double r, std::vector<hit>& out) const {
     thread_local std::vector<typename Structure::neighbor_type> buf;
     s_.within(w_.key(q), r, buf);
-    copy_hits(buf, out);
-  }
-  /// The approximate k nearest (eps > 0: the i-th within (1 + eps) of the true i-th distance).
-  void nearest_k_approx(id_t q, std::size_t k, double eps, std::vector<hit>& out) const
-    requires requires(const Structure& s, const typename W::key_type& key,
-                      std::vector<typename Structure::neighbor_type>& b) { s.nearest(key, k, b, eps); }
-  {
-    thread_local std::vector<typename Structure::neighbor_type> buf;
-    s_.nearest(w_.key(q), k, buf, eps);
     copy_hits(buf, out);
   }
   std::uint64_t lock_wait_ns() const { return 0; }
@@ -222,6 +257,26 @@ template <class W, std::size_t LeafSize = cknn::default_leaf_size>
 using cknn_counted =
     cknn_adapter<W, cknn::kd_tree<id_t, counting_space<typename W::space_type>, key_of_id<W>, cknn::concurrent, LeafSize>,
                  true>;
+/// cknn-concurrent (leaves of LeafSize), the structure the other rows are compared with: besides
+/// the protocol it counts what its queries visit (counted) and, at the default leaf size, answers
+/// approximate k-nearest queries.
+template <class W, std::size_t LeafSize = cknn::default_leaf_size>
+class cknn_reference : public cknn_tree<W, cknn::concurrent, LeafSize> {
+  using base = cknn_tree<W, cknn::concurrent, LeafSize>;
+
+ public:
+  using counted = cknn_counted<W, LeafSize>;
+  using base::base;
+  /// The approximate k nearest (eps > 0: the i-th within (1 + eps) of the true i-th distance).
+  void nearest_k_approx(id_t q, std::size_t k, double eps, std::vector<hit>& out) const
+    requires(LeafSize == cknn::default_leaf_size)
+  {
+    thread_local std::vector<cknn::neighbor<id_t, double>> buf;
+    this->s_.nearest(this->w_.key(q), k, buf, eps);
+    copy_hits(buf, out);
+  }
+};
+
 template <class W, class Policy>
 using cknn_linear = cknn_adapter<W, cknn::linear<id_t, typename W::space_type, key_of_id<W>, Policy>,
                                  !std::is_same_v<Policy, cknn::single_thread>>;
@@ -273,14 +328,14 @@ class timed_rwlock {
  public:
   void lock() {
     if (m_.try_lock()) return;
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = clock_type::now();
     m_.lock();
     account(t0);
   }
   void unlock() { m_.unlock(); }
   void lock_shared() {
     if (m_.try_lock_shared()) return;
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = clock_type::now();
     m_.lock_shared();
     account(t0);
   }
@@ -288,17 +343,16 @@ class timed_rwlock {
   std::uint64_t wait_ns() const { return wait_ns_.load(std::memory_order_relaxed); }
 
  private:
-  void account(std::chrono::steady_clock::time_point t0) {
-    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0);
+  void account(clock_type::time_point t0) {
     // relaxed: a statistic summed by every waiter and read after the threads are joined.
-    wait_ns_.fetch_add(static_cast<std::uint64_t>(ns.count()), std::memory_order_relaxed);
+    wait_ns_.fetch_add(static_cast<std::uint64_t>(ns_since(t0)), std::memory_order_relaxed);
   }
   std::shared_mutex m_;
   std::atomic<std::uint64_t> wait_ns_{0};
 };
 
-/// Inner behind a timed_rwlock: insert exclusive; queries shared if Inner::shared_queries, else
-/// exclusive (a structure whose const queries write to itself).
+/// Inner behind a timed_rwlock: insert (and erase, where Inner erases) exclusive; queries shared if
+/// Inner::shared_queries, else exclusive (a structure whose const queries write to itself).
 template <class Inner>
 class rw_locked {
  public:
@@ -310,6 +364,19 @@ class rw_locked {
   void insert(id_t i) {
     std::lock_guard g(lock_);
     inner_.insert(i);
+  }
+  void erase(id_t i)
+    requires erases<Inner>
+  {
+    std::lock_guard g(lock_);
+    inner_.erase(i);
+  }
+  /// Erases every id in `ids` under one acquisition of the lock.
+  void erase_each(const std::vector<id_t>& ids)
+    requires erases<Inner>
+  {
+    std::lock_guard g(lock_);
+    inner_.erase_each(ids);
   }
   void build(std::size_t n, std::size_t threads) { inner_.build(n, threads); }
   void nearest(id_t q, std::vector<hit>& out) const { query([&] { inner_.nearest(q, out); }); }

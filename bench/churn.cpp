@@ -4,11 +4,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <functional>
-#include <mutex>
-#include <shared_mutex>
 #include <thread>
 
 #include "peers.hpp"
@@ -55,138 +53,16 @@ struct churn_keys {
   std::vector<key_type> keys;
 };
 
-// ---- structures with erase ------------------------------------------------------------------------
-
-template <class W>
-class cknn_churn {
- public:
-  static constexpr const char* name = "cknn-concurrent";
-  cknn_churn(const W& w, std::size_t) : w_(w), tree_(w.space, key_of_id<W>{&w}) {}
-  void insert(id_t i) { tree_.insert(i); }
-  void erase(id_t i) { tree_.erase(i); }
-  void erase_each(const std::vector<id_t>& ids) { tree_.erase(ids); }  // the range erase
-  void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
-    thread_local std::vector<cknn::neighbor<id_t, double>> found;
-    tree_.nearest(w_.key(q), k, found);
-    out.clear();
-    for (const auto& f : found) out.push_back(f.distance);
-  }
-  shape_info shape() const {
-    const cknn::tree_stats s = tree_.stats();
-    return {double(s.depth), s.mean_leaf_fill, double(s.bytes)};
-  }
-
- private:
-  const W& w_;
-  cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>> tree_;
-};
-
-/// A structure that is not thread-safe, behind a reader/writer lock (queries exclusive where the
-/// structure writes inside them).
-template <class Inner, bool SharedQueries>
-class locked_churn {
- public:
-  static constexpr const char* name = Inner::name;
-  template <class W>
-  locked_churn(const W& w, std::size_t capacity) : inner_(w, capacity) {}
-  void insert(id_t i) {
-    std::unique_lock l(m_);
-    inner_.insert(i);
-  }
-  void erase(id_t i) {
-    std::unique_lock l(m_);
-    inner_.erase(i);
-  }
-  void erase_each(const std::vector<id_t>& ids) {  // one lock for them all
-    std::unique_lock l(m_);
-    for (id_t i : ids) inner_.erase(i);
-  }
-  void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
-    if constexpr (SharedQueries) {
-      std::shared_lock l(m_);
-      inner_.nearest_k(q, k, out);
-    } else {
-      std::unique_lock l(m_);
-      inner_.nearest_k(q, k, out);
-    }
-  }
-  shape_info shape() const { return {}; }
-
- private:
-  mutable std::shared_mutex m_;
-  Inner inner_;
-};
-
-/// nanoflann's dynamic index with removePoint (lazy deletion: the point stays in its tree, marked).
-template <class W>
-class nanoflann_churn_inner {
-  struct cloud {
-    const W* w;
-    std::vector<id_t> ids;  // slot -> key id
-    std::size_t kdtree_get_point_count() const { return ids.size(); }
-    double kdtree_get_pt(id_t slot, std::size_t d) const { return w->keys[ids[slot]][static_cast<Eigen::Index>(d)]; }
-    template <class Box>
-    bool kdtree_get_bbox(Box&) const {
-      return false;
-    }
-  };
-  using metric = nanoflann::L2_Simple_Adaptor<double, cloud, double, id_t>;
-  using index = nanoflann::KDTreeSingleIndexDynamicAdaptor<metric, cloud, 3, id_t>;
-
- public:
-  static constexpr const char* name = "nanoflann-dynamic";
-  nanoflann_churn_inner(const W& w, std::size_t capacity)
-      : w_(w), cloud_{&w, {}}, slot_of_(w.total, 0),
-        index_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf), std::max<std::size_t>(capacity, 2)) {
-    cloud_.ids.reserve(capacity);
-  }
-  void insert(id_t i) {
-    const auto slot = static_cast<id_t>(cloud_.ids.size());
-    cloud_.ids.push_back(i);
-    slot_of_[i] = slot;
-    index_.addPoints(slot, slot);
-  }
-  void erase(id_t i) { index_.removePoint(slot_of_[i]); }
-  void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
-    thread_local std::vector<id_t> slots;
-    thread_local std::vector<double> d2;
-    slots.resize(k), d2.resize(k);
-    nanoflann::KNNResultSet<double, id_t> set(k);
-    set.init(slots.data(), d2.data());
-    index_.findNeighbors(set, w_.key(q).data(), nanoflann::SearchParams());
-    out.clear();
-    for (std::size_t j = 0; j < set.size(); ++j) out.push_back(std::sqrt(d2[j]));
-  }
-
- private:
-  const W& w_;
-  cloud cloud_;
-  std::vector<id_t> slot_of_;
-  index index_;
-};
-
-/// OMPL's GNAT with remove.
-template <class W>
-class gnat_churn_inner {
- public:
-  static constexpr const char* name = "ompl-gnat";
-  gnat_churn_inner(const W& w, std::size_t) : w_(w) {
-    const W* wp = &w;
-    nn_.setDistanceFunction([wp](const id_t& a, const id_t& b) { return wp->distance(a, b); });
-  }
-  void insert(id_t i) { nn_.add(i); }
-  void erase(id_t i) { nn_.remove(i); }
-  void nearest_k(id_t q, std::size_t k, std::vector<double>& out) const {
-    thread_local std::vector<id_t> buf;
-    nn_.nearestK(q, k, buf);
-    out.clear();
-    for (id_t i : buf) out.push_back(w_.distance(i, q));
-  }
-
- private:
-  const W& w_;
-  mutable ompl::NearestNeighborsGNAT<id_t> nn_;  // GNAT writes inside its const queries
-};
+/// The k nearest distances from query q in s, ascending: those s reports, or, where it reports
+/// none (OMPL), the workload's distance to each id it returned.
+template <class S, class W>
+void nearest_distances(const S& s, const W& w, id_t q, std::size_t k, std::vector<double>& out) {
+  thread_local std::vector<hit> hits;
+  s.nearest_k(q, k, hits);
+  out.clear();
+  for (const hit& h : hits)
+    out.push_back(std::isnan(h.distance) ? w.distance(h.id, q) : h.distance);
+}
 
 // ---- the run ------------------------------------------------------------------------------------
 
@@ -208,11 +84,6 @@ struct live_set {
 /// How many values a checkpoint inserts into the fresh structure of n values, after its queries:
 /// the next ids of the churn (drawn as its inserts are), timed as inserts into a tree of that size.
 std::size_t later_inserts(std::size_t n) { return std::max<std::size_t>(n / 20, 500); }
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
 
 /// Where finished rows go: into the results and, flushed at once, into the run's churn.csv, so
 /// that a run stopped early keeps every row it measured.
@@ -239,14 +110,15 @@ std::vector<double> brute_force_k(const W& w, const std::vector<live_set>& live,
   return d;
 }
 
-template <class S, class W>
-void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std::string& workload,
-               const std::vector<std::size_t>& checkpoints, const std::string& mode) {
+template <erases S, class W>
+void churn_one(const options& opt, churn_sink& sink, const std::string& name, locking sync, W& w,
+               pattern p, const std::string& workload, const std::vector<std::size_t>& checkpoints,
+               const std::string& mode) {
   results& res = sink.res;
   const std::size_t n = w.n, churners = mode == "2c" ? 2 : 1, batch = opt.churn_batch;
   const auto run_start = clock_type::now();
   const double budget_ns = opt.churn_budget_s * 1e9;
-  std::fprintf(stderr, "churn: %s %s n=%zu threads %s: started\n", S::name, workload.c_str(), n, mode.c_str());
+  std::fprintf(stderr, "churn: %s %s n=%zu threads %s: started\n", name.c_str(), workload.c_str(), n, mode.c_str());
   std::vector<live_set> live(churners);
   for (std::size_t t = 0; t < churners; ++t) live[t].ids.reserve(n / churners + 1);
   std::mt19937_64 pick(opt.seed + 7);
@@ -278,7 +150,8 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
         std::vector<double> out;
         std::size_t q = 0;
         const auto t0 = clock_type::now();
-        while (!stop_queries.load(std::memory_order_relaxed)) churned->nearest_k(w.query(q++), 1, out);
+        while (!stop_queries.load(std::memory_order_relaxed))
+          nearest_distances(*churned, w, w.query(q++), 1, out);
         query_ns.store(ns_since(t0));
         queried.store(q);
       });
@@ -326,7 +199,7 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     if (reader.joinable()) reader.join();
     if (over_budget.load()) {  // the checkpoint is incomplete: nothing of it is reported
       std::fprintf(stderr, "churn: %s %s n=%zu threads %s: stopped during window %zu of %zu, past the %.0f s "
-                   "budget (--churn-budget-s)\n", S::name, workload.c_str(), n, mode.c_str(), done_windows + 1, cp,
+                   "budget (--churn-budget-s)\n", name.c_str(), workload.c_str(), n, mode.c_str(), done_windows + 1, cp,
                    opt.churn_budget_s);
       return;
     }
@@ -352,14 +225,14 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     auto mismatch = [&](const char* what) {
       if (errors++ < 3) {
         const double before = heap_in_use();
-        res.errors.push_back(std::string(S::name) + " " + workload + " n=" + std::to_string(n) + " " + mode + " w" +
+        res.errors.push_back(name + " " + workload + " n=" + std::to_string(n) + " " + mode + " w" +
                              std::to_string(cp) + ": " + what);
         bookkeeping += heap_in_use() - before;
       }
     };
     for (std::size_t q = 0; q < w.queries; q += 16) {
-      churned->nearest_k(w.query(q), k_query, a);
-      fresh->nearest_k(w.query(q), k_query, b);
+      nearest_distances(*churned, w, w.query(q), k_query, a);
+      nearest_distances(*fresh, w, w.query(q), k_query, b);
       ++checked;
       if (a != b) mismatch("churned and fresh answers differ");
       if (q % 128 == 0) {
@@ -377,17 +250,17 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
         for (int which = 0; which < 2; ++which) {
           const S& s = which ? *fresh : *churned;
           const auto t0 = clock_type::now();
-          for (std::size_t q = 0; q < w.queries; ++q) s.nearest_k(w.query(q), k, a);
+          for (std::size_t q = 0; q < w.queries; ++q) nearest_distances(s, w, w.query(q), k, a);
           (which ? tfr : tc).push_back(ns_since(t0) / double(w.queries));
         }
       for (int which = 0; which < 2; ++which) {
         const auto& t = which ? tfr : tc;
         row r;
-        r.structure = S::name, r.workload = workload, r.size = n, r.threads = churners + (mode == "2q" ? 1 : 0);
+        r.structure = name, r.workload = workload, r.size = n, r.threads = churners + (mode == "2q" ? 1 : 0);
         r.op = mode + "/w" + std::to_string(cp) + "/nearest-" + std::to_string(k) + (which ? "/fresh" : "/churned");
-        r.locking = std::string(S::name) == "cknn-concurrent" ? "concurrent" : "locked (bench rwlock)";
+        r.locking = locking_name(sync);
         r.k = k, r.repeats = repeats, r.ops = w.queries * repeats;
-        r.ns_min = *std::min_element(t.begin(), t.end()), r.ns_median = median(t), r.ns_max = *std::max_element(t.begin(), t.end());
+        r.ns_min = *std::min_element(t.begin(), t.end()), r.ns_median = median_of(t), r.ns_max = *std::max_element(t.begin(), t.end());
         r.bytes_per_value = (which ? fresh_bytes : churned_bytes) / double(values.size());
         const shape_info sh = (which ? *fresh : *churned).shape();
         r.structure_bytes_per_value = sh.bytes / double(values.size());
@@ -423,8 +296,8 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     }
     const double erase16_at_n_ns = ns_since(tr) / double(erases);
     row ch;
-    ch.structure = S::name, ch.workload = workload, ch.size = n, ch.threads = churners + (mode == "2q" ? 1 : 0);
-    ch.locking = std::string(S::name) == "cknn-concurrent" ? "concurrent" : "locked (bench rwlock)";
+    ch.structure = name, ch.workload = workload, ch.size = n, ch.threads = churners + (mode == "2q" ? 1 : 0);
+    ch.locking = locking_name(sync);
     ch.repeats = 1, ch.ops = steps;
     ch.op = mode + "/w" + std::to_string(cp) + "/erase+insert";
     const double churn_ns = *std::max_element(busy.begin(), busy.end()) * double(churners) / double(steps);
@@ -453,7 +326,7 @@ void churn_one(const options& opt, churn_sink& sink, W& w, pattern p, const std:
     }
     std::fprintf(stderr, "churn: %s %s n=%zu threads %s w%zu (%.0f s): erase+insert %.0f ns, insert %.0f ns and "
                  "erase %.0f ns (%.0f ns by 16) at n (%.0f ns building); bytes %.0f vs %.0f\n",
-                 S::name, workload.c_str(), n, mode.c_str(), cp, ns_since(run_start) * 1e-9, churn_ns, insert_at_n_ns,
+                 name.c_str(), workload.c_str(), n, mode.c_str(), cp, ns_since(run_start) * 1e-9, churn_ns, insert_at_n_ns,
                  erase_at_n_ns, erase16_at_n_ns, insert_ns,
                  churned_bytes / double(values.size()), fresh_bytes / double(values.size()));
   }
@@ -477,15 +350,20 @@ void churn_pattern(const options& opt, churn_sink& sink, pattern p, const std::s
     const std::size_t total = n * (checkpoints.back() + 1) + later_inserts(n);
     churn_keys<Keys> w(p, n, total, opt.quick ? 256 : 2000, opt.seed);
     for (const std::string mode : {"1", "2q", "2c"}) {
-      if (opt.wants("cknn-concurrent")) churn_one<cknn_churn<churn_keys<Keys>>>(opt, sink, w, p, workload, checkpoints, mode);
+      using keys = churn_keys<Keys>;
+      if (opt.wants("cknn-concurrent"))
+        churn_one<cknn_tree<keys, cknn::concurrent>>(opt, sink, "cknn-concurrent", locking::concurrent, w, p,
+                                                     workload, checkpoints, mode);
       // The peers sit behind one lock, so their 2-thread modes only show that lock; they run at
       // n <= 10^4, where they finish within the budget.
       if (mode != "1" && n > 10000) continue;
       if constexpr (WithNanoflann)
         if (opt.wants("nanoflann-dynamic"))
-          churn_one<locked_churn<nanoflann_churn_inner<churn_keys<Keys>>, true>>(opt, sink, w, p, workload, checkpoints, mode);
+          churn_one<rw_locked<nanoflann_dynamic<keys, true>>>(opt, sink, "nanoflann-dynamic", locking::bench_lock,
+                                                              w, p, workload, checkpoints, mode);
       if (opt.wants("ompl-gnat"))
-        churn_one<locked_churn<gnat_churn_inner<churn_keys<Keys>>, false>>(opt, sink, w, p, workload, checkpoints, mode);
+        churn_one<rw_locked<ompl_gnat<keys>>>(opt, sink, "ompl-gnat", locking::bench_lock, w, p, workload,
+                                              checkpoints, mode);
     }
   }
 }

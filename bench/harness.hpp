@@ -23,7 +23,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -38,6 +37,7 @@
 #include <vector>
 
 #include "adapters.hpp"
+#include "timing.hpp"
 #include "workloads.hpp"
 
 namespace cknn_bench {
@@ -125,11 +125,6 @@ inline const char* locking_name(locking l) {
 }
 
 // ---- measuring ----------------------------------------------------------------------------------
-
-using clock_type = std::chrono::steady_clock;
-inline double ns_since(clock_type::time_point t0) {
-  return double(std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now() - t0).count());
-}
 
 /// Bytes the allocator has handed out and not taken back (every arena).
 inline double heap_in_use() {
@@ -275,11 +270,6 @@ struct run_context {
   std::string workload;
 };
 
-inline double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
-
 /// Aggregates repeats of one op into a row.
 inline row make_row(const std::string& structure, const std::string& workload, const std::string& op,
                     locking l, std::size_t n, std::size_t threads, const std::vector<phase>& reps,
@@ -306,16 +296,16 @@ inline void record_errors(run_context& ctx, const std::string& what, const std::
   if (bad.size() > 5) ctx.res.errors.push_back(what + ": ... " + std::to_string(bad.size() - 5) + " more");
 }
 
-/// Key distances and region bounds per query of cknn-concurrent with leaves of LeafSize (on a
-/// counting space, built from the first n keys) over the oracle's queries, for nearest, knn and
+/// Key distances and region bounds per query of Counted (a structure on a counting space, built
+/// from the first n keys) over the oracle's queries, for nearest, knn and
 /// radius, and the knn floor: a radius search at the largest distance below each query's k-th
 /// nearest, which enters exactly the leaves whose regions meet the open k-nearest ball. No exact
 /// k-nearest search over this tree can skip those leaves' keys, so the floor shows how much of the
 /// knn count the search order could still save and how much the regions (and the leaf size) decide.
-template <class W, std::size_t LeafSize = cknn::default_leaf_size>
+template <class Counted, class W>
 std::array<std::pair<double, double>, 4> count_visits(const W& w, const oracle& o, std::size_t n) {
   using counts = typename counting_space<typename W::space_type>::counts;
-  cknn_counted<W, LeafSize> s(w, n);
+  Counted s(w, n);
   for (std::size_t i = 0; i < n; ++i) s.insert(static_cast<id_t>(i));
   std::array<std::pair<double, double>, 4> per_query{};
   std::vector<hit> out;
@@ -378,24 +368,17 @@ std::vector<std::string> check_batches(const W& w, A& s, const oracle& o, std::s
 }
 
 /// Builds A from the first n keys and times the three queries; appends four rows (insert or
-/// build, nearest, knn, radius), three batch rows where A answers batches, and the approximate
-/// k-nearest rows for cknn-concurrent with one thread.
-template <class A, class W>
+/// build, nearest, knn, radius), three batch rows where A answers batches, and, with one thread,
+/// the approximate k-nearest rows where A approximates and the visits per query where A counts
+/// them.
+template <adapter A, class W>
 void run_static(run_context& ctx, const std::string& name, locking l, const W& w, const oracle& o,
                 std::size_t n, std::size_t threads) {
   const options& opt = ctx.opt;
   const bool counted = l == locking::bench_lock;
-  constexpr bool batches = requires(A& a, std::vector<hit>& out) {
-    a.batch_k(id_t{}, std::size_t{}, std::size_t{}, std::size_t{});
-    a.batch_r(id_t{}, std::size_t{}, 0.0, std::size_t{});
-    a.batch_hits(std::size_t{}, out);
-  };
-  constexpr bool approximates = requires(const A& a, std::vector<hit>& out) {
-    a.nearest_k_approx(id_t{}, std::size_t{}, 0.0, out);
-  };
   bool batch_here = false;
-  if constexpr (batches) batch_here = A::batch_parallel || threads == 1;
-  const bool approx_here = approximates && name == "cknn-concurrent" && threads == 1;
+  if constexpr (answers_batches<A>) batch_here = A::batch_parallel || threads == 1;
+  const bool approx_here = approximates<A> && threads == 1;
   std::vector<phase> build_p, near_p, knn_p, radius_p;
   std::array<std::vector<phase>, 3> batch_p;  // 1-nearest, k-nearest, radius
   // [k index][0: eps = 0, 1 + i: approx_eps[i]]
@@ -434,7 +417,7 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
     near_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->nearest(q, out); }));
     knn_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->nearest_k(q, k_query, out); }));
     radius_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->within(q, o.radius, out); }));
-    if constexpr (batches) {
+    if constexpr (answers_batches<A>) {
       if (batch_here) {
         const id_t first = w.query(0);
         const std::size_t count = std::min(w.queries, opt.batch_queries);
@@ -448,7 +431,7 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
         }
       }
     }
-    if constexpr (approximates) {
+    if constexpr (approximates<A>) {
       if (approx_here) {
         for (std::size_t ki = 0; ki < approx_k.size(); ++ki)
           for (std::size_t ei = 0; ei <= approx_eps.size(); ++ei) {
@@ -491,14 +474,16 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
   add("nearest", near_p, true);
   add("knn", knn_p, true);
   add("radius", radius_p, true);
-  if ((name == "cknn-concurrent" || name == "cknn-concurrent-leaf8") && threads == 1) {
-    const auto visits = name == "cknn-concurrent" ? count_visits<W>(w, o, n) : count_visits<W, 8>(w, o, n);
-    for (std::size_t i = 0; i < 3; ++i) {
-      row& r = ctx.res.rows[ctx.res.rows.size() - 3 + i];
-      r.keys_per_query = visits[i].first, r.bounds_per_query = visits[i].second;
+  if constexpr (counts_visits<A>) {
+    if (threads == 1) {
+      const auto visits = count_visits<typename A::counted>(w, o, n);
+      for (std::size_t i = 0; i < 3; ++i) {
+        row& r = ctx.res.rows[ctx.res.rows.size() - 3 + i];
+        r.keys_per_query = visits[i].first, r.bounds_per_query = visits[i].second;
+      }
+      row& knn = ctx.res.rows[ctx.res.rows.size() - 2];
+      knn.floor_keys_per_query = visits[3].first, knn.floor_bounds_per_query = visits[3].second;
     }
-    row& knn = ctx.res.rows[ctx.res.rows.size() - 2];
-    knn.floor_keys_per_query = visits[3].first, knn.floor_bounds_per_query = visits[3].second;
   }
   if (batch_here) {
     add("batch-nearest", batch_p[0], false);
@@ -529,7 +514,7 @@ inline std::size_t planner_k(std::size_t size, int d) {
 
 /// The planner-like loop from empty to n values: step i inserts key i, then runs a 1-nearest and a
 /// k-nearest from sample i (a query key). One row, op "step".
-template <class A, class W>
+template <adapter A, class W>
 void run_planner(run_context& ctx, const std::string& name, locking l, const W& w, const oracle& o,
                  std::size_t n, std::size_t threads) {
   const options& opt = ctx.opt;

@@ -9,7 +9,7 @@
 // cknn space distance, the same metric every other structure uses. nanoflann reports squared L2
 // distances; the adapter takes the square root so that hits carry true distances. The static
 // nanoflann index answers batches as a user would: a plain loop of its queries, split across
-// threads in contiguous blocks (nanoflann has no batch call).
+// threads in contiguous blocks by cknn::detail::parallel_chunks (nanoflann has no batch call).
 // Thread contract: not thread-safe (wrap in rw_locked); the static nanoflann index is read-only
 // after build() and safe for concurrent queries.
 #include <cmath>
@@ -31,6 +31,8 @@
 #include <ompl/datastructures/NearestNeighborsGNAT.h>
 #include <ompl/datastructures/NearestNeighborsLinear.h>
 
+#include <cknn/detail/parallel.hpp>
+
 #include "adapters.hpp"
 
 namespace cknn_bench {
@@ -48,6 +50,10 @@ class ompl_adapter {
     nn_.setDistanceFunction([wp](const id_t& a, const id_t& b) { return wp->distance(a, b); });
   }
   void insert(id_t i) { nn_.add(i); }
+  void erase(id_t i) { nn_.remove(i); }
+  void erase_each(const std::vector<id_t>& ids) {
+    for (id_t i : ids) nn_.remove(i);
+  }
   void nearest(id_t q, std::vector<hit>& out) const {
     out.clear();
     if (nn_.size()) out.push_back(hit{nn_.nearest(q), no_distance});
@@ -128,8 +134,10 @@ template <class W>
 using nanoflann_metric = nanoflann::L2_Simple_Adaptor<double, nanoflann_cloud<W>, double, id_t>;
 inline constexpr std::size_t nanoflann_leaf = 10;  // nanoflann's default leaf_max_size
 
-/// KDTreeSingleIndexDynamicAdaptor: a forest of static trees rebuilt in powers of two.
-template <class W>
+/// KDTreeSingleIndexDynamicAdaptor: a forest of static trees rebuilt in powers of two. Erasable:
+/// also erase (nanoflann's removePoint, a lazy deletion: the point stays in its tree, marked),
+/// which keeps a slot for every id below the capacity.
+template <class W, bool Erasable = false>
 class nanoflann_dynamic {
   static constexpr int dim = W::keys_type::dimension;
   using index = nanoflann::KDTreeSingleIndexDynamicAdaptor<nanoflann_metric<W>, nanoflann_cloud<W>, dim, id_t>;
@@ -144,11 +152,23 @@ class nanoflann_dynamic {
         index_(dim, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf),
                std::max<std::size_t>(capacity, 2)) {
     cloud_.ids.reserve(capacity);
+    if constexpr (Erasable) slot_of_.resize(capacity, 0);
   }
   void insert(id_t i) {
     const auto slot = static_cast<id_t>(cloud_.ids.size());
     cloud_.ids.push_back(i);
+    if constexpr (Erasable) slot_of_[i] = slot;
     index_.addPoints(slot, slot);
+  }
+  void erase(id_t i)
+    requires Erasable
+  {
+    index_.removePoint(slot_of_[i]);
+  }
+  void erase_each(const std::vector<id_t>& ids)
+    requires Erasable
+  {
+    for (id_t i : ids) index_.removePoint(slot_of_[i]);
   }
   void nearest(id_t q, std::vector<hit>& out) const { queries::nearest(w_, index_, cloud_, q, out); }
   void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
@@ -161,6 +181,8 @@ class nanoflann_dynamic {
  private:
   const W& w_;
   nanoflann_cloud<W> cloud_;
+  // Erasable: the slot of every inserted id (ids below the capacity); otherwise empty.
+  std::vector<id_t> slot_of_;
   index index_;
 };
 
@@ -193,7 +215,7 @@ class nanoflann_static {
   void batch_k(id_t first, std::size_t count, std::size_t k, std::size_t threads) {
     slots_.resize(count * k), d2_.resize(count * k), found_.resize(count);
     k_ = k, radius_batch_ = false;
-    split_across(threads, count, [&](std::size_t b, std::size_t e) {
+    in_blocks(threads, count, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
         nanoflann::KNNResultSet<double, id_t> set(k);
         set.init(slots_.data() + i * k, d2_.data() + i * k);
@@ -205,7 +227,7 @@ class nanoflann_static {
   void batch_r(id_t first, std::size_t count, double r, std::size_t threads) {
     matches_.resize(count);
     radius_batch_ = true;
-    split_across(threads, count, [&](std::size_t b, std::size_t e) {
+    in_blocks(threads, count, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i)  // sorted by distance (SearchParams' default)
         index_->radiusSearch(w_.key(static_cast<id_t>(first + i)).data(), r * r, matches_[i], nanoflann::SearchParams());
     });
@@ -222,6 +244,13 @@ class nanoflann_static {
   shape_info shape() const { return {}; }
 
  private:
+  /// Calls f(b, e) on contiguous blocks covering [0, count) from `threads` threads (the caller
+  /// among them), blocks of ceil(count / threads) queries handed out by cknn's own fork-join.
+  template <class F>
+  static void in_blocks(std::size_t threads, std::size_t count, F&& f) {
+    const std::size_t per = (count + threads - 1) / std::max<std::size_t>(threads, 1);
+    cknn::detail::parallel_chunks(threads, count, per, std::forward<F>(f));
+  }
   const W& w_;
   nanoflann_cloud<W> cloud_;
   std::unique_ptr<index> index_;

@@ -31,7 +31,7 @@ struct caps {
 };
 
 /// Runs A on one size and thread count if the options and A's thread safety allow it.
-template <class A, class W>
+template <adapter A, class W>
 void maybe_run(run_context& ctx, const std::string& name, locking l, const W& w, const oracle& o,
                std::size_t n, std::size_t threads, bool planner,
                std::size_t max_n = std::numeric_limits<std::size_t>::max()) {
@@ -54,12 +54,12 @@ template <class W>
 void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, std::size_t threads, bool planner) {
   const std::size_t lin = planner ? ctx.opt.linear_planner_max : caps::linear_static;
   const std::size_t olin = planner ? caps::ompl_linear_planner : caps::ompl_linear_static;
-  maybe_run<cknn_tree<W, cknn::concurrent>>(ctx, "cknn-concurrent", locking::concurrent, w, o, n, threads, planner);
+  maybe_run<cknn_reference<W>>(ctx, "cknn-concurrent", locking::concurrent, w, o, n, threads, planner);
   maybe_run<cknn_tree<W, cknn::locked>>(ctx, "cknn-locked", locking::library_lock, w, o, n, threads, planner);
   maybe_run<cknn_tree<W, cknn::single_thread>>(ctx, "cknn-single_thread", locking::none, w, o, n, threads, planner);
   // The same tree with the paper's leaves of 8 instead of the default 32 (a template parameter).
-  maybe_run<cknn_tree<W, cknn::concurrent, 8>>(ctx, "cknn-concurrent-leaf8", locking::concurrent, w, o, n, threads,
-                                               planner);
+  maybe_run<cknn_reference<W, 8>>(ctx, "cknn-concurrent-leaf8", locking::concurrent, w, o, n, threads,
+                                  planner);
   // The same concurrent tree built by one insert(range, threads) into the empty tree; also batches.
   if (!planner) maybe_run<cknn_bulk<W>>(ctx, "cknn-bulk", locking::concurrent, w, o, n, threads, planner);
   if (threads > 1)
