@@ -261,10 +261,9 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
         r.locking = locking_name(sync);
         r.k = k, r.repeats = repeats, r.ops = w.queries * repeats;
         r.ns_min = *std::min_element(t.begin(), t.end()), r.ns_median = median_of(t), r.ns_max = *std::max_element(t.begin(), t.end());
-        r.bytes_per_value = (which ? fresh_bytes : churned_bytes) / double(values.size());
-        const shape_info sh = (which ? *fresh : *churned).shape();
-        r.structure_bytes_per_value = sh.bytes / double(values.size());
-        r.depth = sh.depth, r.mean_leaf_fill = sh.mean_leaf_fill;
+        const S& measured = which ? *fresh : *churned;
+        const double heap_bytes = which ? fresh_bytes : churned_bytes;
+        r.memory = per_value(heap_bytes, measured.shape(), double(values.size()));
         if (k == 1 && !which) r.checked = checked, r.errors = errors;
         record(r);
       }

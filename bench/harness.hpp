@@ -31,6 +31,7 @@
 #include <limits>
 #include <memory>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -77,33 +78,53 @@ struct options {
   }
 };
 
-/// One CSV row: a structure on a workload, size and thread count, for one operation.
+/// Memory and shape of a structure once built: the heap's growth per value (the bench's measure)
+/// and what the structure reports of itself (shape_info), NaN where it reports nothing.
+struct memory_shape {
+  double bytes_per_value = 0;
+  double structure_bytes_per_value = std::numeric_limits<double>::quiet_NaN();
+  double depth = std::numeric_limits<double>::quiet_NaN();
+  double mean_leaf_fill = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// Key distances and region bounds evaluated per query, over the oracle's queries.
+struct visit_counts {
+  double keys = 0, bounds = 0;
+};
+
+/// An approximate k-nearest row: eps, time at eps = 0 over time at eps (median over the repeats
+/// that timed both), and recall (mean over the checked queries of the share of the true k nearest
+/// returned).
+struct approximation {
+  double eps = 0;
+  std::optional<double> speedup;
+  double recall = 0;
+};
+
+/// One CSV row: a structure on a workload, size and thread count, for one operation. The optional
+/// groups hold what this row's run measured and are empty otherwise.
 struct row {
   std::string structure, workload, op, locking;
   std::size_t size = 0, threads = 0, ops = 0, repeats = 0, k = 0;
   double ns_min = 0, ns_median = 0, ns_max = 0;  // per op, per thread (lock waits included)
   double throughput = 0;                         // ops per second of wall time (median repeat)
-  double lock_wait_share = std::numeric_limits<double>::quiet_NaN();  // of busy time (median)
-  double radius = std::numeric_limits<double>::quiet_NaN();
-  double bytes_per_value = std::numeric_limits<double>::quiet_NaN();  // heap growth / n
-  double structure_bytes_per_value = std::numeric_limits<double>::quiet_NaN();  // as it reports
-  double depth = std::numeric_limits<double>::quiet_NaN();
-  double mean_leaf_fill = std::numeric_limits<double>::quiet_NaN();
-  std::size_t checked = 0, errors = 0;  // oracle queries compared, mismatches
-  // cknn-concurrent only, over the oracle's queries: key distances and region bounds evaluated
-  double keys_per_query = std::numeric_limits<double>::quiet_NaN();
-  double bounds_per_query = std::numeric_limits<double>::quiet_NaN();
+  std::size_t checked = 0, errors = 0;           // oracle queries compared, mismatches
+  std::optional<double> lock_wait_share;  // of busy time (median), behind the bench's lock
+  std::optional<double> radius;           // radius queries
+  std::optional<memory_shape> memory;     // rows of a build, a loop or a churned structure
+  std::optional<visit_counts> visits;     // counts_visits structures, one thread
   // k-nearest rows of those, the floor: what any exact k-nearest search over the same tree must
   // evaluate, that is, what a radius search just inside the k-th distance evaluates (every key of
   // every leaf whose region meets that open ball, and the bounds on the way to them)
-  double floor_keys_per_query = std::numeric_limits<double>::quiet_NaN();
-  double floor_bounds_per_query = std::numeric_limits<double>::quiet_NaN();
-  // approximate k-nearest rows only: eps, time at eps = 0 over time at eps (median over repeats),
-  // and recall (mean over the checked queries of the share of the true k nearest returned)
-  double eps = std::numeric_limits<double>::quiet_NaN();
-  double speedup = std::numeric_limits<double>::quiet_NaN();
-  double recall = std::numeric_limits<double>::quiet_NaN();
+  std::optional<visit_counts> knn_floor;
+  std::optional<approximation> approx;  // approximate k-nearest rows
 };
+
+/// The memory group of a row: heap growth `heap_bytes` and the structure's own report `shape`,
+/// each over `values`.
+inline memory_shape per_value(double heap_bytes, const shape_info& shape, double values) {
+  return {heap_bytes / values, shape.bytes / values, shape.depth, shape.mean_leaf_fill};
+}
 
 struct results {
   std::vector<row> rows;
@@ -303,11 +324,11 @@ inline void record_errors(run_context& ctx, const std::string& what, const std::
 /// k-nearest search over this tree can skip those leaves' keys, so the floor shows how much of the
 /// knn count the search order could still save and how much the regions (and the leaf size) decide.
 template <class Counted, class W>
-std::array<std::pair<double, double>, 4> count_visits(const W& w, const oracle& o, std::size_t n) {
+std::array<visit_counts, 4> count_visits(const W& w, const oracle& o, std::size_t n) {
   using counts = typename counting_space<typename W::space_type>::counts;
   Counted s(w, n);
   for (std::size_t i = 0; i < n; ++i) s.insert(static_cast<id_t>(i));
-  std::array<std::pair<double, double>, 4> per_query{};
+  std::array<visit_counts, 4> per_query{};
   std::vector<hit> out;
   auto& tally = counting_space<typename W::space_type>::tally();
   for (int op = 0; op < 4; ++op) {
@@ -385,7 +406,7 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
   std::array<std::array<std::vector<phase>, approx_eps.size() + 1>, approx_k.size()> approx_p;
   std::array<std::array<double, approx_eps.size() + 1>, approx_k.size()> recall{};
   shape_info shape;
-  double bytes = 0;
+  double heap_bytes = 0;  // the heap's growth while the last repeat built its structure
   std::size_t checked = 0, errors = 0;
   const double budget = opt.budget_ms * 1e6;
   for (std::size_t rep = 0; rep < opt.repeats_for(n); ++rep) {
@@ -398,7 +419,7 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
     } else {
       build_p.push_back(time_call(n, [&] { s->build(n, threads); }));
     }
-    bytes = (heap_in_use() - heap0) / double(n);
+    heap_bytes = heap_in_use() - heap0;
     shape = s->shape();
     if (rep == 0) {
       const auto bad = check(w, *s, o);
@@ -462,9 +483,7 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
   }
   auto add = [&](const std::string& op, const std::vector<phase>& reps, bool lock) {
     row r = make_row(name, ctx.workload, op, l, n, threads, reps, lock && counted);
-    r.bytes_per_value = bytes;
-    r.structure_bytes_per_value = shape.bytes / double(n);
-    r.depth = shape.depth, r.mean_leaf_fill = shape.mean_leaf_fill;
+    r.memory = per_value(heap_bytes, shape, double(n));
     r.checked = checked, r.errors = errors;
     if (op == "knn" || op == "batch-knn") r.k = k_query;
     if (op == "radius" || op == "batch-radius") r.radius = o.radius;
@@ -477,12 +496,9 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
   if constexpr (counts_visits<A>) {
     if (threads == 1) {
       const auto visits = count_visits<typename A::counted>(w, o, n);
-      for (std::size_t i = 0; i < 3; ++i) {
-        row& r = ctx.res.rows[ctx.res.rows.size() - 3 + i];
-        r.keys_per_query = visits[i].first, r.bounds_per_query = visits[i].second;
-      }
-      row& knn = ctx.res.rows[ctx.res.rows.size() - 2];
-      knn.floor_keys_per_query = visits[3].first, knn.floor_bounds_per_query = visits[3].second;
+      row* nearest = &ctx.res.rows[ctx.res.rows.size() - 3];  // then knn and radius
+      for (std::size_t i = 0; i < 3; ++i) nearest[i].visits = visits[i];
+      ctx.res.rows[ctx.res.rows.size() - 2].knn_floor = visits[3];
     }
   }
   if (batch_here) {
@@ -496,13 +512,15 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
         add(std::string(approx_k[ki] == 1 ? "nearest" : "knn") + "-eps" + approx_eps[ei - 1].second,
             approx_p[ki][ei], false);
         row& r = ctx.res.rows.back();
-        r.k = approx_k[ki], r.eps = approx_eps[ei - 1].first, r.recall = recall[ki][ei];
+        r.k = approx_k[ki];
+        approximation& a = r.approx.emplace();
+        a.eps = approx_eps[ei - 1].first, a.recall = recall[ki][ei];
         std::vector<double> up;
         for (std::size_t rep = 0; rep < approx_p[ki][ei].size(); ++rep) {
           const double exact = approx_p[ki][0][rep].ns_per_op(), approx = approx_p[ki][ei][rep].ns_per_op();
           if (approx > 0) up.push_back(exact / approx);
         }
-        if (!up.empty()) r.speedup = median_of(up);
+        if (!up.empty()) a.speedup = median_of(up);
       }
 }
 
@@ -520,7 +538,7 @@ void run_planner(run_context& ctx, const std::string& name, locking l, const W& 
   const options& opt = ctx.opt;
   std::vector<phase> reps;
   std::size_t checked = 0, errors = 0;
-  double bytes = 0;
+  double heap_bytes = 0;  // the heap's growth while the last repeat built its structure
   shape_info shape;
   const std::size_t repeats = n >= opt.planner_max ? 1 : opt.repeats_for(n);
   for (std::size_t rep = 0; rep < repeats; ++rep) {
@@ -535,7 +553,7 @@ void run_planner(run_context& ctx, const std::string& name, locking l, const W& 
     });
     p.wait_ns = double(s->lock_wait_ns());
     reps.push_back(p);
-    bytes = (heap_in_use() - heap0) / double(n);
+    heap_bytes = heap_in_use() - heap0;
     shape = s->shape();
     if (rep == 0) {
       const auto bad = check(w, *s, o);
@@ -545,9 +563,7 @@ void run_planner(run_context& ctx, const std::string& name, locking l, const W& 
   }
   row r = make_row(name, ctx.workload, "step", l, n, threads, reps, l == locking::bench_lock);
   r.k = planner_k(n, W::keys_type::dimension);
-  r.bytes_per_value = bytes;
-  r.structure_bytes_per_value = shape.bytes / double(n);
-  r.depth = shape.depth, r.mean_leaf_fill = shape.mean_leaf_fill;
+  r.memory = per_value(heap_bytes, shape, double(n));
   r.checked = checked, r.errors = errors;
   ctx.res.rows.push_back(r);
 }

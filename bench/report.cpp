@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -33,6 +34,10 @@ std::string fmt(double x, int precision = 3) {
   s << x;
   return s.str();
 }
+/// An optional field: empty when the row did not measure it.
+std::string fmt(const std::optional<double>& x, int precision = 3) {
+  return x ? fmt(*x, precision) : "";
+}
 
 /// A time in ns, shown in the unit that keeps it short.
 std::string fmt_time(double ns) {
@@ -42,6 +47,8 @@ std::string fmt_time(double ns) {
   else std::snprintf(buf, sizeof buf, "%.0f ns", ns);
   return buf;
 }
+
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
 std::string csv_field(const std::string& s) {
   if (s.find_first_of(",\"") == std::string::npos) return s;
@@ -58,7 +65,7 @@ std::map<key, const row*> index_rows(const results& res) {
 }
 
 /// Approximate k-nearest rows (op "nearest-eps<e>", "knn-eps<e>") carry their eps.
-bool approximate(const row& r) { return !std::isnan(r.eps); }
+bool approximate(const row& r) { return r.approx.has_value(); }
 
 /// The structure a row's time is compared with: build and batch rows with cknn-bulk (the bulk
 /// build and its batches), every other row with cknn-concurrent.
@@ -97,7 +104,9 @@ churn_ratios churn_at(const Find& find, const std::string& s, const std::string&
     const row* x = find(s, w, at + a, n, t);
     const row* y = find(s, w, at + b, n, t);
     if (!x || !y) return std::nullopt;
-    const double num = bytes ? x->bytes_per_value : x->ns_median, den = bytes ? y->bytes_per_value : y->ns_median;
+    if (bytes && (!x->memory || !y->memory)) return std::nullopt;
+    const double num = bytes ? x->memory->bytes_per_value : x->ns_median;
+    const double den = bytes ? y->memory->bytes_per_value : y->ns_median;
     if (!(den > 0) || std::isnan(num)) return std::nullopt;
     return num / den;
   };
@@ -139,15 +148,20 @@ void write_csv_header(std::ostream& out, const environment& env) {
 }
 
 void write_csv_row(std::ostream& out, const environment& env, const row& r) {
+  const memory_shape m = r.memory.value_or(memory_shape{.bytes_per_value = nan});
+  const visit_counts none{nan, nan};
+  const visit_counts v = r.visits.value_or(none), floor = r.knn_floor.value_or(none);
+  const approximation a =
+      r.approx.value_or(approximation{.eps = nan, .speedup = std::nullopt, .recall = nan});
   out << csv_field(r.structure) << ',' << r.workload << ',' << r.size << ',' << r.threads << ',' << r.op
       << ',' << csv_field(r.locking) << ',' << fmt(r.ns_min, 6) << ',' << fmt(r.ns_median, 6) << ','
       << fmt(r.ns_max, 6) << ',' << fmt(r.throughput, 6) << ',' << fmt(r.lock_wait_share, 4) << ','
       << r.repeats << ',' << r.ops << ',' << (r.k ? std::to_string(r.k) : "") << ',' << fmt(r.radius, 6)
-      << ',' << fmt(r.bytes_per_value, 5) << ',' << fmt(r.structure_bytes_per_value, 5) << ','
-      << fmt(r.depth, 4) << ',' << fmt(r.mean_leaf_fill, 4) << ',' << fmt(r.keys_per_query, 5) << ','
-      << fmt(r.bounds_per_query, 5) << ',' << r.checked << ',' << r.errors << ',' << env.seed << ','
-      << fmt(r.eps, 3) << ',' << fmt(r.speedup, 4) << ',' << fmt(r.recall, 4) << ',' << fmt(r.floor_keys_per_query, 5)
-      << ',' << fmt(r.floor_bounds_per_query, 5) << '\n';
+      << ',' << fmt(m.bytes_per_value, 5) << ',' << fmt(m.structure_bytes_per_value, 5) << ','
+      << fmt(m.depth, 4) << ',' << fmt(m.mean_leaf_fill, 4) << ',' << fmt(v.keys, 5) << ','
+      << fmt(v.bounds, 5) << ',' << r.checked << ',' << r.errors << ',' << env.seed << ','
+      << fmt(a.eps, 3) << ',' << fmt(a.speedup, 4) << ',' << fmt(a.recall, 4) << ','
+      << fmt(floor.keys, 5) << ',' << fmt(floor.bounds, 5) << '\n';
 }
 
 void write_csv(const std::string& path, const environment& env, const results& res) {
@@ -238,11 +252,12 @@ void write_summary(const std::string& path, const environment& env, const option
     // The floor says what the regions allow: no exact search over the same tree visits fewer keys.
     std::string floors;
     for (const char* s : {"cknn-concurrent", "cknn-concurrent-leaf8"})
-      if (const row* f = find(s, "se3", "knn", big, 1); f && !std::isnan(f->floor_keys_per_query))
-        floors += std::string(floors.empty() ? "; " : ", ") + s + " " + fmt(std::round(f->keys_per_query), 7) + " keys, floor " +
-                  fmt(std::round(f->floor_keys_per_query), 7);
+      if (const row* f = find(s, "se3", "knn", big, 1); f && f->visits && f->knn_floor)
+        floors += std::string(floors.empty() ? "; " : ", ") + s + " " +
+                  fmt(std::round(f->visits->keys), 7) + " keys, floor " +
+                  fmt(std::round(f->knn_floor->keys), 7);
     target("SE(3) 16-nearest: keys visited per query <= 400" + at + floors,
-           k && !std::isnan(k->keys_per_query) ? std::optional<double>(k->keys_per_query) : std::nullopt, 400, true,
+           k && k->visits ? std::optional<double>(k->visits->keys) : std::nullopt, 400, true,
            " keys");
   }
   std::size_t un = 0;
@@ -268,7 +283,9 @@ void write_summary(const std::string& path, const environment& env, const option
     const row* c = find("cknn-concurrent", w, "insert", big, 1);
     const row* s = find("cknn-single_thread", w, "insert", big, 1);
     target(std::string("memory, ") + w + ": cknn-concurrent bytes per value / single_thread's <= 1.15" + at,
-           c && s ? std::optional<double>(c->structure_bytes_per_value / s->structure_bytes_per_value)
+           c && s && c->memory && s->memory
+               ? std::optional<double>(c->memory->structure_bytes_per_value /
+                                       s->memory->structure_bytes_per_value)
                   : std::nullopt,
            1.15, true);
   }
@@ -360,8 +377,8 @@ void write_summary(const std::string& path, const environment& env, const option
               cell = fmt_time(r->ns_median);
               if (base && base->ns_median > 0)
                 cell += " (" + fmt(r->ns_median / base->ns_median, 3) + "x)";
-              if (!std::isnan(r->lock_wait_share) && r->threads > 1)
-                cell += ", " + fmt(100 * r->lock_wait_share, 2) + "% waiting";
+              if (r->lock_wait_share && r->threads > 1)
+                cell += ", " + fmt(100 * *r->lock_wait_share, 2) + "% waiting";
             }
             line += " " + cell + " |";
           }
@@ -376,10 +393,11 @@ void write_summary(const std::string& path, const environment& env, const option
       for (std::size_t n : sizes) {
         const row* r = find(s, w, w.rfind("planner", 0) == 0 ? "step" : "insert", n, 1);
         if (!r) r = find(s, w, "build", n, 1);
-        if (!r) continue;
-        out << "| " << s << " | " << n << " | " << fmt(r->bytes_per_value, 4) << " | "
-            << fmt(r->structure_bytes_per_value, 4) << " | " << fmt(r->depth, 3) << " | "
-            << fmt(r->mean_leaf_fill, 3) << " |\n";
+        if (!r || !r->memory) continue;
+        const memory_shape& m = *r->memory;
+        out << "| " << s << " | " << n << " | " << fmt(m.bytes_per_value, 4) << " | "
+            << fmt(m.structure_bytes_per_value, 4) << " | " << fmt(m.depth, 3) << " | "
+            << fmt(m.mean_leaf_fill, 3) << " |\n";
       }
     out << "\n";
     // approximate k-nearest: time, speed-up over eps = 0 in the same run, recall
@@ -390,8 +408,9 @@ void write_summary(const std::string& path, const environment& env, const option
         out << "### approximate k-nearest (" << r.structure << ", " << r.threads << " thread)\n\n"
             << "| k | eps | n | time per query | speed-up over eps = 0 | recall |\n|---|---|---|---|---|---|\n";
       header = true;
-      out << "| " << r.k << " | " << fmt(r.eps) << " | " << r.size << " | " << fmt_time(r.ns_median) << " | "
-          << fmt(r.speedup) << "x | " << fmt(r.recall) << " |\n";
+      out << "| " << r.k << " | " << fmt(r.approx->eps) << " | " << r.size << " | "
+          << fmt_time(r.ns_median) << " | " << fmt(r.approx->speedup) << "x | "
+          << fmt(r.approx->recall) << " |\n";
     }
     if (header) out << "\n";
   }
