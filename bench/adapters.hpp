@@ -115,7 +115,9 @@ void copy_hits(const std::vector<N>& in, std::vector<hit>& out) {
 
 // ---- cknn ------------------------------------------------------------------------------------
 
-/// cknn::kd_tree or cknn::linear (Structure) over ids.
+/// A structure with cknn's interface (Structure: cknn::kd_tree, cknn::linear or the lock-free
+/// baseline) over ids. shape() reports what Structure's stats() says: depth and bytes, and the
+/// mean leaf fill where it has leaves.
 template <class W, class Structure, bool ThreadSafe>
 class cknn_adapter {
  public:
@@ -152,9 +154,10 @@ class cknn_adapter {
   std::uint64_t lock_wait_ns() const { return 0; }
   shape_info shape() const {
     shape_info s;
-    if constexpr (requires { s_.stats().mean_leaf_fill; }) {
-      const cknn::tree_stats t = s_.stats();
-      s.depth = double(t.depth), s.mean_leaf_fill = t.mean_leaf_fill, s.bytes = double(t.bytes);
+    if constexpr (requires { s_.stats().depth; s_.stats().bytes; }) {
+      const auto t = s_.stats();
+      s.depth = double(t.depth), s.bytes = double(t.bytes);
+      if constexpr (requires { t.mean_leaf_fill; }) s.mean_leaf_fill = t.mean_leaf_fill;
     }
     return s;
   }
@@ -283,42 +286,10 @@ using cknn_linear = cknn_adapter<W, cknn::linear<id_t, typename W::space_type, k
 
 // ---- the paper's prior work ------------------------------------------------------------------
 
+/// The paper's point-per-node lock-free kd-tree (baselines/), with cknn's interface.
 template <class W>
-class lockfree_adapter {
-  using tree = cknn_baselines::lockfree_kd_tree<id_t, typename W::space_type, key_of_id<W>>;
-
- public:
-  static constexpr bool inserts = true;
-  static constexpr bool thread_safe = true;
-  static constexpr bool shared_queries = true;
-  lockfree_adapter(const W& w, std::size_t) : t_(w.space, key_of_id<W>{&w}), w_(w) {}
-  void insert(id_t i) { t_.insert(i); }
-  void nearest(id_t q, std::vector<hit>& out) const {
-    out.clear();
-    if (const auto n = t_.nearest(w_.key(q))) out.push_back(hit{n->value, n->distance});
-  }
-  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
-    thread_local std::vector<typename tree::neighbor_type> buf;
-    t_.nearest(w_.key(q), k, buf);
-    copy_hits(buf, out);
-  }
-  void within(id_t q, double r, std::vector<hit>& out) const {
-    thread_local std::vector<typename tree::neighbor_type> buf;
-    t_.within(w_.key(q), r, buf);
-    copy_hits(buf, out);
-  }
-  std::uint64_t lock_wait_ns() const { return 0; }
-  shape_info shape() const {
-    const auto s = t_.stats();
-    shape_info i;
-    i.depth = double(s.depth), i.bytes = double(s.bytes);
-    return i;
-  }
-
- private:
-  tree t_;
-  const W& w_;
-};
+using lockfree_adapter =
+    cknn_adapter<W, cknn_baselines::lockfree_kd_tree<id_t, typename W::space_type, key_of_id<W>>, true>;
 
 // ---- a reader/writer lock around a structure that is not thread-safe ------------------------
 
