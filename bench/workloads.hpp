@@ -58,35 +58,31 @@ struct so3_keys {
   static key_type draw(std::mt19937_64& rng) { return uniform_rotation(rng); }
 };
 
-/// The paper's setting: position uniform in [-250, 250]^3, rotation weight 100.
-struct se3_keys {
+/// SE(3) keys: position uniform in [Lo, Hi]^3, rotation uniform, under the se3 metric with
+/// position weight 1 and rotation weight RotationWeight.
+template <double Lo, double Hi, double RotationWeight>
+struct se3_uniform_keys {
   using space_type = cknn::se3<>;
   using key_type = std::tuple<Eigen::Vector3d, Eigen::Quaterniond>;
-  static constexpr const char* name = "se3";
   static constexpr int dimension = 6;
-  static constexpr double rotation_weight = 100;
+  static constexpr double rotation_weight = RotationWeight;
   static space_type space() { return {1.0, rotation_weight}; }
   static key_type draw(std::mt19937_64& rng) {
-    std::uniform_real_distribution<double> u(-250.0, 250.0);
+    std::uniform_real_distribution<double> u(Lo, Hi);
     const double x = u(rng), y = u(rng), z = u(rng);
     return {Eigen::Vector3d{x, y, z}, uniform_rotation(rng)};
   }
 };
 
+/// The paper's setting: position uniform in [-250, 250]^3, rotation weight 100.
+struct se3_keys : se3_uniform_keys<-250.0, 250.0, 100.0> {
+  static constexpr const char* name = "se3";
+};
+
 /// OMPL's default SE(3) scaling: a unit workspace ([0, 1]^3) and rotation weight 1, where the
 /// rotation dominates the distance (up to pi/2 against sqrt 3 for the position).
-struct se3_unit_keys {
-  using space_type = cknn::se3<>;
-  using key_type = std::tuple<Eigen::Vector3d, Eigen::Quaterniond>;
+struct se3_unit_keys : se3_uniform_keys<0.0, 1.0, 1.0> {
   static constexpr const char* name = "se3-unit";
-  static constexpr int dimension = 6;
-  static constexpr double rotation_weight = 1;
-  static space_type space() { return {1.0, rotation_weight}; }
-  static key_type draw(std::mt19937_64& rng) {
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    const double x = u(rng), y = u(rng), z = u(rng);
-    return {Eigen::Vector3d{x, y, z}, uniform_rotation(rng)};
-  }
 };
 
 template <class Keys>
