@@ -25,6 +25,7 @@
 #include <thread>
 #include <vector>
 
+#include "command_line.hpp"
 #ifdef CKNN_PLAN_HAVE_LOCKFREE
 #include "nn_lockfree.hpp"
 #endif
@@ -104,15 +105,8 @@ int parse(int argc, char** argv, arguments& a) {
                "also shortcut and smooth the path (every new motion checked, certified unless --no-certify)");
   app.add_flag("--no-plot", a.no_plot, "do not draw the pictures");
   app.add_flag("--quiet", a.quiet, "no progress lines");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::cout << app.help();
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "cknn-plan: " << e.what() << "\nRun with --help for more information.\n";
-    return 2;
-  }
+  if (const int status = apps::parse_command_line(app, argc, argv, "cknn-plan"); status >= 0)
+    return status;
   a.options.certify_edges = !a.no_certify;
 #ifdef CKNN_PLAN_HAVE_LOCKFREE
   if (a.options.nn == "lockfree") a.options.make_nn = make_lockfree_index;

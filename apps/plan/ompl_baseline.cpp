@@ -47,6 +47,8 @@
 #include <string>
 #include <vector>
 
+#include "command_line.hpp"
+
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
 namespace fs = std::filesystem;
@@ -141,14 +143,8 @@ int main(int argc, char** argv) {
                "draw cknn-plan's sample sequence for --seed (goal samples included, goal bias 0 in OMPL)");
   app.add_flag("--cknn-motion-checks", cknn_motion_checks,
                "check motions as cknn-plan does (its step and order) instead of OMPL's DiscreteMotionValidator");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::cout << app.help();
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    return fail(std::string(e.what()) + "\nRun with --help for more information.");
-  }
+  if (const int status = apps::parse_command_line(app, argc, argv, "cknn-plan-ompl"); status >= 0)
+    return status;
   scene s;
   try {
     s = scene_arg == "builtin" ? builtin_scene() : load_scene(scene_arg);
