@@ -21,8 +21,8 @@
 //                    like A  -- the rows' key distances and region bounds per query
 // A hit carries the distance the structure reported, or NaN where it reports none (OMPL); the
 // checker recomputes every distance from the id anyway. rw_locked<A> puts any adapter behind a
-// std::shared_mutex (insert exclusive, queries shared unless A says otherwise) and accounts for the
-// time spent waiting for it: the paper's shaded regions.
+// std::shared_mutex (insert and erase exclusive, queries shared unless A says otherwise) and
+// accounts for the time spent waiting for it: the paper's shaded regions.
 // Thread contract: as each structure's; rw_locked adapters are safe from any threads.
 #include <atomic>
 #include <cmath>
@@ -30,12 +30,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
-#include <memory>
 #include <mutex>
 #include <numeric>
 #include <shared_mutex>
 #include <span>
-#include <thread>
 #include <vector>
 
 #include <cknn/cknn.hpp>
