@@ -1,8 +1,16 @@
 # SPDX-License-Identifier: BSD-3-Clause
-# The Python module `cknn` (pybind11), built for the interpreter in Python_EXECUTABLE.
+# The Python package `cknn` (python/cknn/ plus the pybind11 extension cknn._cknn), built for the
+# interpreter in Python_EXECUTABLE into ${PROJECT_BINARY_DIR}/python/cknn, so that PYTHONPATH=
+# ${PROJECT_BINARY_DIR}/python imports it; setup.py builds the target cknn_python alone for wheels.
 pybind11_add_module(cknn_python cknn_module.cpp)
-set_target_properties(cknn_python PROPERTIES OUTPUT_NAME cknn LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+set_target_properties(cknn_python PROPERTIES OUTPUT_NAME _cknn
+                      LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python/cknn)
+target_compile_definitions(cknn_python PRIVATE CKNN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(cknn_python PRIVATE cknn::cknn cknn_warnings)
+set(cknn_python_files __init__.py _cknn.pyi py.typed)
+foreach(f IN LISTS cknn_python_files)
+  configure_file(cknn/${f} ${PROJECT_BINARY_DIR}/python/cknn/${f} COPYONLY)
+endforeach()
 
 # Where this interpreter finds modules under CMAKE_INSTALL_PREFIX (Debian: lib/python3.11/dist-packages).
 if(NOT CKNN_PYTHON_INSTALL_DIR)
@@ -15,7 +23,9 @@ print(os.path.relpath(sysconfig.get_path('platlib', scheme), base))]=]
   set(CKNN_PYTHON_INSTALL_DIR ${cknn_python_rel} CACHE STRING "Install folder of the Python module, relative to the prefix")
 endif()
 # OPTIONAL: installing the headers alone from a configured but unbuilt tree must still work.
-install(TARGETS cknn_python LIBRARY DESTINATION ${CKNN_PYTHON_INSTALL_DIR} COMPONENT python OPTIONAL)
+install(TARGETS cknn_python LIBRARY DESTINATION ${CKNN_PYTHON_INSTALL_DIR}/cknn COMPONENT python OPTIONAL)
+list(TRANSFORM cknn_python_files PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/cknn/)
+install(FILES ${cknn_python_files} DESTINATION ${CKNN_PYTHON_INSTALL_DIR}/cknn COMPONENT python)
 
 if(CKNN_BUILD_TESTS)
   add_test(NAME python_tests COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The Python module `cknn`: a KDTree over R^n (L1, L2, Linf), SO(2), SO(3), SE(2) and SE(3) that
-// takes and returns numpy arrays, stores int64 ids, and releases the GIL while it works.
+// The extension `cknn._cknn` behind the Python package `cknn` (python/cknn/): a KDTree over R^n
+// (L1, L2, Linf), SO(2), SO(3), SE(2) and SE(3) that takes and returns numpy arrays, stores int64
+// ids, and releases the GIL while it works. CKNN_VERSION (the CMake project version) is its
+// `__version__`; python/cknn/_cknn.pyi mirrors every name and signature defined here.
 //
 // Each tree is a cknn::kd_tree whose values are ids; the key of id i is row i of an append-only
 // store of rows (the Python layout: so3 (qx, qy, qz, qw), se3 (x, y, z, qx, qy, qz, qw)), which
@@ -141,6 +143,8 @@ class any_tree {
   /// Ids must be valid (checked by the caller against size of the store).
   virtual std::size_t erase(const id_t* ids, std::size_t n) = 0;
   virtual std::size_t stored() const = 0;  // ids handed out
+  /// Copies the stored rows of ids[0, n) to out (n * width()); ids valid as for erase.
+  virtual void copy_rows(const id_t* ids, std::size_t n, double* out) const = 0;
 };
 
 template <class Space>
@@ -160,6 +164,13 @@ class tree_of final : public any_tree {
   std::size_t width() const override { return rows<Space>::width(space_); }
   std::size_t size() const override { return tree_.size(); }
   std::size_t stored() const override { return store_.size(); }
+  void copy_rows(const id_t* ids, std::size_t n, double* out) const override {
+    const std::size_t w = width();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double* r = store_.row(static_cast<std::size_t>(ids[i]));
+      std::copy(r, r + w, out + i * w);
+    }
+  }
 
   id_t insert(const double* r, std::size_t n, std::size_t threads) override {
     std::vector<typename Space::scalar> flat(space_.dimension());
@@ -271,10 +282,31 @@ query_rows as_rows(const py::object& x, std::size_t d, const char* what) {
                               ",) or (n, " + std::to_string(d) + ")");
 }
 
+/// Ids from a Python integer or integer array (0-d or 1-d), each checked to be below `stored`
+/// (the ids handed out); raises ValueError otherwise.
+py::array_t<id_t, py::array::c_style> checked_ids(const py::object& ids, std::size_t stored) {
+  const py::array raw = py::array::ensure(ids);
+  if (!raw || (raw.size() > 0 && raw.dtype().kind() != 'i' && raw.dtype().kind() != 'u'))
+    throw std::invalid_argument("ids must be an array of integers");
+  auto a = py::array_t<id_t, py::array::c_style | py::array::forcecast>::ensure(raw);
+  if (a.ndim() > 1) throw std::invalid_argument("ids must be one-dimensional");
+  const id_t* p = a.data();
+  const auto n = static_cast<std::size_t>(a.size());
+  for (std::size_t i = 0; i < n; ++i)
+    if (p[i] < 0 || static_cast<std::size_t>(p[i]) >= stored)
+      throw std::invalid_argument("id " + std::to_string(p[i]) +
+                                  " was never returned by insert (ids are 0.." +
+                                  std::to_string(static_cast<id_t>(stored) - 1) + ")");
+  return a;
+}
+
 class kd_tree_py {
  public:
-  kd_tree_py(const std::string& space, std::optional<long> dim, std::optional<std::pair<double, double>> weights)
-      : tree_(make_tree(space, dim, weights)) {}
+  kd_tree_py(const std::string& space, std::optional<long> dim,
+             std::optional<std::pair<double, double>> weights)
+      : tree_(make_tree(space, dim, weights)), space_(space) {
+    if (space == "se2" || space == "se3") weights_ = weights.value_or(std::pair{1.0, 1.0});
+  }
 
   py::array_t<id_t> insert(const py::object& points, int workers) {
     const auto r = as_rows(points, tree_->width(), "points");
@@ -343,45 +375,232 @@ class kd_tree_py {
   }
 
   std::size_t erase(const py::object& ids) {
-    py::array_t<id_t, py::array::c_style> a;
-    const py::array raw = py::array::ensure(ids);
-    if (!raw || (raw.size() > 0 && raw.dtype().kind() != 'i' && raw.dtype().kind() != 'u'))
-      throw std::invalid_argument("ids must be an array of integers");
-    a = py::array_t<id_t, py::array::c_style | py::array::forcecast>::ensure(raw);
-    if (a.ndim() > 1) throw std::invalid_argument("ids must be one-dimensional");
-    const auto n = static_cast<std::size_t>(a.size());
-    const id_t* p = a.data();
+    const auto a = checked_ids(ids, tree_->stored());
     py::gil_scoped_release free;
-    const auto stored = static_cast<id_t>(tree_->stored());
-    for (std::size_t i = 0; i < n; ++i)
-      if (p[i] < 0 || p[i] >= stored)
-        throw std::invalid_argument("id " + std::to_string(p[i]) + " was never returned by insert (ids are 0.." +
-                                    std::to_string(stored - 1) + ")");
-    return tree_->erase(p, n);
+    return tree_->erase(a.data(), static_cast<std::size_t>(a.size()));
+  }
+
+  py::array_t<double> points(const py::object& ids) const {
+    const auto a = checked_ids(ids, tree_->stored());
+    const auto n = static_cast<std::size_t>(a.size());
+    std::vector<py::ssize_t> shape{static_cast<py::ssize_t>(tree_->width())};
+    if (a.ndim() == 1) shape.insert(shape.begin(), static_cast<py::ssize_t>(n));
+    py::array_t<double> out(shape);
+    tree_->copy_rows(a.data(), n, out.mutable_data());
+    return out;
   }
 
   std::size_t size() const { return tree_->size(); }
+  std::size_t dim() const { return tree_->width(); }
+  const std::string& space() const { return space_; }
+  const std::optional<std::pair<double, double>>& weights() const { return weights_; }
+
+  py::str repr() const {
+    py::str r = py::str("KDTree(space={!r}, dim={}, n={}").format(space_, dim(), size());
+    if (weights_)
+      r = py::str("{}, weights={!r}").format(r, py::make_tuple(weights_->first, weights_->second));
+    return py::str("{})").format(r);
+  }
 
  private:
   std::unique_ptr<any_tree> tree_;
+  std::string space_;
+  std::optional<std::pair<double, double>> weights_;  // se2 and se3 only
 };
+
+constexpr const char* class_doc = R"doc(Exact nearest-neighbour tree that threads may share.
+
+Values are rows of floats; each inserted row gets an int64 id (0, 1, 2, ... in insertion
+order). Every method releases the GIL and may run beside every other from any thread.
+
+Parameters
+----------
+space : str
+    'l1', 'l2' or 'linf' (R^n with that norm; needs `dim`), 'so2' (an angle in radians),
+    'so3' (a unit quaternion (qx, qy, qz, qw)), 'se2' ((x, y, theta)) or 'se3'
+    ((x, y, z, qx, qy, qz, qw)).
+dim : int, optional
+    Coordinates per point; required for 'l1', 'l2' and 'linf', refused for the others.
+weights : tuple of (float, float), optional
+    (position weight, rotation weight) for 'se2' and 'se3' only, default (1.0, 1.0); the
+    distance is ``w_p * |dp| + w_r * d_rot``. Both must be positive and finite.
+
+Raises
+------
+ValueError
+    For an unknown space, a missing or non-positive `dim`, `dim` or `weights` given to a space
+    that takes none, or a weight that is not positive and finite.
+
+Examples
+--------
+>>> t = cknn.KDTree('se3', weights=(1.0, 100.0))
+>>> ids = t.insert([[0, 0, 0, 0, 0, 0, 1], [1, 0, 0, 0, 0, 0, 1]])
+>>> t
+KDTree(space='se3', dim=7, n=2, weights=(1.0, 100.0))
+>>> t.query([0.75, 0, 0, 0, 0, 0, 1])
+(0.25, 1)
+)doc";
+
+constexpr const char* init_doc =
+    "Makes an empty tree; the class docstring describes the parameters.";
+
+constexpr const char* insert_doc = R"doc(Inserts points and returns their ids.
+
+Into an empty tree the batch is built as one balanced tree (on `workers` threads); into a
+non-empty one each point is inserted concurrently with other calls.
+
+Parameters
+----------
+points : array_like, shape (n, dim) or (dim,)
+    The rows to insert (converted to float64).
+workers : int, optional
+    Threads to use; -1 means every core. Default 1.
+
+Returns
+-------
+ids : ndarray of int64, shape (n,)
+    Consecutive ids, one per row, in row order.
+
+Raises
+------
+ValueError
+    For a wrong shape, NaN or inf coordinates, or a quaternion whose norm is off 1 by more
+    than 1e-6 (the message names the row); nothing is inserted then.
+)doc";
+
+constexpr const char* query_doc = R"doc(Finds the k nearest points, like cKDTree.query.
+
+Parameters
+----------
+x : array_like, shape (m, dim) or (dim,)
+    The query points.
+k : int, optional
+    Neighbours per query point, >= 1. Default 1.
+eps : float, optional
+    Approximation, >= 0: the i-th neighbour returned is within (1 + eps) times the true i-th
+    distance. Default 0 (exact).
+distance_upper_bound : float, optional
+    Only neighbours strictly closer than this are returned. Default inf.
+workers : int, optional
+    Threads to use; -1 means every core. Default 1. Results do not depend on it.
+
+Returns
+-------
+distances : float or ndarray of float64
+    Sorted ascending; inf where fewer than k neighbours were found. A float for x of shape
+    (dim,) and k == 1, shape (k,) for (dim,) and k > 1, (m,) for (m, dim) and k == 1, else
+    (m, k).
+ids : int or ndarray of int64
+    The neighbours' ids, shaped as `distances`; -1 where the distance is inf.
+
+Raises
+------
+ValueError
+    For a wrong shape, a non-finite or invalid query point, k < 1, eps < 0, a negative or NaN
+    bound, or an invalid `workers`.
+)doc";
+
+constexpr const char* ball_doc = R"doc(Finds every point within distance r (inclusive).
+
+Parameters
+----------
+x : array_like, shape (m, dim) or (dim,)
+    The query points.
+r : float
+    The radius, >= 0.
+workers : int, optional
+    Threads to use; -1 means every core. Default 1.
+
+Returns
+-------
+ids : ndarray of int64, or list of them
+    The ids with distance <= r, sorted by id: one array for x of shape (dim,), a list of m
+    arrays for (m, dim).
+
+Raises
+------
+ValueError
+    For a wrong shape, an invalid query point, a negative or NaN r, or an invalid `workers`.
+)doc";
+
+constexpr const char* erase_doc = R"doc(Removes points from the tree.
+
+Parameters
+----------
+ids : int or array_like of int, shape (n,)
+    Ids returned by `insert`; ids already erased are ignored.
+
+Returns
+-------
+count : int
+    How many of the ids were in the tree (an id given twice counts once).
+
+Raises
+------
+ValueError
+    For non-integer ids or an id never returned by `insert`; nothing is erased then.
+)doc";
+
+constexpr const char* points_doc = R"doc(Returns the points stored under the given ids.
+
+The store keeps every inserted row, so erased ids still give their point.
+
+Parameters
+----------
+ids : int or array_like of int, shape (n,)
+    Ids returned by `insert`.
+
+Returns
+-------
+points : ndarray of float64, shape (dim,) for one id, else (n, dim)
+    The rows as inserted (converted to float64), in the order of `ids`.
+
+Raises
+------
+ValueError
+    For non-integer ids or an id never returned by `insert`.
+)doc";
+
+constexpr const char* len_doc = R"doc(Number of points in the tree: completed inserts minus erases.
+
+Returns
+-------
+n : int
+)doc";
+
+constexpr const char* repr_doc = R"doc(``KDTree(space=..., dim=..., n=...[, weights=...])``.
+
+Returns
+-------
+text : str
+)doc";
 
 }  // namespace
 
-PYBIND11_MODULE(cknn, m) {
-  m.doc() = "Exact, dynamic, thread-safe nearest neighbours over R^n, SO(2), SO(3), SE(2) and SE(3) (cknn)";
-  py::class_<kd_tree_py>(m, "KDTree")
-      .def(py::init<const std::string&, std::optional<long>, std::optional<std::pair<double, double>>>(),
-           py::arg("space"), py::kw_only(), py::arg("dim") = py::none(), py::arg("weights") = py::none(),
-           "KDTree(space, dim=None, weights=None): space is 'l1', 'l2', 'linf' (with dim), 'so2', 'so3', "
-           "'se2' or 'se3' (weights=(position, rotation), default (1, 1))")
-      .def("insert", &kd_tree_py::insert, py::arg("points"), py::arg("workers") = 1,
-           "Inserts rows (n, d) or one row (d,); returns their int64 ids (0, 1, 2, ... in insertion order)")
+PYBIND11_MODULE(_cknn, m) {
+  m.doc() = "Exact, dynamic, thread-safe nearest neighbours over R^n, SO(2), SO(3), SE(2) and "
+            "SE(3); the extension behind the package cknn";
+  m.attr("__version__") = CKNN_VERSION;
+  py::class_<kd_tree_py>(m, "KDTree", class_doc)
+      .def(py::init<const std::string&, std::optional<long>,
+                    std::optional<std::pair<double, double>>>(),
+           py::arg("space"), py::kw_only(), py::arg("dim") = py::none(),
+           py::arg("weights") = py::none(), init_doc)
+      .def("insert", &kd_tree_py::insert, py::arg("points"), py::arg("workers") = 1, insert_doc)
       .def("query", &kd_tree_py::query, py::arg("x"), py::arg("k") = 1, py::arg("eps") = 0.0,
-           py::arg("distance_upper_bound") = std::numeric_limits<double>::infinity(), py::arg("workers") = 1,
-           "(distances, ids) of the k nearest, like scipy.spatial.cKDTree.query; missing: inf, -1")
-      .def("query_ball_point", &kd_tree_py::query_ball_point, py::arg("x"), py::arg("r"), py::arg("workers") = 1,
-           "Sorted int64 ids within distance r (inclusive): an array for x (d,), a list of arrays for x (m, d)")
-      .def("erase", &kd_tree_py::erase, py::arg("ids"), "Removes the given ids; returns how many were present")
-      .def("__len__", &kd_tree_py::size);
+           py::arg("distance_upper_bound") = std::numeric_limits<double>::infinity(),
+           py::arg("workers") = 1, query_doc)
+      .def("query_ball_point", &kd_tree_py::query_ball_point, py::arg("x"), py::arg("r"),
+           py::arg("workers") = 1, ball_doc)
+      .def("erase", &kd_tree_py::erase, py::arg("ids"), erase_doc)
+      .def("points", &kd_tree_py::points, py::arg("ids"), points_doc)
+      .def("__len__", &kd_tree_py::size, len_doc)
+      .def("__repr__", &kd_tree_py::repr, repr_doc)
+      .def_property_readonly("dim", &kd_tree_py::dim,
+                             "int: coordinates per point (R^n: dim; so2 1, so3 4, se2 3, se3 7).")
+      .def_property_readonly("space", &kd_tree_py::space,
+                             "str: the space's name, as given to the constructor.")
+      .def_property_readonly("weights", &kd_tree_py::weights,
+                             "tuple of (float, float) or None: (position, rotation) weights for "
+                             "'se2' and 'se3', None for the other spaces.");
 }

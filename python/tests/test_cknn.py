@@ -1,6 +1,10 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""cknn's Python module against scipy's cKDTree (R^n) and numpy brute force (rotations, poses)."""
+"""cknn's Python module against scipy's cKDTree (R^n) and numpy brute force (rotations, poses),
+and its attributes, docstrings and type stubs."""
+import ast
+import re
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -230,3 +234,90 @@ def test_quaternion_off_unit_is_rejected_and_tree_unchanged():
     assert len(t) == 1
     with pytest.raises(ValueError, match="quaternion"):
         cknn.KDTree("so3").query([0, 0, 0, 2])
+
+
+def test_version_is_the_cmake_project_version():
+    cmake = (Path(__file__).parents[2] / "CMakeLists.txt").read_text()
+    assert cknn.__version__ == re.search(r"project\(cknn VERSION ([0-9.]+)", cmake).group(1)
+
+
+@pytest.mark.parametrize(
+    "args, kwargs, dim, weights",
+    [
+        (("l2",), {"dim": 3}, 3, None),
+        (("linf",), {"dim": 12}, 12, None),
+        (("so2",), {}, 1, None),
+        (("so3",), {}, 4, None),
+        (("se2",), {}, 3, (1.0, 1.0)),
+        (("se3",), {"weights": (1, 100.0)}, 7, (1.0, 100.0)),
+    ],
+)
+def test_repr_and_read_only_properties(args, kwargs, dim, weights):
+    t = cknn.KDTree(*args, **kwargs)
+    assert (t.space, t.dim, t.weights) == (args[0], dim, weights)
+    tail = f", weights={weights!r})" if weights else ")"
+    assert repr(t) == f"KDTree(space={args[0]!r}, dim={dim}, n=0{tail}"
+    rng = np.random.default_rng(6)
+    ids = t.insert(rng.uniform(size=(5, dim)) if "dim" in kwargs else make(args[0], 5, rng))
+    t.erase(ids[:2])
+    assert repr(t) == f"KDTree(space={args[0]!r}, dim={dim}, n=3{tail}"
+    for name in ("space", "dim", "weights"):
+        with pytest.raises(AttributeError):
+            setattr(t, name, getattr(t, name))
+
+
+def test_points_returns_the_rows_stored_under_ids():
+    rng = np.random.default_rng(7)
+    pts = make("se3", 300, rng)
+    t = cknn.KDTree("se3")
+    ids = np.concatenate([t.insert(pts[:100]), t.insert(pts[100:])])
+    order = rng.permutation(ids)
+    got = t.points(order)
+    assert got.shape == (300, 7) and got.dtype == np.float64
+    np.testing.assert_array_equal(got, pts[order])
+    np.testing.assert_array_equal(t.points(int(ids[5])), pts[5])
+    assert t.points(ids[5]).shape == (7,)
+    assert t.points([]).shape == (0, 7)
+    t.erase(ids[:10])  # the store keeps erased rows
+    np.testing.assert_array_equal(t.points(ids[:10]), pts[:10])
+    for bad, message in (([300], "never returned"), ([-1], "never returned"),
+                         ([0.5], "integers"), ([[0, 1]], "one-dimensional")):
+        with pytest.raises(ValueError, match=message):
+            t.points(bad)
+
+
+def public(cls):
+    return {n for n in dir(cls) if not n.startswith("_")} | {"__init__", "__len__"}
+
+
+def test_every_method_and_property_has_a_numpy_style_docstring():
+    assert "Parameters\n----------\nspace : str" in cknn.KDTree.__doc__
+    for name in public(cknn.KDTree) | {"__repr__"}:
+        member = getattr(cknn.KDTree, name)
+        doc = member.__doc__
+        if isinstance(member, property):
+            assert re.match(r"\w.*: ", doc), name  # "type: description"
+            continue
+        if name != "__init__":  # whose parameters are the class docstring's
+            assert "\nReturns\n-------\n" in doc, name
+        if name not in ("__init__", "__len__", "__repr__"):
+            assert "\nParameters\n----------\n" in doc, name
+
+
+def test_type_stubs_name_every_member_and_argument():
+    folder = Path(cknn.__file__).parent
+    assert (folder / "py.typed").exists()
+    stub = ast.parse((folder / "_cknn.pyi").read_text())
+    assert any(isinstance(n, ast.AnnAssign) and n.target.id == "__version__" for n in stub.body)
+    (cls,) = [n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == "KDTree"]
+    defs = {f.name: f for f in cls.body if isinstance(f, ast.FunctionDef)}
+    assert set(defs) == public(cknn.KDTree)
+    for name, f in defs.items():
+        member = getattr(cknn.KDTree, name)
+        is_property = any(getattr(d, "id", None) == "property" for d in f.decorator_list)
+        assert is_property == isinstance(member, property), name
+        if is_property:
+            continue
+        signature = member.__doc__.splitlines()[0]  # pybind11's "name(self: ..., x: ...) -> ..."
+        want = re.findall(r"(\w+): ", signature[signature.index("(") :])
+        assert [a.arg for a in f.args.args + f.args.kwonlyargs] == want, name

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Run by python_install.cmake: `import cknn` loads the copy installed in sys.argv[1], and it answers."""
+"""Run by python_install.cmake: `import cknn` loads the package installed in sys.argv[1]."""
 import math
 import os
 import sys
@@ -14,8 +14,8 @@ def fail(why):
 
 
 site = os.path.realpath(sys.argv[1])
-where = os.path.realpath(cknn.__file__)
-if os.path.dirname(where) != site:
+where = os.path.realpath(cknn.__file__)  # site/cknn/__init__.py
+if os.path.dirname(os.path.dirname(where)) != site:
     fail(f"imported {where}, not the copy installed in {site}")
 
 t = cknn.KDTree("l2", dim=3)

@@ -1,10 +1,11 @@
 # SPDX-License-Identifier: BSD-3-Clause
-# The Python module, installed and used: installs component `python` of the built tree BUILD into
-# the temporary root WORK/root (DESTDIR, prefix /prefix), checks that the module file MODULE landed
-# in the install folder DIR (relative to the prefix, or absolute), runs PYTHON on check.py with that
-# folder as the only PYTHONPATH entry (and WORK as the working directory, so that neither the build
-# tree nor the source tree is on sys.path), then removes the root. A build without the module prints
-# "python_install: skipped" (the test's SKIP_REGULAR_EXPRESSION). Fails on the first step that fails.
+# The Python package, installed and used: installs component `python` of the built tree BUILD into
+# the temporary root WORK/root (DESTDIR, prefix /prefix), checks that the extension file MODULE
+# landed in the package folder cknn/ of the install folder DIR (relative to the prefix, or
+# absolute), runs PYTHON on check.py with DIR as the only PYTHONPATH entry (and WORK as the working
+# directory, so that neither the build tree nor the source tree is on sys.path), then removes the
+# root. A build without the module prints "python_install: skipped" (the test's
+# SKIP_REGULAR_EXPRESSION). Fails on the first step that fails.
 if(NOT MODULE)
   message("python_install: skipped: this build has no Python module (CKNN_BUILD_PYTHON is off or pybind11 "
           "was not found)")
@@ -25,10 +26,10 @@ if(IS_ABSOLUTE "${DIR}")
 else()
   set(site ${WORK}/root/prefix/${DIR})
 endif()
-if(NOT EXISTS ${site}/${MODULE})
+if(NOT EXISTS ${site}/cknn/${MODULE})
   file(GLOB_RECURSE installed RELATIVE ${WORK}/root ${WORK}/root/*)
-  message(FATAL_ERROR "cmake --install --component python put no ${MODULE} into ${site} (is cknn_python "
-                      "built?); it installed: ${installed}")
+  message(FATAL_ERROR "cmake --install --component python put no ${MODULE} into ${site}/cknn (is "
+                      "cknn_python built?); it installed: ${installed}")
 endif()
 step(${CMAKE_COMMAND} -E env --unset=PYTHONHOME --unset=PYTHONSTARTUP PYTHONPATH=${site} PYTHONNOUSERSITE=1
      ${PYTHON} ${CHECK} ${site})

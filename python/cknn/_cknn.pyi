@@ -1,0 +1,40 @@
+# SPDX-License-Identifier: BSD-3-Clause
+# Type stubs of the extension cknn._cknn (python/cknn_module.cpp): one entry per name and
+# argument defined there. query returns Python scalars or arrays depending on the shapes of x
+# and k, so its result is typed Any.
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class KDTree:
+    def __init__(
+        self,
+        space: str,
+        *,
+        dim: int | None = None,
+        weights: tuple[float, float] | None = None,
+    ) -> None: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def space(self) -> str: ...
+    @property
+    def weights(self) -> tuple[float, float] | None: ...
+    def insert(self, points: npt.ArrayLike, workers: int = 1) -> npt.NDArray[np.int64]: ...
+    def query(
+        self,
+        x: npt.ArrayLike,
+        k: int = 1,
+        eps: float = 0.0,
+        distance_upper_bound: float = ...,
+        workers: int = 1,
+    ) -> tuple[Any, Any]: ...
+    def query_ball_point(
+        self, x: npt.ArrayLike, r: float, workers: int = 1
+    ) -> npt.NDArray[np.int64] | list[npt.NDArray[np.int64]]: ...
+    def erase(self, ids: int | npt.ArrayLike) -> int: ...
+    def points(self, ids: int | npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+    def __len__(self) -> int: ...
