@@ -66,7 +66,9 @@ class row_store {
     count_.store(first + n, std::memory_order_release);
     return static_cast<id_t>(first);
   }
-  std::size_t size() const noexcept { return count_.load(std::memory_order_acquire); }  // [store.count]
+  std::size_t size() const noexcept {
+    return count_.load(std::memory_order_acquire);  // [store.count]
+  }
   /// Row i; i < a size() this thread has read, or an id the tree holds (inserted after append).
   const double* row(std::size_t i) const noexcept {
     const auto [c, j] = locate(i);
@@ -109,7 +111,9 @@ struct rows<cknn::so2<>> {
   static std::size_t width(const cknn::so2<>&) { return 1; }
   static double key(const double* r, const cknn::so2<>&) { return r[0]; }
 };
-inline Eigen::Quaterniond quaternion(const double* r) { return {r[3], r[0], r[1], r[2]}; }  // (w, x, y, z)
+inline Eigen::Quaterniond quaternion(const double* r) {
+  return {r[3], r[0], r[1], r[2]};  // Eigen's order: (w, x, y, z)
+}
 template <>
 struct rows<cknn::so3<>> {
   static std::size_t width(const cknn::so3<>&) { return 4; }
@@ -118,7 +122,9 @@ struct rows<cknn::so3<>> {
 template <>
 struct rows<cknn::se2<>> {
   static std::size_t width(const cknn::se2<>&) { return 3; }
-  static cknn::se2<>::key_type key(const double* r, const cknn::se2<>&) { return {Eigen::Vector2d(r[0], r[1]), r[2]}; }
+  static cknn::se2<>::key_type key(const double* r, const cknn::se2<>&) {
+    return {Eigen::Vector2d(r[0], r[1]), r[2]};
+  }
 };
 template <>
 struct rows<cknn::se3<>> {
@@ -136,10 +142,10 @@ class any_tree {
   virtual std::size_t size() const = 0;
   /// Validates every row, then stores and inserts them; returns the first id.
   virtual id_t insert(const double* r, std::size_t n, std::size_t threads) = 0;
-  virtual void query(const double* x, std::size_t m, std::size_t k, double eps, double radius, std::size_t threads,
-                     double* dist, id_t* idx) const = 0;
-  virtual void ball(const double* x, std::size_t m, double r, std::size_t threads, std::vector<std::size_t>& offsets,
-                    std::vector<id_t>& ids) const = 0;
+  virtual void query(const double* x, std::size_t m, std::size_t k, double eps, double radius,
+                     std::size_t threads, double* dist, id_t* idx) const = 0;
+  virtual void ball(const double* x, std::size_t m, double r, std::size_t threads,
+                    std::vector<std::size_t>& offsets, std::vector<id_t>& ids) const = 0;
   /// Ids must be valid (checked by the caller against size of the store).
   virtual std::size_t erase(const id_t* ids, std::size_t n) = 0;
   virtual std::size_t stored() const = 0;  // ids handed out
@@ -160,7 +166,9 @@ class tree_of final : public any_tree {
 
  public:
   explicit tree_of(Space s)
-      : space_(std::move(s)), store_(rows<Space>::width(space_)), tree_(space_, key_of_id{&store_, &space_}) {}
+      : space_(std::move(s)),
+        store_(rows<Space>::width(space_)),
+        tree_(space_, key_of_id{&store_, &space_}) {}
   std::size_t width() const override { return rows<Space>::width(space_); }
   std::size_t size() const override { return tree_.size(); }
   std::size_t stored() const override { return store_.size(); }
@@ -191,11 +199,12 @@ class tree_of final : public any_tree {
   /// The keys of rows x[0, m), made from each row as it is read: a batch's workers build them
   /// themselves, and nothing of size m is allocated.
   auto keys(const double* x, std::size_t m) const {
-    return std::views::iota(std::size_t{0}, m) |
-           std::views::transform([this, x](std::size_t i) { return rows<Space>::key(x + i * width(), space_); });
+    return std::views::iota(std::size_t{0}, m) | std::views::transform([this, x](std::size_t i) {
+             return rows<Space>::key(x + i * width(), space_);
+           });
   }
-  void query(const double* x, std::size_t m, std::size_t k, double eps, double radius, std::size_t threads,
-             double* dist, id_t* idx) const override {
+  void query(const double* x, std::size_t m, std::size_t k, double eps, double radius,
+             std::size_t threads, double* dist, id_t* idx) const override {
     // Each answer goes straight into the numpy arrays from the thread that found it: nothing of
     // size m * k is allocated or copied here.
     const auto q = keys(x, m);
@@ -210,15 +219,16 @@ class tree_of final : public any_tree {
         },
         {.threads = threads, .radius = radius, .eps = eps});
   }
-  void ball(const double* x, std::size_t m, double r, std::size_t threads, std::vector<std::size_t>& offsets,
-            std::vector<id_t>& ids) const override {
+  void ball(const double* x, std::size_t m, double r, std::size_t threads,
+            std::vector<std::size_t>& offsets, std::vector<id_t>& ids) const override {
     const auto q = keys(x, m);
     std::vector<cknn::neighbor<id_t, double>> values;
     cknn::batch_within(tree_, q, r, offsets, values, threads);
     ids.resize(values.size());
     for (std::size_t i = 0; i < values.size(); ++i) ids[i] = values[i].value;
     for (std::size_t i = 0; i < m; ++i)
-      std::sort(ids.begin() + static_cast<std::ptrdiff_t>(offsets[i]), ids.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]));
+      std::sort(ids.begin() + static_cast<std::ptrdiff_t>(offsets[i]),
+                ids.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]));
   }
   std::size_t erase(const id_t* ids, std::size_t n) override {
     return tree_.erase(std::span<const id_t>(ids, n));  // the range erase: descents interleaved
@@ -234,18 +244,24 @@ std::unique_ptr<any_tree> make_tree(const std::string& space, std::optional<long
                                     std::optional<std::pair<double, double>> weights) {
   const bool vector_space = space == "l1" || space == "l2" || space == "linf";
   if (!vector_space && space != "so2" && space != "so3" && space != "se2" && space != "se3")
-    throw std::invalid_argument("unknown space '" + space + "' (expected l1, l2, linf, so2, so3, se2 or se3)");
+    throw std::invalid_argument("unknown space '" + space +
+                                "' (expected l1, l2, linf, so2, so3, se2 or se3)");
   if (vector_space && !dim) throw std::invalid_argument("space '" + space + "' needs dim=");
-  if (!vector_space && dim) throw std::invalid_argument("dim= is only for l1, l2 and linf, not '" + space + "'");
+  if (!vector_space && dim)
+    throw std::invalid_argument("dim= is only for l1, l2 and linf, not '" + space + "'");
   if (weights && space != "se2" && space != "se3")
     throw std::invalid_argument("weights= is only for se2 and se3, not '" + space + "'");
-  if (vector_space && *dim < 1) throw std::invalid_argument("dim must be >= 1, got " + std::to_string(*dim));
+  if (vector_space && *dim < 1)
+    throw std::invalid_argument("dim must be >= 1, got " + std::to_string(*dim));
   const auto n = static_cast<std::size_t>(vector_space ? *dim : 0);
   const auto [wp, wr] = weights.value_or(std::pair{1.0, 1.0});
   if (space == "l2" && n == 3) return std::make_unique<tree_of<cknn::l2<3>>>(cknn::l2<3>{});
-  if (space == "l1") return std::make_unique<tree_of<cknn::l1<Eigen::Dynamic>>>(cknn::l1<Eigen::Dynamic>{n});
-  if (space == "l2") return std::make_unique<tree_of<cknn::l2<Eigen::Dynamic>>>(cknn::l2<Eigen::Dynamic>{n});
-  if (space == "linf") return std::make_unique<tree_of<cknn::linf<Eigen::Dynamic>>>(cknn::linf<Eigen::Dynamic>{n});
+  if (space == "l1")
+    return std::make_unique<tree_of<cknn::l1<Eigen::Dynamic>>>(cknn::l1<Eigen::Dynamic>{n});
+  if (space == "l2")
+    return std::make_unique<tree_of<cknn::l2<Eigen::Dynamic>>>(cknn::l2<Eigen::Dynamic>{n});
+  if (space == "linf")
+    return std::make_unique<tree_of<cknn::linf<Eigen::Dynamic>>>(cknn::linf<Eigen::Dynamic>{n});
   if (space == "so2") return std::make_unique<tree_of<cknn::so2<>>>(cknn::so2<>{});
   if (space == "so3") return std::make_unique<tree_of<cknn::so3<>>>(cknn::so3<>{});
   if (space == "se2") return std::make_unique<tree_of<cknn::se2<>>>(cknn::se2<>{wp, wr});
@@ -254,7 +270,8 @@ std::unique_ptr<any_tree> make_tree(const std::string& space, std::optional<long
 
 std::size_t threads_of(int workers) {
   if (workers == -1) return 0;  // every core
-  if (workers < 1) throw std::invalid_argument("workers must be >= 1 or -1, got " + std::to_string(workers));
+  if (workers < 1)
+    throw std::invalid_argument("workers must be >= 1 or -1, got " + std::to_string(workers));
   return static_cast<std::size_t>(workers);
 }
 
@@ -274,12 +291,13 @@ query_rows as_rows(const py::object& x, std::size_t d, const char* what) {
   }
   if (!a) throw std::invalid_argument(std::string(what) + " must be an array of numbers");
   if (a.ndim() == 1 && static_cast<std::size_t>(a.shape(0)) == d) return {a, 1, true};
-  if (a.ndim() == 2 && static_cast<std::size_t>(a.shape(1)) == d) return {a, static_cast<std::size_t>(a.shape(0)), false};
+  if (a.ndim() == 2 && static_cast<std::size_t>(a.shape(1)) == d)
+    return {a, static_cast<std::size_t>(a.shape(0)), false};
   std::string shape = "(";
   for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
   shape += a.ndim() == 1 ? ",)" : ")";
-  throw std::invalid_argument(std::string(what) + " has shape " + shape + "; expected (" + std::to_string(d) +
-                              ",) or (n, " + std::to_string(d) + ")");
+  throw std::invalid_argument(std::string(what) + " has shape " + shape + "; expected (" +
+                              std::to_string(d) + ",) or (n, " + std::to_string(d) + ")");
 }
 
 /// Ids from a Python integer or integer array (0-d or 1-d), each checked to be below `stored`
@@ -321,12 +339,14 @@ class kd_tree_py {
     return ids;
   }
 
-  py::tuple query(const py::object& x, long k, double eps, double distance_upper_bound, int workers) const {
+  py::tuple query(const py::object& x, long k, double eps, double distance_upper_bound,
+                  int workers) const {
     const auto r = as_rows(x, tree_->width(), "x");
     if (k < 1) throw std::invalid_argument("k must be >= 1, got " + std::to_string(k));
     if (!(eps >= 0)) throw std::invalid_argument("eps must be >= 0, got " + std::to_string(eps));
     if (!(distance_upper_bound >= 0))
-      throw std::invalid_argument("distance_upper_bound must be >= 0, got " + std::to_string(distance_upper_bound));
+      throw std::invalid_argument("distance_upper_bound must be >= 0, got " +
+                                  std::to_string(distance_upper_bound));
     const std::size_t threads = threads_of(workers);
     const auto kk = static_cast<std::size_t>(k);
     std::vector<py::ssize_t> shape;
@@ -344,7 +364,9 @@ class kd_tree_py {
         std::fill(ip, ip + r.m * kk, id_t{-1});
         tree_->query(r.a.data(), r.m, 0, eps, 0, threads, dp, ip);  // validates the keys
       } else {
-        const double radius = std::isinf(distance_upper_bound) ? distance_upper_bound : std::nextafter(distance_upper_bound, 0.0);
+        const double radius = std::isinf(distance_upper_bound)
+                                  ? distance_upper_bound
+                                  : std::nextafter(distance_upper_bound, 0.0);
         tree_->query(r.a.data(), r.m, kk, eps, radius, threads, dp, ip);
       }
     }
@@ -364,8 +386,8 @@ class kd_tree_py {
     }
     auto slice = [&](std::size_t i) {
       py::array_t<id_t> a(static_cast<py::ssize_t>(offsets[i + 1] - offsets[i]));
-      std::copy(ids.begin() + static_cast<std::ptrdiff_t>(offsets[i]), ids.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]),
-                a.mutable_data());
+      std::copy(ids.begin() + static_cast<std::ptrdiff_t>(offsets[i]),
+                ids.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]), a.mutable_data());
       return a;
     };
     if (q.single) return slice(0);
@@ -386,7 +408,11 @@ class kd_tree_py {
     std::vector<py::ssize_t> shape{static_cast<py::ssize_t>(tree_->width())};
     if (a.ndim() == 1) shape.insert(shape.begin(), static_cast<py::ssize_t>(n));
     py::array_t<double> out(shape);
-    tree_->copy_rows(a.data(), n, out.mutable_data());
+    double* o = out.mutable_data();
+    {
+      py::gil_scoped_release free;
+      tree_->copy_rows(a.data(), n, o);
+    }
     return out;
   }
 

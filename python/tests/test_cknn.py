@@ -42,7 +42,8 @@ def test_rn_equals_ckdtree(kind, metric, d):
         d2, i2 = ref.query(q, k=k, p=p)
         np.testing.assert_allclose(d1, d2, rtol=1e-12, atol=0)
         # ties may pick other ids: every id must be at its distance
-        np.testing.assert_allclose(np.linalg.norm(pts[i1] - (q if k == 1 else q[:, None]), ord=p, axis=-1), d1, rtol=1e-12)
+        gap = pts[i1] - (q if k == 1 else q[:, None])
+        np.testing.assert_allclose(np.linalg.norm(gap, ord=p, axis=-1), d1, rtol=1e-12)
     # distance_upper_bound (strict, like cKDTree) and eps
     ub = np.median(d2[:, -1])
     d1, i1 = t.query(q, k=7, distance_upper_bound=ub)
@@ -82,8 +83,10 @@ def brute(space, pts, x, w=(1.0, 1.0)):
     if space == "so3":
         return np.arccos(np.clip(np.abs(pts @ x), 0, 1))
     if space == "se2":
-        return w[0] * np.linalg.norm(pts[:, :2] - x[:2], axis=1) + w[1] * brute("so2", pts[:, 2:], x[2:])
-    return w[0] * np.linalg.norm(pts[:, :3] - x[:3], axis=1) + w[1] * brute("so3", pts[:, 3:], x[3:])
+        position = np.linalg.norm(pts[:, :2] - x[:2], axis=1)
+        return w[0] * position + w[1] * brute("so2", pts[:, 2:], x[2:])
+    position = np.linalg.norm(pts[:, :3] - x[:3], axis=1)
+    return w[0] * position + w[1] * brute("so3", pts[:, 3:], x[3:])
 
 
 def make(space, n, rng):
@@ -124,7 +127,8 @@ def test_workers_all_equal_one():
     q = rng.uniform(size=(5000, 3))
     for a, b in zip(t.query(q, k=4, workers=1), t.query(q, k=4, workers=-1)):
         np.testing.assert_array_equal(a, b)
-    for a, b in zip(t.query_ball_point(q, 0.05, workers=1), t.query_ball_point(q, 0.05, workers=-1)):
+    one, every = t.query_ball_point(q, 0.05, workers=1), t.query_ball_point(q, 0.05, workers=-1)
+    for a, b in zip(one, every):
         np.testing.assert_array_equal(a, b)
 
 
@@ -164,7 +168,8 @@ def test_threads_inserting_and_querying_end_with_exact_set():
         except Exception as e:  # pragma: no cover - reported below
             errors.append(e)
 
-    threads = [threading.Thread(target=writer, args=(c,)) for c in range(4)] + [threading.Thread(target=reader) for _ in range(2)]
+    threads = [threading.Thread(target=writer, args=(c,)) for c in range(4)]
+    threads += [threading.Thread(target=reader) for _ in range(2)]
     for th in threads:
         th.start()
     for th in threads:
