@@ -152,11 +152,12 @@ class cknn_adapter {
   std::uint64_t lock_wait_ns() const { return 0; }
   shape_info shape() const {
     shape_info s;
-    if constexpr (requires { s_.stats().depth; s_.stats().bytes; }) {
-      const auto t = s_.stats();
+    auto fill = [&](const auto& t) {
       s.depth = double(t.depth), s.bytes = double(t.bytes);
       if constexpr (requires { t.mean_leaf_fill; }) s.mean_leaf_fill = t.mean_leaf_fill;
-    }
+    };
+    if constexpr (requires { cknn::stats(s_); }) fill(cknn::stats(s_));  // kd_tree
+    else if constexpr (requires { s_.stats().depth; s_.stats().bytes; }) fill(s_.stats());
     return s;
   }
 
@@ -183,22 +184,22 @@ struct counting_space : Space {
     return Space::rdistance(a, b);
   }
   scalar rdistance_capped(const scalar* a, const scalar* b, scalar cap) const noexcept
-    requires requires(const Space& s) { s.rdistance_capped(a, b, cap); }
+    requires(cknn::declares<Space>(cknn::feature::capped_distance))
   {
     ++tally().keys;
     return Space::rdistance_capped(a, b, cap);
   }
-  template <class Cell>
-  scalar region_rbound(const Cell* c, const std::int8_t* ctx, const scalar* q) const noexcept {
+  template <cknn::region_view<scalar> Region>
+  scalar region_rbound(Region r, const scalar* q) const noexcept {
     ++tally().bounds;
-    return Space::region_rbound(c, ctx, q);
+    return Space::region_rbound(r, q);
   }
-  template <class Cell>
-  scalar region_rbound_capped(const Cell* c, const std::int8_t* ctx, const scalar* q, scalar cap) const noexcept
-    requires requires(const Space& s) { s.region_rbound_capped(c, ctx, q, cap); }
+  template <cknn::region_view<scalar> Region>
+  scalar region_rbound_capped(Region r, const scalar* q, scalar cap) const noexcept
+    requires(cknn::declares<Space>(cknn::feature::capped_bound))
   {
     ++tally().bounds;
-    return Space::region_rbound_capped(c, ctx, q, cap);
+    return Space::region_rbound_capped(r, q, cap);
   }
 };
 

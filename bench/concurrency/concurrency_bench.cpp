@@ -81,10 +81,10 @@ void memory(std::size_t n, int repeats) {
   for (int r = 0; r < repeats; ++r) {
     cknn::kd_tree<pose, cknn::se3<>> a{s};
     fill(a, keys, 2);
-    conc.push_back(double(a.stats().bytes) / double(n));
+    conc.push_back(double(cknn::stats(a).bytes) / double(n));
     cknn::kd_tree<pose, cknn::se3<>, std::identity, cknn::single_thread> b{s};
     fill(b, keys, 1);
-    single.push_back(double(b.stats().bytes) / double(n));
+    single.push_back(double(cknn::stats(b).bytes) / double(n));
   }
   const double c = median(conc), si = median(single);
   std::printf("\n## Memory: bytes per stored value, %zu SE(3) keys (node memory from stats())\n\n", n);
@@ -126,7 +126,7 @@ void lock_waits(std::size_t n) {
   for (std::size_t to = 1000; from < n; to = std::min(n, to * 10)) {
     const std::vector<Eigen::Vector3d> part(keys.begin() + long(from), keys.begin() + long(to));
     fill(tree, part, 2);
-    const cknn::tree_stats st = tree.stats();
+    const cknn::tree_stats st = cknn::stats(tree);
     const std::size_t waited = st.lock_waits - waits_before;
     const double l = double(st.leaves);
     std::printf("| %zu-%zu | %zu | %zu | %.2e | %zu | %.2e |\n", from, to, to - from, waited,
@@ -145,7 +145,7 @@ double degenerate_row(const char* name, const Space& s, const std::vector<Key>& 
   const double secs = median_time(repeats, [&] {
     cknn::kd_tree<Key, Space> tree{s};
     const double t = fill(tree, keys, 1);
-    st = tree.stats();
+    st = cknn::stats(tree);
     {  // exactness of a few queries against brute force
       cknn::linear<Key, Space, std::identity, cknn::single_thread> oracle{s};
       for (const Key& k : keys) oracle.insert(k);

@@ -156,7 +156,7 @@ std::size_t rebalance_locked(C& c, const std::vector<typename C::link*>& path, s
 
 /// One pass below path.back(), the caller holding rebuild_lock and a read guard: for every leaf
 /// deeper than depth_limit(n), the rebalance an insert landing there runs. Returns the index in
-/// `path` of a link it rebuilt (the caller unwinds to that link's parent), or no_rebuild.
+/// `path` of a link it rebuilt (the caller unwinds to that link's parent), or none_rebuilt.
 template <class C>
 std::size_t rebalance_deep(C& c, std::vector<typename C::link*>& path, std::size_t n) {
   const node* at = path.back()->child.load(std::memory_order_acquire);  // [child.read]

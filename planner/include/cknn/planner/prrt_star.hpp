@@ -2,20 +2,23 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // cknn/planner/prrt_star.hpp -- PRRT*, the parallel RRT* of the paper's evaluation.
 //
-// T threads share one motion tree and one nearest-neighbour structure (nn_index.hpp). Each loops:
-// sample (uniform position in the bounds x uniform rotation; the goal with probability goal_bias),
-// find the nearest node, steer towards the sample by at most `range`, check the motion, find the
-// neighbours -- the k nearest closer than `range` (k = ceil(k_rrt ln(n + 1)) with OMPL 1.5's
-// k_rrt = 1.1 * 2^(d+1) e (1 + 1/d), d = 6) and the ceil(1.1 e (1 + 1/d) ln(n + 1)) nearest at
-// any distance, or the r-nearest ball --, choose the cheapest
-// parent whose motion is valid (sampled at the resolution, then certified continuous by
-// conservative advancement unless certify_edges is off), link the new node, insert it into the structure, and rewire the
-// neighbours that get cheaper through it. Parents and costs change by CAS on immutable link
-// records (tree.hpp), so the tree never has a cycle; a cost decrease is pushed down the subtree by
-// whoever made it, so that once the run is quiescent every node's cost equals the cost summed
-// along its parent chain. Goal nodes are nodes whose state is exactly the goal (a goal sample
-// connected within range), as with OMPL's GoalState; a goal sample that finds the goal already in
-// the tree gives it the cheapest valid parent among its neighbours (OMPL would insert it again).
+// T threads share one motion tree and one nearest-neighbour structure (nn_index.hpp). Each
+// thread repeats one iteration:
+//   1. sample: a uniform position in the bounds and a uniform rotation; the goal with
+//      probability goal_bias;
+//   2. extend: find the nearest node and steer towards the sample by at most `range`;
+//   3. neighbours: the k nearest closer than `range`, k = ceil(k_rrt ln(n + 1)) with OMPL 1.5's
+//      k_rrt = 1.1 * 2^(d+1) e (1 + 1/d), d = 6, and the ceil(1.1 e (1 + 1/d) ln(n + 1)) nearest
+//      at any distance (or the r-nearest ball);
+//   4. choose parent: the cheapest neighbour whose motion is valid (sampled at the resolution,
+//      then certified continuous by conservative advancement unless certify_edges is off);
+//   5. link the new node and insert it into the structure;
+//   6. rewire: the neighbours that get cheaper through the new node.
+// Parents and costs change by CAS on immutable link records (tree.hpp), so the tree never has a
+// cycle; a cost decrease is pushed down the subtree by whoever made it, so that once the run is
+// quiescent every node's cost equals the cost summed along its parent chain. Goal nodes are
+// nodes whose state is exactly the goal, as with OMPL's GoalState; a goal sample that finds the
+// goal already in the tree gives it the cheapest valid parent among its neighbours.
 // Thread contract: one solve() at a time; the inspection functions are for after solve() returns.
 //
 //   cknn::planner::prrt_options opt;  opt.threads = 4;  opt.time_limit = 30;
