@@ -17,6 +17,7 @@
 #include <pybind11/stl.h>
 
 #include <cknn/cknn.hpp>
+#include <cknn/detail/chunks.hpp>
 
 #include <array>
 #include <atomic>
@@ -53,10 +54,10 @@ class row_store {
     const std::lock_guard guard(append_lock_);
     const std::size_t first = count_.load(std::memory_order_relaxed);  // guarded by append_lock_
     for (std::size_t i = 0; i < n; ++i) {
-      const auto [c, j] = locate(first + i);
+      const auto [c, j] = chunks::locate(first + i);
       double* chunk = chunks_[c].load(std::memory_order_relaxed);  // guarded by append_lock_
       if (!chunk) {
-        chunk = new double[capacity(c) * width_];
+        chunk = new double[chunks::capacity(c) * width_];
         // [store.chunk] release: pairs with the acquire in row(); the chunk is allocated.
         chunks_[c].store(chunk, std::memory_order_release);
       }
@@ -71,17 +72,12 @@ class row_store {
   }
   /// Row i; i < a size() this thread has read, or an id the tree holds (inserted after append).
   const double* row(std::size_t i) const noexcept {
-    const auto [c, j] = locate(i);
+    const auto [c, j] = chunks::locate(i);
     return chunks_[c].load(std::memory_order_acquire) + j * width_;  // [store.chunk]
   }
 
  private:
-  static constexpr std::size_t first_chunk = 1024;
-  static std::size_t capacity(std::size_t c) noexcept { return first_chunk << c; }
-  static std::pair<std::size_t, std::size_t> locate(std::size_t n) noexcept {
-    const std::size_t c = static_cast<std::size_t>(std::bit_width(n / first_chunk + 1)) - 1;
-    return {c, n - first_chunk * ((std::size_t{1} << c) - 1)};
-  }
+  using chunks = cknn::detail::chunk_index<1024>;  // rows never move as the store grows
   std::size_t width_;
   std::array<std::atomic<double*>, 44> chunks_{};
   std::atomic<std::size_t> count_{0};

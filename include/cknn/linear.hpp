@@ -33,6 +33,7 @@
 #include <utility>
 #include <vector>
 
+#include "detail/chunks.hpp"
 #include "detail/results.hpp"
 #include "detail/same_value.hpp"
 #include "detail/sync.hpp"
@@ -89,10 +90,10 @@ class linear {
     std::lock_guard structure(structure_lock_);
     std::lock_guard appender(insert_lock_);
     const std::size_t n = count_.load(std::memory_order_relaxed);  // guarded by insert_lock_
-    const auto [c, i] = locate(n);
+    const auto [c, i] = chunks::locate(n);
     chunk* ch = chunks_[c].load(std::memory_order_relaxed);  // guarded by insert_lock_
     if (!ch) {
-      ch = new chunk(capacity(c), dim_);
+      ch = new chunk(chunks::capacity(c), dim_);
       // relaxed: readers only touch chunk c after acquiring a count that covers it, and that
       // count is released below, after this store ([count.publish]).
       chunks_[c].store(ch, std::memory_order_relaxed);
@@ -183,12 +184,7 @@ class linear {
   static constexpr std::size_t first_chunk = 64;
   static constexpr std::size_t max_chunks = 48;
   static constexpr std::size_t npos = std::numeric_limits<std::size_t>::max();
-  static std::size_t capacity(std::size_t c) noexcept { return first_chunk << c; }
-  /// Chunk and slot of entry n: chunk c starts at first_chunk * (2^c - 1).
-  static std::pair<std::size_t, std::size_t> locate(std::size_t n) noexcept {
-    const std::size_t c = static_cast<std::size_t>(std::bit_width(n / first_chunk + 1)) - 1;
-    return {c, n - first_chunk * ((std::size_t{1} << c) - 1)};
-  }
+  using chunks = detail::chunk_index<first_chunk>;
 
   struct chunk {
     chunk(std::size_t cap, std::size_t dim)
@@ -205,7 +201,7 @@ class linear {
 
   /// The erase mark of published entry n.
   cell<bool>& erased_slot(std::size_t n) const noexcept {
-    const auto [c, i] = locate(n);
+    const auto [c, i] = chunks::locate(n);
     return chunks_[c].load(std::memory_order_relaxed)->erased[i];  // covered by [count.read]
   }
   /// Index of the first live entry at or after `from` with stored key q and a value the same as
@@ -213,7 +209,7 @@ class linear {
   std::size_t find_live(const scalar* q, const T& value, std::size_t from) const {
     const std::size_t n = count_.load(std::memory_order_acquire);  // [count.read]
     for (std::size_t e = from; e < n; ++e) {
-      const auto [c, i] = locate(e);
+      const auto [c, i] = chunks::locate(e);
       chunk* ch = chunks_[c].load(std::memory_order_relaxed);  // covered by [count.read]
       // [erase.read] relaxed, as in each.
       if (!ch->erased[i].load(std::memory_order_relaxed) && std::equal(q, q + dim_, ch->keys.get() + i * dim_) &&
@@ -229,7 +225,7 @@ class linear {
     const std::size_t n = count_.load(std::memory_order_acquire);  // [count.read]
     for (std::size_t c = 0, done = 0; done < n; ++c) {
       chunk* ch = chunks_[c].load(std::memory_order_relaxed);  // covered by [count.read]
-      const std::size_t m = std::min(capacity(c), n - done);
+      const std::size_t m = std::min(chunks::capacity(c), n - done);
       const scalar* k = ch->keys.get();
       const T* v = ch->values();
       for (std::size_t i = 0; i < m; ++i, k += dim_) {
@@ -249,9 +245,9 @@ class linear {
     for (std::size_t c = 0, done = 0; c < max_chunks; ++c) {
       chunk* ch = chunks_[c].load(std::memory_order_relaxed);  // teardown or clear: not concurrent
       if (!ch) continue;
-      const std::size_t m = std::min(capacity(c), n - std::min(n, done));
+      const std::size_t m = std::min(chunks::capacity(c), n - std::min(n, done));
       for (std::size_t i = 0; i < m; ++i) ch->values()[i].~T();
-      done += capacity(c);
+      done += chunks::capacity(c);
       delete ch;
       chunks_[c].store(nullptr, std::memory_order_relaxed);  // teardown or clear: not concurrent
     }
