@@ -4,12 +4,13 @@
 # Run as root (or with sudo available). Safe to run again: apt-get skips what is installed.
 set -euo pipefail
 packages=(
-  build-essential cmake ninja-build clang libclang-rt-14-dev pkgconf
+  build-essential cmake ninja-build clang clang-format libclang-rt-14-dev pkgconf
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
   libompl-dev libfcl-dev libassimp-dev libnanoflann-dev libflann-dev libtbb-dev libboost-dev
   libcli11-dev nlohmann-json3-dev  # cknn-plan's command line and stats.json
   python3-matplotlib
   pybind11-dev python3-pybind11 python3-numpy python3-scipy python3-pytest  # the Python module and its tests
+  python3-venv python3-build python3-wheel python3-setuptools python3-pip  # pip install . and the wheel
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -144,10 +144,8 @@ struct cartesian {
     if constexpr (all_floored) {
       // (sum_i w_i d_i)^2 >= sum_i w_i^2 d_i^2 >= sum_i w_i^2 floor_i: a key beyond the cap by
       // this sum of squares is rejected from products alone, with one branch instead of one per
-      // component and no square root. For SE(3) keys in a planner's k-nearest queries it rejects
-      // three to four in five of the keys scanned; the position alone rejects about three in
-      // five. Widened by a few ulps, as below; with cap = +inf it never rejects, so rdistance
-      // agrees.
+      // component and no square root (docs/design.md has how often). Widened by a few ulps, as
+      // below; with cap = +inf it never rejects, so rdistance agrees.
       scalar f = 0;
       for_each_component([&](auto i, const auto& s) {
         f += squared_weights_[i] * s.distance_floor_sq(a + flat_[i], b + flat_[i]);

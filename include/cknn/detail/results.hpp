@@ -135,9 +135,7 @@ class k_nearest {
   }
 
  private:
-  // A function object, not a function pointer: GCC 12 did not inline the pointer into the heap
-  // algorithms, which then took about half of a k-nearest query (found in the OMPL adapter's
-  // profile).
+  // A function object, not a function pointer, so that the heap algorithms inline it.
   struct by_distance {
     bool operator()(const entry& a, const entry& b) const noexcept { return a.distance < b.distance; }
   };

@@ -54,7 +54,7 @@ class cell;
 /// Atomic form. `lower`/`raise` are monotone CAS loops: the stored value only ever moves down
 /// (lower) or up (raise), so a reader that sees a value sees one at least as wide as any region it
 /// has synchronised with. They are relaxed: their results are published by the release store that
-/// follows them in the same thread ([leaf.publish] / [branch.publish] in kd_tree.hpp).
+/// follows them in the same thread ([leaf.publish] / [branch.publish] in detail/kd/insert.hpp).
 template <class T>
 class cell<T, true> {
  public:
