@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-# cknn-bench: the paper's comparisons against real peers (see docs/benchmarks.md).
+# cknn-bench: the paper's comparisons against real peers (see docs/performance.md and docs/reports/benchmarks-2026-12-21.md).
 # Peers come from Debian: OMPL (libompl-dev), nanoflann (libnanoflann-dev), FLANN (libflann-dev,
 # used header-only; its serialisation code needs liblz4).
 find_package(ompl CONFIG REQUIRED)

@@ -76,7 +76,7 @@ void parse(int argc, char** argv, options& opt, request& req) {
       ->delimiter(',')
       ->type_name("NAME,...")
       ->check(CLI::IsMember({"r3", "so3", "se3", "planner", "se3-unit", "planner-unit", "churn"}));
-  app.add_option("--structures", opt.structures, "only these structures (names as in docs/benchmarks.md; default all)")
+  app.add_option("--structures", opt.structures, "only these structures (names as in docs/performance.md; default all)")
       ->delimiter(',')
       ->type_name("NAME,...");
   app.add_option("--repeats", req.repeats, "fresh structures per size (default 3; quick: 2)")

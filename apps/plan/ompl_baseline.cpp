@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // cknn-plan-ompl: OMPL's own single-threaded RRT* (ompl::geometric::RRTstar through SimpleSetup,
 // its default GNAT) on the same scene, metric and collision checker as cknn-plan, for the
-// comparison in docs/planner.md (scripts/compare_ompl.sh).
+// comparison in docs/reports/planner-measurements-2026-12-21.md (scripts/compare_ompl.sh).
 //
 //   cknn-plan-ompl --scene Home.cfg --time 60 --seed 3 --out out/ompl_home_3
 //   cknn-plan-ompl --scene Easy.cfg --samples 20000 --time 600 --out out/ompl_easy   (equal samples)
@@ -10,7 +10,7 @@
 // distance, path-length cost, maximum extent, 1% motion resolution, 0.2-extent range and 0.05 goal
 // bias all equal cknn-plan's; states are checked by the same FCL checker (OMPL counts a motion's
 // check points per component, so its motion checks are finer in rotation than cknn-plan's; see
-// docs/planner.md). Writes DIR/convergence.csv (time, best cost and iterations at every
+// docs/reports/planner-measurements-2026-12-21.md). Writes DIR/convergence.csv (time, best cost and iterations at every
 // improvement) and DIR/stats.json. Exit status: 0 solved, 1 not, 2 bad
 // arguments or files.
 //

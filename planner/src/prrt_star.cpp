@@ -230,7 +230,7 @@ void prrt_star::neighbours(worker& w, const pose& x) {
     // The k nearest closer than the range (OMPL 1.5's k-nearest RRT* tries only those as parents
     // and rewires; the ball is the cheaper query for this large k), and besides them the k_rrg
     // nearest at any distance, so that a cheap edge longer than the range stays a candidate
-    // (docs/planner.md measures both).
+    // (docs/reports/planner-measurements-2026-12-21.md measures both).
     nn_->nearest_r(key_of(x), range_, w.near, wait);
     while (!w.near.empty() && !(w.near.back().distance < range_)) w.near.pop_back();
     if (w.near.size() > k) w.near.resize(k);

@@ -98,7 +98,7 @@ TEST(prrt_star_convergence, empty_scene_excess_falls_at_the_rrt_star_rate) {
 }
 
 // Easy (OMPL.app), 20000 samples, one thread, --no-certify: the per-sample comparison with OMPL's
-// RRT* in docs/planner.md. Recorded: 242.3 (seed 1; seed 2 gives 353.5, left out to keep the test
+// RRT* in docs/reports/planner-measurements-2026-12-21.md. Recorded: 242.3 (seed 1; seed 2 gives 353.5, left out to keep the test
 // short); before the neighbourhood matched OMPL's these were 314.2 and 386.8. Tolerance 3% for floating-point differences between
 // compilers and libraries. Skipped when the scene files are absent.
 TEST(prrt_star_convergence, easy_cost_at_20000_samples_is_no_worse_than_recorded) {

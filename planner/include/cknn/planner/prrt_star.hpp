@@ -63,7 +63,7 @@ struct prrt_options {
   /// (Karaman and Frazzoli's count, as in MPT's PRRT*) instead of OMPL's k_rrt ln(n + 1) within
   /// the range. The tree gets the same nodes (at one thread, sample for sample: a node's state
   /// depends only on its nearest node), each costs less before the first solution, so that
-  /// solution comes sooner in time; the costs after it are a little higher (docs/planner.md).
+  /// solution comes sooner in time; the costs after it are a little higher (docs/reports/planner-measurements-2026-12-21.md).
   /// Takes precedence over r_nearest until then.
   bool quick_first = false;
   /// Link an edge only if the whole continuous motion is certified collision-free
