@@ -19,6 +19,7 @@
 #include <cknn/cknn.hpp>
 #include <cknn/detail/chunks.hpp>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <bit>
@@ -147,6 +148,11 @@ class any_tree {
   virtual std::size_t stored() const = 0;  // ids handed out
   /// Copies the stored rows of ids[0, n) to out (n * width()); ids valid as for erase.
   virtual void copy_rows(const id_t* ids, std::size_t n, double* out) const = 0;
+  /// The ids in the tree (inserted, not erased), ascending. Not beside writers.
+  virtual std::vector<id_t> live_ids() const = 0;
+  /// Into an empty tree: stores rows r[0, n) as ids 0..n-1 and inserts the ids live[0, m), which
+  /// must ascend strictly below n. Throws: std::invalid_argument for a bad id or row.
+  virtual void restore(const double* r, std::size_t n, const id_t* live, std::size_t m) = 0;
 };
 
 template <class Space>
@@ -228,6 +234,32 @@ class tree_of final : public any_tree {
   }
   std::size_t erase(const id_t* ids, std::size_t n) override {
     return tree_.erase(std::span<const id_t>(ids, n));  // the range erase: descents interleaved
+  }
+  std::vector<id_t> live_ids() const override {
+    std::vector<id_t> ids;
+    ids.reserve(tree_.size());
+    tree_.for_each([&](id_t id) { ids.push_back(id); });
+    std::sort(ids.begin(), ids.end());
+    return ids;
+  }
+  void restore(const double* r, std::size_t n, const id_t* live, std::size_t m) override {
+    if (store_.size() != 0) throw std::logic_error("restore: the tree is not empty");
+    for (std::size_t i = 0; i < m; ++i)
+      if (live[i] < 0 || static_cast<std::size_t>(live[i]) >= n || (i && live[i] <= live[i - 1]))
+        throw std::invalid_argument("id " + std::to_string(live[i]) + " at position " +
+                                    std::to_string(i) + " is not below " + std::to_string(n) +
+                                    " and above the one before it");
+    std::vector<typename Space::scalar> flat(space_.dimension());
+    for (std::size_t i = 0; i < m; ++i) {
+      try {  // checked before anything is stored
+        space_.encode(rows<Space>::key(r + static_cast<std::size_t>(live[i]) * width(), space_),
+                      flat.data());
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument("row " + std::to_string(live[i]) + ": " + e.what());
+      }
+    }
+    if (n) store_.append(r, n);
+    tree_.insert(std::span<const id_t>(live, m));
   }
 
  private:
@@ -417,6 +449,47 @@ class kd_tree_py {
   const std::string& space() const { return space_; }
   const std::optional<std::pair<double, double>>& weights() const { return weights_; }
 
+  /// Pickle state: (format, space, dim or None, weights or None, every stored row, live ids).
+  py::tuple state() const {
+    const std::size_t n = tree_->stored(), w = tree_->width();
+    py::array_t<double> all(std::vector<py::ssize_t>{static_cast<py::ssize_t>(n),
+                                                     static_cast<py::ssize_t>(w)});
+    std::vector<id_t> every(n), live;
+    for (std::size_t i = 0; i < n; ++i) every[i] = static_cast<id_t>(i);
+    {
+      py::gil_scoped_release free;
+      tree_->copy_rows(every.data(), n, all.mutable_data());
+      live = tree_->live_ids();
+    }
+    py::array_t<id_t> ids(static_cast<py::ssize_t>(live.size()));
+    std::copy(live.begin(), live.end(), ids.mutable_data());
+    const bool vector_space = space_ == "l1" || space_ == "l2" || space_ == "linf";
+    return py::make_tuple(pickle_format, space_, vector_space ? py::object(py::int_(w)) : py::none(),
+                          weights_ ? py::object(py::make_tuple(weights_->first, weights_->second))
+                                   : py::none(),
+                          all, ids);
+  }
+  /// The tree a state() describes. Throws: std::invalid_argument (ValueError) for a state of
+  /// another format, a space this module does not know, rows of the wrong width, bad ids or rows.
+  static kd_tree_py from_state(const py::tuple& t) {
+    if (t.size() != 6 || !py::isinstance<py::int_>(t[0]))
+      throw std::invalid_argument("not a pickled cknn.KDTree");
+    const long format = t[0].cast<long>();
+    if (format != pickle_format)
+      throw std::invalid_argument("a cknn.KDTree pickled in format " + std::to_string(format) +
+                                  "; this cknn reads format " + std::to_string(pickle_format));
+    kd_tree_py tree(t[1].cast<std::string>(), t[2].cast<std::optional<long>>(),
+                    t[3].cast<std::optional<std::pair<double, double>>>());
+    const auto r = rows_array::ensure(t[4]);
+    const auto ids = py::array_t<id_t, py::array::c_style | py::array::forcecast>::ensure(t[5]);
+    if (!r || r.ndim() != 2 || static_cast<std::size_t>(r.shape(1)) != tree.tree_->width() ||
+        !ids || ids.ndim() != 1)
+      throw std::invalid_argument("pickled cknn.KDTree: rows or ids of the wrong shape");
+    tree.tree_->restore(r.data(), static_cast<std::size_t>(r.shape(0)), ids.data(),
+                        static_cast<std::size_t>(ids.size()));
+    return tree;
+  }
+
   py::str repr() const {
     py::str r = py::str("KDTree(space={!r}, dim={}, n={}").format(space_, dim(), size());
     if (weights_)
@@ -425,6 +498,7 @@ class kd_tree_py {
   }
 
  private:
+  static constexpr long pickle_format = 1;
   std::unique_ptr<any_tree> tree_;
   std::string space_;
   std::optional<std::pair<double, double>> weights_;  // se2 and se3 only
@@ -618,6 +692,8 @@ PYBIND11_MODULE(_cknn, m) {
       .def("points", &kd_tree_py::points, py::arg("ids"), points_doc)
       .def("__len__", &kd_tree_py::size, len_doc)
       .def("__repr__", &kd_tree_py::repr, repr_doc)
+      .def(py::pickle([](const kd_tree_py& t) { return t.state(); },
+                      [](const py::tuple& t) { return kd_tree_py::from_state(t); }))
       .def_property_readonly("dim", &kd_tree_py::dim,
                              "int: coordinates per point (R^n: dim; so2 1, so3 4, se2 3, se3 7).")
       .def_property_readonly("space", &kd_tree_py::space,

@@ -2,6 +2,8 @@
 """cknn's Python module against scipy's cKDTree (R^n) and numpy brute force (rotations, poses),
 and its attributes, docstrings and type stubs."""
 import ast
+import copy
+import pickle
 import re
 import threading
 from pathlib import Path
@@ -326,3 +328,47 @@ def test_type_stubs_name_every_member_and_argument():
         signature = member.__doc__.splitlines()[0]  # pybind11's "name(self: ..., x: ...) -> ..."
         want = re.findall(r"(\w+): ", signature[signature.index("(") :])
         assert [a.arg for a in f.args.args + f.args.kwonlyargs] == want, name
+
+
+@pytest.mark.parametrize("space", ["l1", "l2", "linf", "so2", "so3", "se2", "se3"])
+@pytest.mark.parametrize("protocol", [2, pickle.HIGHEST_PROTOCOL])
+def test_pickle_round_trips_ids_rows_erasures_and_answers(space, protocol):
+    rng = np.random.default_rng(11)
+    if space in ("l1", "l2", "linf"):
+        tree, pts = cknn.KDTree(space, dim=4), rng.uniform(-1, 1, (600, 4))
+    else:
+        kwargs = {"weights": (1.0, 7.0)} if space in ("se2", "se3") else {}
+        tree, pts = cknn.KDTree(space, **kwargs), make(space, 600, rng)
+    tree.insert(pts)
+    gone = rng.choice(600, 150, replace=False)
+    tree.erase(gone)
+    back = pickle.loads(pickle.dumps(tree, protocol=protocol))
+    assert repr(back) == repr(tree) and back.space == tree.space and back.weights == tree.weights
+    assert np.array_equal(back.points(np.arange(600)), tree.points(np.arange(600)))
+    queries = rng.uniform(-1, 1, (50, 4)) if space in ("l1", "l2", "linf") else make(space, 50, rng)
+    for k in (1, 5):
+        d0, i0 = tree.query(queries, k=k)
+        d1, i1 = back.query(queries, k=k)
+        assert np.array_equal(d0, d1) and np.array_equal(i0, i1)
+    assert not np.isin(back.query(pts, k=1)[1], gone).any()  # erased ids stay erased
+    assert np.array_equal(back.insert(pts[:3]), [600, 601, 602])  # ids continue where they were
+    assert len(copy.deepcopy(back)) == len(back)
+
+
+@pytest.mark.parametrize(
+    "state, message",
+    [
+        ((2, "l2", 3, None, np.zeros((1, 3)), np.array([0])), "format 2"),
+        ((1, "l2", 3, None, np.zeros((1, 3))), "not a pickled"),
+        ((1, "l7", 3, None, np.zeros((1, 3)), np.array([0])), "unknown space"),
+        ((1, "l2", 3, None, np.zeros((1, 4)), np.array([0])), "wrong shape"),
+        ((1, "l2", 3, None, np.zeros((2, 3)), np.array([1, 1])), "not below"),
+        ((1, "l2", 3, None, np.zeros((2, 3)), np.array([0, 2])), "not below"),
+        ((1, "l2", 3, None, np.array([[0.0, np.nan, 0.0]]), np.array([0])), "row 0"),
+        ((1, "so3", None, None, np.array([[0.0, 0.0, 0.0, 2.0]]), np.array([0])), "quaternion"),
+    ],
+)
+def test_a_bad_pickle_is_refused_with_value_error(state, message):
+    tree = cknn.KDTree.__new__(cknn.KDTree)  # what pickle.loads makes before it sets the state
+    with pytest.raises(ValueError, match=message):
+        tree.__setstate__(state)
