@@ -91,6 +91,20 @@ TEST(bad_input_spaces, weights_must_be_positive_and_finite) {
   expect_invalid([] { cknn::se2<> s{inf, 1.0}; }, "weight 0");
 }
 
+TEST(bad_input_spaces, exponents_below_one_and_bad_periods_are_refused) {
+  expect_invalid([] { cknn::lp_norm<3> s{0.5}; }, "exponent p is 0.5");
+  expect_invalid([] { cknn::lp_norm<3> s{nan}; }, "exponent p");
+  expect_invalid([] { cknn::lp_norm<Eigen::Dynamic> s(0, 2.0); }, "dimension");
+  expect_invalid([] { cknn::torus<2> s{Eigen::Vector2d{1, 0}}; }, "period 1 is 0");
+  expect_invalid([] { cknn::torus<2> s{Eigen::Vector2d{inf, 1}}; }, "period 0");
+  expect_invalid([] { cknn::torus<2> s(Eigen::Vector2d{1, 1}, 0.9); }, "exponent p");
+  cknn::kd_tree<Eigen::VectorXd, cknn::torus<Eigen::Dynamic>> tree{
+      cknn::torus<Eigen::Dynamic>{Eigen::VectorXd::Ones(3)}};
+  expect_invalid([&] { tree.insert(Eigen::VectorXd::Zero(2)); }, "2 coordinates, the space has 3");
+  expect_invalid([&] { tree.insert(Eigen::Vector3d{0, nan, 0}); }, "coordinate 1");
+  EXPECT_TRUE(tree.empty());
+}
+
 TEST(bad_input_spaces, so2_rejects_non_finite_angles) {
   cknn::kd_tree<double, cknn::so2<>> tree;
   expect_invalid([&] { tree.insert(nan); }, "angle");

@@ -28,6 +28,8 @@ using configs = ::testing::Types<
     config<cknn::se2<>, Policy>, config<cknn::se3<>, Policy>, config<cknn::se3<float>, Policy>,
     config<cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>, Policy>,
     config<cknn::cartesian<cknn::so3<>, cknn::l2<2>>, Policy>, config<arm::joint_space<3>, Policy>,
+    config<cknn::lp_norm<3>, Policy>, config<cknn::lp_norm<Eigen::Dynamic>, Policy>,
+    config<cknn::torus<3>, Policy>, config<cknn::torus<Eigen::Dynamic>, Policy>,
     Extra...>;
 
 template <class C>

@@ -17,7 +17,9 @@ using spaces = ::testing::Types<cknn::l1<3>, cknn::l2<3>, cknn::linf<3>, cknn::l
                                 cknn::so2<float>, cknn::so3<>, cknn::so3<float>, cknn::se2<>,
                                 cknn::se3<>, cknn::se3<float>,
                                 cknn::cartesian<cknn::l1<2>, cknn::so2<>, cknn::so3<>>,
-                                cknn::cartesian<cknn::so3<>, cknn::l2<2>>, arm::joint_space<3>>;
+                                cknn::cartesian<cknn::so3<>, cknn::l2<2>>, arm::joint_space<3>,
+                                cknn::lp_norm<3>, cknn::lp_norm<Eigen::Dynamic>, cknn::torus<3>,
+                                cknn::torus<Eigen::Dynamic>, cknn::torus<2, float>>;
 TYPED_TEST_SUITE(space_properties, spaces);
 
 TYPED_TEST(space_properties, metric_axioms_hold) {
@@ -246,5 +248,44 @@ TEST(lp, dynamic_dimension_comes_from_the_constructor) {
 
 static_assert(cknn::space<cknn::l2<3>> && cknn::space<cknn::so3<float>> && cknn::space<cknn::se3<>> &&
               cknn::space<cknn::l2<Eigen::Dynamic>> && cknn::space<cknn::se2<float>>);
+
+}  // namespace
+
+namespace {
+
+/// lp_norm agrees with the compile-time spaces at p = 1, 2, 3 and +inf, to rounding.
+TEST(lp_norm, equals_the_fixed_exponent_spaces) {
+  rng_t rng(5);
+  std::uniform_real_distribution<double> u(-3, 3);
+  const double inf = std::numeric_limits<double>::infinity();
+  const cknn::lp_norm<3> p1{1.0}, p2{2.0}, p3{3.0}, pinf{inf};
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Vector3d a{u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng)};
+    EXPECT_DOUBLE_EQ(p1.distance(a, b), cknn::l1<3>{}.distance(a, b));
+    EXPECT_DOUBLE_EQ(p2.distance(a, b), cknn::l2<3>{}.distance(a, b));
+    EXPECT_DOUBLE_EQ(p3.distance(a, b), (cknn::lp<3, 3>{}.distance(a, b)));
+    EXPECT_DOUBLE_EQ(pinf.distance(a, b), cknn::linf<3>{}.distance(a, b));
+  }
+}
+
+/// The torus distance is the L^p norm of the nearest image: min over shifts by whole periods.
+TEST(torus, distance_is_that_of_the_nearest_image) {
+  rng_t rng(9);
+  std::uniform_real_distribution<double> u(-20, 20);
+  const Eigen::Vector2d periods{10, 4};
+  for (double p : {1.0, 2.0, 2.5, std::numeric_limits<double>::infinity()}) {
+    const cknn::torus<2> s{periods, p};
+    const cknn::lp_norm<2> flat{p};
+    for (int i = 0; i < 500; ++i) {
+      const Eigen::Vector2d a{u(rng), u(rng)}, b{u(rng), u(rng)};
+      double best = std::numeric_limits<double>::infinity();
+      for (int x = -5; x <= 5; ++x)
+        for (int y = -12; y <= 12; ++y)
+          best = std::min(best, flat.distance(a, b + Eigen::Vector2d{x * periods[0], y * periods[1]}));
+      EXPECT_NEAR(s.distance(a, b), best, 1e-9) << "p " << p;
+    }
+  }
+  EXPECT_DOUBLE_EQ((cknn::torus<2>{periods}.distance({0.5, 1}, {9.5, 1})), 1.0);  // across the wrap
+}
 
 }  // namespace

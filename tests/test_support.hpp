@@ -8,6 +8,7 @@
 #include "joint_space.hpp"  // a space from outside the library (examples/)
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <string>
@@ -186,6 +187,45 @@ struct gen<cknn::cartesian<Spaces...>> {
       ((std::get<I>(k) = gen<Spaces>::key(s.template component<I>(), rng, sh)), ...);
       return k;
     }(std::index_sequence_for<Spaces...>{});
+  }
+};
+
+/// R^N with a run-time exponent: p = 2.5 (pow per coordinate) for fixed N, +inf for dynamic N.
+template <int N, class S>
+struct gen<cknn::lp_norm<N, S>> : minkowski_gen<void> {
+  static cknn::lp_norm<N, S> make() {
+    if constexpr (N == Eigen::Dynamic) return cknn::lp_norm<N, S>{5, std::numeric_limits<S>::infinity()};
+    else return cknn::lp_norm<N, S>{S(2.5)};
+  }
+};
+
+/// A periodic box with periods 1, 2, 3, ...: keys uniform over three periods (they wrap),
+/// clustered across the wrap at 0, duplicated, or on a grid of quarter periods (keys on split
+/// planes, and on both sides of the wrap).
+template <int N, class S>
+struct gen<cknn::torus<N, S>> {
+  static cknn::torus<N, S> make() {
+    const Eigen::Index n = N == Eigen::Dynamic ? 4 : N;
+    typename cknn::torus<N, S>::key_type periods(n);
+    for (Eigen::Index i = 0; i < n; ++i) periods[i] = S(i + 1);
+    return cknn::torus<N, S>{periods, N == Eigen::Dynamic ? S(1) : S(2)};
+  }
+  static typename cknn::torus<N, S>::key_type key(const cknn::torus<N, S>& s, rng_t& rng, shape sh) {
+    const auto& l = s.periods();
+    typename cknn::torus<N, S>::key_type k(l.size());
+    std::uniform_real_distribution<double> u(-1, 2);
+    std::normal_distribution<double> g(0, 0.01);
+    std::uniform_int_distribution<int> pick(0, 3), grid(-4, 8);
+    for (Eigen::Index i = 0; i < l.size(); ++i) {
+      const double period = double(l[i]);
+      switch (sh) {
+        case shape::clustered: k[i] = S(period * double(pick(rng) % 2) + g(rng)); break;
+        case shape::duplicates: k[i] = S(period * 0.25 * double(pick(rng))); break;
+        case shape::grid: k[i] = S(period * 0.25 * double(grid(rng))); break;
+        default: k[i] = S(period * u(rng));
+      }
+    }
+    return k;
   }
 };
 
