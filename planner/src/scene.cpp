@@ -1,15 +1,17 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Loading OMPL.app problem files and COLLADA meshes (see scene.hpp).
+// Loading OMPL.app problem files and meshes, and making scenes of them (see scene.hpp).
 #include "cknn/planner/scene.hpp"
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <assimp/Importer.hpp>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iomanip>
 #include <map>
 #include <sstream>
 
@@ -121,6 +123,16 @@ void flatten(const aiScene* s, const aiNode* node, const aiMatrix4x4& parent, me
   for (unsigned c = 0; c < node->mNumChildren; ++c) flatten(s, node->mChildren[c], transform, out);
 }
 
+std::string point_text(const Eigen::Vector3d& p) {
+  std::ostringstream out;
+  out << std::setprecision(6) << '(' << p.x() << ", " << p.y() << ", " << p.z() << ')';
+  return out.str();
+}
+
+std::string box_text(const Eigen::AlignedBox3d& b) {
+  return point_text(b.min()) + ".." + point_text(b.max());
+}
+
 }  // namespace
 
 mesh load_mesh(const std::filesystem::path& file) {
@@ -139,31 +151,57 @@ mesh load_mesh(const std::filesystem::path& file) {
   return out;
 }
 
-scene load_scene(const std::filesystem::path& cfg) {
-  if (!std::filesystem::is_regular_file(cfg))
-    throw scene_error(cfg.string() + ": problem file does not exist (or is not a regular file)");
-  const ini_reader ini(cfg, read_ini_section(cfg, "problem"));
+Eigen::AlignedBox3d default_bounds(const mesh& environment, const mesh& robot) {
+  double radius = 0;
+  for (const auto& v : robot.vertices) radius = std::max(radius, v.norm());
+  const Eigen::AlignedBox3d box = environment.bounding_box();
+  const Eigen::Vector3d grow = Eigen::Vector3d::Constant(radius);
+  return {box.min() - grow, box.max() + grow};
+}
+
+scene make_scene(const scene_spec& spec) {
   scene s;
-  s.name = cfg.stem().string();
-  s.start = ini.read_pose("start");
-  s.goal = ini.read_pose("goal");
-  const Eigen::Vector3d lo{ini.number("volume.min.x"), ini.number("volume.min.y"), ini.number("volume.min.z")};
-  const Eigen::Vector3d hi{ini.number("volume.max.x"), ini.number("volume.max.y"), ini.number("volume.max.z")};
-  if (!(lo.array() < hi.array()).all())
-    throw scene_error(cfg.string() + ": [problem] volume.min must be below volume.max on every axis");
-  s.bounds = Eigen::AlignedBox3d(lo, hi);
-  for (const pose* p : {&s.start, &s.goal})
-    if (!s.bounds.contains(p->position))
-      throw scene_error(cfg.string() + ": [problem] " + (p == &s.start ? "start" : "goal") +
-                        " position lies outside the volume");
-  s.robot = load_mesh(cfg.parent_path() / ini.text("robot"));
-  s.environment = load_mesh(cfg.parent_path() / ini.text("world"));
+  s.name = spec.name;
+  s.start = spec.start;
+  s.goal = spec.goal;
+  s.robot = load_mesh(spec.robot);
+  s.environment = load_mesh(spec.environment);
   // OMPL.app's robot reference point: the mean of all its vertices.
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const auto& v : s.robot.vertices) sum += v;
   s.robot_reference = sum / double(s.robot.vertices.size());
   for (auto& v : s.robot.vertices) v -= s.robot_reference;
+  const bool given = !spec.bounds.isEmpty();
+  s.bounds = given ? spec.bounds : default_bounds(s.environment, s.robot);
+  if (!(s.bounds.min().array() < s.bounds.max().array()).all())
+    throw scene_error(spec.context + "the bounds " + box_text(s.bounds) + " are empty on an axis");
+  for (const pose* p : {&s.start, &s.goal})
+    if (!s.bounds.contains(p->position))
+      throw scene_error(spec.context + (p == &s.start ? "start" : "goal") + " position " +
+                        point_text(p->position) + " lies outside the bounds " + box_text(s.bounds) +
+                        (given ? "" : " (the environment's bounding box grown by the robot's radius)"));
   return s;
+}
+
+scene load_scene(const std::filesystem::path& cfg) {
+  if (!std::filesystem::is_regular_file(cfg))
+    throw scene_error(cfg.string() + ": problem file does not exist (or is not a regular file)");
+  const ini_reader ini(cfg, read_ini_section(cfg, "problem"));
+  scene_spec spec;
+  spec.name = cfg.stem().string();
+  spec.context = cfg.string() + ": [problem] ";
+  spec.start = ini.read_pose("start");
+  spec.goal = ini.read_pose("goal");
+  const Eigen::Vector3d lo{ini.number("volume.min.x"), ini.number("volume.min.y"),
+                           ini.number("volume.min.z")};
+  const Eigen::Vector3d hi{ini.number("volume.max.x"), ini.number("volume.max.y"),
+                           ini.number("volume.max.z")};
+  if (!(lo.array() < hi.array()).all())
+    throw scene_error(spec.context + "volume.min must be below volume.max on every axis");
+  spec.bounds = Eigen::AlignedBox3d(lo, hi);
+  spec.robot = cfg.parent_path() / ini.text("robot");
+  spec.environment = cfg.parent_path() / ini.text("world");
+  return make_scene(spec);
 }
 
 void add_box(mesh& m, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {

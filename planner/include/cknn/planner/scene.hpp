@@ -8,7 +8,9 @@
 // bounds `volume.min.*`/`volume.max.*`). Meshes are flattened with assimp: every node transform is
 // applied (parent times child), line and point primitives are dropped, and the robot's vertices are
 // shifted so that its reference point -- the mean of its vertices, as OMPL.app computes it -- is the
-// origin. `builtin_scene` makes an office of box walls and an L-shaped robot in code, for machines
+// origin. `make_scene` builds a scene the same way from two mesh files, poses and optional bounds
+// given directly (cknn-plan's --robot/--env); load_scene is a .cfg reader in front of it.
+// `builtin_scene` makes an office of box walls and an L-shaped robot in code, for machines
 // without mesh files. Every failure is a `scene_error` whose message names the file and the problem.
 // Thread contract: a scene is a plain value; reading one from many threads is safe.
 //
@@ -55,9 +57,31 @@ struct scene {
   Eigen::Vector3d robot_reference = Eigen::Vector3d::Zero();  ///< subtracted from the robot's vertices
 };
 
+/// A problem before its meshes are read: what load_scene takes from a .cfg file.
+struct scene_spec {
+  std::string name;
+  std::filesystem::path robot, environment;  ///< mesh files in any format assimp reads
+  pose start, goal;  ///< poses of the robot's reference point (its mean vertex) in the world
+  /// Position bounds; empty (Eigen's default) for default_bounds().
+  Eigen::AlignedBox3d bounds;
+  /// Prefix of the messages about poses and bounds, e.g. "Home.cfg: [problem] "; may be empty.
+  std::string context;
+};
+
+/// Reads both meshes, shifts the robot's vertices so that its reference point is the origin and
+/// settles the bounds. Throws: scene_error for a mesh as load_mesh, bounds empty on an axis, or a
+/// start or goal position outside the bounds (the message gives the position and the bounds).
+scene make_scene(const scene_spec& spec);
+
+/// The bounds of a scene whose spec gives none: the environment's bounding box grown on every side
+/// by the robot's radius (the largest distance from its reference point to one of its vertices),
+/// so that the robot's reference point can reach every place where the robot touches that box.
+/// `robot` is in the robot frame (as in scene::robot).
+Eigen::AlignedBox3d default_bounds(const mesh& environment, const mesh& robot);
+
 /// Loads an OMPL.app problem file; meshes are resolved relative to the file's folder.
 /// Throws: scene_error for a missing or unreadable file, a missing or non-numeric key, empty or
-/// inverted bounds, or a mesh that assimp cannot read or that holds no triangle.
+/// inverted bounds, or as make_scene.
 scene load_scene(const std::filesystem::path& cfg);
 
 /// Loads one mesh file with every node transform applied and non-triangle primitives dropped.
