@@ -2,9 +2,10 @@
 find_package(CLI11 REQUIRED CONFIG)          # Debian: libcli11-dev
 find_package(nlohmann_json REQUIRED CONFIG)  # Debian: nlohmann-json3-dev
 
-add_executable(cknn-plan main.cpp)
+add_executable(cknn-plan main.cpp ompl_log.cpp)
 target_link_libraries(cknn-plan PRIVATE cknn::planner cknn_warnings CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(cknn-plan PRIVATE CKNN_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot_plan.py")
+target_compile_definitions(cknn-plan PRIVATE CKNN_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot_plan.py"
+                                             CKNN_VERSION="${PROJECT_VERSION}")
 install(TARGETS cknn-plan)
 
 # --nn lockfree: the paper's point-per-node lock-free kd-tree from baselines/, plugged into the

@@ -4,28 +4,37 @@
 //   cknn-plan --scene builtin --time 30 --out out/plan
 //   cknn-plan --scene Home.cfg --threads 2 --nn gnat --time 60 --seed 3 --out out/home
 //   cknn-plan --scene Easy.cfg --threads 1 --samples 20000 --time 600 --simplify --out out/easy
+//   cknn-plan --robot robot.stl --env room.obj --start 1,2,0.5,1,0,0,0 --goal 9,8,0.5,1,0,0,0
+//   cknn-plan --scene Home.cfg --runs 50 --time 30 --ompl-log home.log --out out/home
 //
-// Exit status: 0 when a solution was found, 1 when none was, 2 for bad arguments or files.
+// Exit status: 0 when every run found a solution, 1 when one did not, 2 for bad arguments or
+// files.
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <cknn/planner/collision.hpp>
 #include <cknn/planner/nn_index.hpp>
 #include <cknn/planner/prrt_star.hpp>
 #include <cknn/planner/scene.hpp>
 #include <cknn/planner/simplify.hpp>
 #include <cmath>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "command_line.hpp"
+#include "ompl_log.hpp"
+#include "pose_text.hpp"
 #ifdef CKNN_PLAN_HAVE_LOCKFREE
 #include "nn_lockfree.hpp"
 #endif
@@ -37,9 +46,15 @@ namespace {
 
 struct arguments {
   std::string scene = "builtin";
+  // --robot/--env/--start/--goal/--bounds: a scene from meshes; spec is filled when robot is set.
+  std::string robot, environment, start, goal, bounds;
+  scene_spec spec;
   fs::path out = "out/plan";
+  fs::path ompl_log;
+  std::size_t runs = 1;
   prrt_options options;
   bool no_plot = false, quiet = false, simplify = false, no_certify = false;
+  std::string command_line;  // argv joined, for the OMPL log's setup text
 };
 
 /// Fills a from the command line. Returns -1 to go on, else the exit status (0 after --help, 2
@@ -74,7 +89,46 @@ int parse(int argc, char** argv, arguments& a) {
         },
         lo_open > 0 ? "(0, 1]" : "[0, 1]");
   };
-  app.add_option("--scene", a.scene, "OMPL.app problem file (.cfg), or 'builtin' for the built-in office");
+  const CLI::Validator pose_text(
+      [](std::string& text) {
+        pose p;
+        return apps::parse_pose(text, p);
+      },
+      "x,y,z,qw,qx,qy,qz");
+  const CLI::Validator bounds_text(
+      [](std::string& text) {
+        Eigen::AlignedBox3d b;
+        return apps::parse_bounds(text, b);
+      },
+      "xmin,ymin,zmin,xmax,ymax,zmax");
+  CLI::Option* scene_option = app.add_option(
+      "--scene", a.scene, "OMPL.app problem file (.cfg), or 'builtin' for the built-in office");
+  CLI::Option* robot = app.add_option(
+      "--robot", a.robot,
+      "robot mesh file (any format assimp reads: COLLADA, OBJ, STL, PLY, ...); with --env, "
+      "--start and --goal instead of --scene");
+  CLI::Option* environment = app.add_option("--env", a.environment, "environment mesh file");
+  CLI::Option* start = app.add_option(
+      "--start", a.start,
+      "start pose of the robot's reference point (its mean vertex): x,y,z,qw,qx,qy,qz")
+      ->check(pose_text);
+  CLI::Option* goal = app.add_option("--goal", a.goal, "goal pose, as --start")
+      ->check(pose_text);
+  CLI::Option* bounds = app.add_option(
+      "--bounds", a.bounds,
+      "position bounds xmin,ymin,zmin,xmax,ymax,zmax (default: the environment's bounding box "
+      "grown on every side by the robot's radius)")
+      ->check(bounds_text);
+  for (CLI::Option* o : {robot, environment, start, goal, bounds}) o->excludes(scene_option);
+  robot->needs(environment)->needs(start)->needs(goal);
+  for (CLI::Option* o : {environment, start, goal, bounds}) o->needs(robot);
+  app.add_option("--runs", a.runs,
+                 "solve this many times, seeded --seed, --seed + 1, ...; the output folder "
+                 "describes the first run, --ompl-log all of them")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
+  app.add_option("--ompl-log", a.ompl_log,
+                 "also write the runs to this file as an OMPL benchmark log (the format of "
+                 "ompl::tools::Benchmark, for ompl_benchmark_statistics.py and Planner Arena)");
   app.add_option("--threads", a.options.threads, "planning threads (default: all cores)")
       ->check(CLI::Range(std::size_t{1}, std::size_t{1024}));
   app.add_option("--time", a.options.time_limit, "seconds of planning")
@@ -108,6 +162,19 @@ int parse(int argc, char** argv, arguments& a) {
   if (const int status = apps::parse_command_line(app, argc, argv, "cknn-plan"); status >= 0)
     return status;
   a.options.certify_edges = !a.no_certify;
+  if (!a.robot.empty()) {
+    a.spec.name = fs::path(a.environment).stem().string();
+    a.spec.robot = a.robot;
+    a.spec.environment = a.environment;
+    apps::parse_pose(a.start, a.spec.start);  // checked by the validators above
+    apps::parse_pose(a.goal, a.spec.goal);
+    if (!a.bounds.empty()) apps::parse_bounds(a.bounds, a.spec.bounds);
+  }
+  for (int i = 0; i < argc; ++i) {
+    const std::string arg = argv[i];
+    a.command_line += (i ? " " : "") +
+                      (arg.find_first_of(" \t'\"") == std::string::npos ? arg : "'" + arg + "'");
+  }
 #ifdef CKNN_PLAN_HAVE_LOCKFREE
   if (a.options.nn == "lockfree") a.options.make_nn = make_lockfree_index;
 #endif
@@ -228,6 +295,72 @@ void plot(const fs::path& out) {
   if (std::system(cmd.c_str()) != 0) std::cout << "cknn-plan: the plot script failed (the data files are written)\n";
 }
 
+/// Why prrt_star rejected a mesh scene whose start and goal lie in its bounds: the option whose
+/// pose puts the robot in collision ("" if neither does).
+std::string collision_problem(const arguments& a, const scene& s) {
+  const collision_checker checker{s, a.options.weights, a.options.resolution_fraction};
+  auto ctx = checker.make_context();
+  for (const auto& [name, text, p] : {std::tuple{"--start", a.start, s.start},
+                                      std::tuple{"--goal", a.goal, s.goal}})
+    if (!checker.valid(ctx, p))
+      return std::string(name) + " " + text + ": the robot collides with the environment there";
+  return {};
+}
+
+/// The problem and the command line, for the OMPL log's setup text; ends with a newline.
+std::string setup_text(const arguments& a, const scene& s) {
+  std::ostringstream out;
+  out << std::setprecision(10);
+  const auto pose_line = [&out](const char* name, const pose& p) {
+    const auto& q = p.orientation;
+    out << name << ": " << p.position.x() << ',' << p.position.y() << ',' << p.position.z() << ','
+        << q.w() << ',' << q.x() << ',' << q.y() << ',' << q.z() << " (x,y,z,qw,qx,qy,qz)\n";
+  };
+  out << "planner: PRRT* (cknn-plan, cknn " << CKNN_VERSION << ")\n"
+      << "scene: " << s.name << ", "
+      << (!a.robot.empty() ? "robot " + a.robot + " in environment " + a.environment
+          : a.scene == "builtin" ? std::string("the built-in office")
+                                 : "problem file " + a.scene)
+      << "\nrobot triangles: " << s.robot.triangles.size()
+      << "\nenvironment triangles: " << s.environment.triangles.size() << "\nbounds: ("
+      << s.bounds.min().x() << ',' << s.bounds.min().y() << ',' << s.bounds.min().z() << ")..("
+      << s.bounds.max().x() << ',' << s.bounds.max().y() << ',' << s.bounds.max().z() << ")\n";
+  pose_line("start", s.start);
+  pose_line("goal", s.goal);
+  out << "command line: " << a.command_line << "\n";
+  return out.str();
+}
+
+/// The planner's settings, as the OMPL log's common properties.
+std::vector<std::pair<std::string, std::string>> settings(const arguments& a,
+                                                          const prrt_star& planner) {
+  const prrt_options& o = planner.options();
+  const std::map<std::string, std::string> m = {
+      {"certify_edges", o.certify_edges ? "1" : "0"},
+      {"goal_bias", apps::log_number(o.goal_bias)},
+      {"longest_valid_segment_fraction", apps::log_number(o.resolution_fraction)},
+      {"max_samples", std::to_string(o.max_samples)},
+      {"nearest_neighbors", o.nn},
+      {"quick_first", o.quick_first ? "1" : "0"},
+      {"range", apps::log_number(planner.range())},
+      {"rewire_factor", apps::log_number(o.rewire_factor)},
+      {"rotation_weight", apps::log_number(o.weights.rotation)},
+      {"simplify", a.simplify ? "1" : "0"},
+      {"stop_on_solution", o.stop_on_solution ? "1" : "0"},
+      {"threads", std::to_string(o.threads)},
+      {"use_k_nearest", o.r_nearest ? "0" : "1"}};
+  return {m.begin(), m.end()};
+}
+
+std::string local_time_now() {
+  const std::time_t now = std::time(nullptr);
+  std::tm local{};
+  localtime_r(&now, &local);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%S", &local);
+  return text;
+}
+
 }  // namespace
 
 int run(int argc, char** argv) {
@@ -235,15 +368,8 @@ int run(int argc, char** argv) {
   if (const int status = parse(argc, argv, a); status >= 0) return status;
   scene s;
   try {
-    s = a.scene == "builtin" ? builtin_scene() : load_scene(a.scene);
+    s = !a.robot.empty() ? make_scene(a.spec) : a.scene == "builtin" ? builtin_scene() : load_scene(a.scene);
   } catch (const scene_error& e) {
-    std::cerr << "cknn-plan: " << e.what() << "\n";
-    return 2;
-  }
-  std::unique_ptr<prrt_star> planner;
-  try {
-    planner = std::make_unique<prrt_star>(s, a.options);
-  } catch (const std::invalid_argument& e) {
     std::cerr << "cknn-plan: " << e.what() << "\n";
     return 2;
   }
@@ -254,55 +380,122 @@ int run(int argc, char** argv) {
               << (ec ? ": " + ec.message() : "") << "\n";
     return 2;
   }
-
-  std::cout << "cknn-plan: scene " << s.name << " (" << s.environment.triangles.size() << " + "
-            << s.robot.triangles.size() << " triangles), " << planner->options().threads << " threads, nn "
-            << a.options.nn << ", " << a.options.time_limit << " s, seed " << a.options.seed << "\n";
-  const prrt_result r = planner->solve([&](const progress& p) {
-    if (a.quiet) return;
-    std::cout << std::fixed << std::setprecision(1) << "[" << std::setw(6) << p.elapsed << " s] samples "
-              << p.samples << "  tree " << p.tree_size << "  best "
-              << (std::isfinite(p.best_cost) ? std::to_string(p.best_cost) : std::string("none")) << "\n"
-              << std::defaultfloat << std::flush;
-  });
-  std::optional<std::vector<pose>> simplified;
-  double simplify_seconds = 0;
-  if (a.simplify && r.solved) {
-    simplify_options so;
-    so.seed = a.options.seed;
-    so.certify = a.options.certify_edges;
-    so.max_segment = planner->range();
-    const auto t0 = std::chrono::steady_clock::now();
-    simplified = simplify_path(planner->checker(), r.path, so);
-    simplify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::ofstream log;
+  if (!a.ompl_log.empty()) {
+    log.open(a.ompl_log);
+    if (!log) {
+      std::cerr << "cknn-plan: " << a.ompl_log.string() << ": cannot write the OMPL log\n";
+      return 2;
+    }
   }
-  try {
-    write_outputs(a, s, *planner, r, simplified, simplify_seconds);
-  } catch (const std::runtime_error& e) {
-    std::cerr << "cknn-plan: " << e.what() << "\n";
-    return 2;
-  }
-  for (const char* png : {"convergence.png", "scene.png", "scene3d.png"}) fs::remove(a.out / png, ec);  // no stale pictures
-  if (!a.no_plot) plot(a.out);
 
-  const double it = r.split.iterations ? double(r.split.iterations) : 1.0;
-  std::cout << std::setprecision(6) << "cknn-plan: " << (r.solved ? "solved" : "no solution") << " after "
-            << r.elapsed << " s: " << r.samples << " samples, " << r.nodes << " nodes";
-  if (r.solved)
-    std::cout << ", first solution at " << r.first_solution_time << " s, best cost " << r.best_cost << " ("
-              << r.path.size() << " states)";
-  if (simplified)
-    std::cout << "\ncknn-plan: simplified in " << simplify_seconds << " s to cost "
-              << path_cost(planner->checker().weights(), *simplified) << " (" << simplified->size() << " states)";
-  std::cout << "\ncknn-plan: per iteration " << double(r.split.total_ns) / it * 1e-3 << " us: nn "
-            << double(r.split.nn_ns) / it * 1e-3 << ", lock wait " << double(r.split.lock_wait_ns) / it * 1e-3
-            << ", collision " << double(r.split.collision_ns) / it * 1e-3 << "\n";
+  apps::ompl_experiment experiment;
+  experiment.name = s.name;
+  experiment.version = CKNN_VERSION;
+  experiment.host = apps::host_name();
+  experiment.cpu = apps::cpu_description();
+  experiment.start_time = local_time_now();
+  experiment.setup = setup_text(a, s);
+  experiment.seed = a.options.seed;
+  experiment.time_limit = a.options.time_limit;
+  const auto experiment_start = std::chrono::steady_clock::now();
+  bool all_solved = true, first_simplified = false;
+  for (std::size_t i = 0; i < a.runs; ++i) {
+    prrt_options options = a.options;
+    options.seed = a.options.seed + i;
+    apps::ompl_run record;
+    record.seed = options.seed;
+    const double memory_before = apps::resident_mb();
+    std::unique_ptr<prrt_star> planner;
+    try {
+      planner = std::make_unique<prrt_star>(s, options);
+    } catch (const std::invalid_argument& e) {
+      const std::string why = a.robot.empty() ? "" : collision_problem(a, s);
+      std::cerr << "cknn-plan: " << (why.empty() ? e.what() : why) << "\n";
+      return 2;
+    }
+    if (i == 0) {
+      experiment.settings = settings(a, *planner);
+      std::cout << "cknn-plan: scene " << s.name << " (" << s.environment.triangles.size() << " + "
+                << s.robot.triangles.size() << " triangles), " << planner->options().threads
+                << " threads, nn " << a.options.nn << ", " << a.options.time_limit << " s, seed "
+                << a.options.seed << (a.runs > 1 ? ", " + std::to_string(a.runs) + " runs" : "")
+                << "\n";
+    }
+    const std::string run_name =
+        a.runs > 1 ? "run " + std::to_string(i + 1) + " (seed " + std::to_string(options.seed) + ") "
+                   : "";
+    const prrt_result r = planner->solve([&](const progress& p) {
+      if (a.quiet) return;
+      std::cout << std::fixed << std::setprecision(1) << "[" << std::setw(6) << p.elapsed << " s] samples "
+                << p.samples << "  tree " << p.tree_size << "  best "
+                << (std::isfinite(p.best_cost) ? std::to_string(p.best_cost) : std::string("none")) << "\n"
+                << std::defaultfloat << std::flush;
+    });
+    record.memory_mb = std::max(0.0, apps::resident_mb() - memory_before);
+    all_solved = all_solved && r.solved;
+    std::optional<std::vector<pose>> simplified;
+    if (a.simplify && r.solved) {
+      simplify_options so;
+      so.seed = options.seed;
+      so.certify = a.options.certify_edges;
+      so.max_segment = planner->range();
+      const auto t0 = std::chrono::steady_clock::now();
+      simplified = simplify_path(planner->checker(), r.path, so);
+      record.simplify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      record.simplified_cost = path_cost(planner->checker().weights(), *simplified);
+      record.simplified_states = simplified->size();
+    }
+    if (i == 0) {
+      try {
+        write_outputs(a, s, *planner, r, simplified, record.simplify_seconds);
+      } catch (const std::runtime_error& e) {
+        std::cerr << "cknn-plan: " << e.what() << "\n";
+        return 2;
+      }
+      for (const char* png : {"convergence.png", "scene.png", "scene3d.png"}) fs::remove(a.out / png, ec);  // no stale pictures
+      if (!a.no_plot) plot(a.out);
+      first_simplified = simplified.has_value();
+    }
+
+    const double it = r.split.iterations ? double(r.split.iterations) : 1.0;
+    std::cout << std::setprecision(6) << "cknn-plan: " << run_name << (r.solved ? "solved" : "no solution")
+              << " after " << r.elapsed << " s: " << r.samples << " samples, " << r.nodes << " nodes";
+    if (r.solved)
+      std::cout << ", first solution at " << r.first_solution_time << " s, best cost " << r.best_cost << " ("
+                << r.path.size() << " states)";
+    if (simplified)
+      std::cout << "\ncknn-plan: " << run_name << "simplified in " << record.simplify_seconds << " s to cost "
+                << *record.simplified_cost << " (" << simplified->size() << " states)";
+    std::cout << "\ncknn-plan: " << run_name << "per iteration " << double(r.split.total_ns) / it * 1e-3
+              << " us: nn " << double(r.split.nn_ns) / it * 1e-3 << ", lock wait "
+              << double(r.split.lock_wait_ns) / it * 1e-3 << ", collision "
+              << double(r.split.collision_ns) / it * 1e-3 << "\n";
+    record.result = r;
+    experiment.runs.push_back(std::move(record));
+  }
+  experiment.total_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - experiment_start).count();
+  if (log.is_open()) {
+    apps::write_ompl_log(log, experiment);
+    log.close();
+    if (!log) {
+      std::cerr << "cknn-plan: " << a.ompl_log.string() << ": cannot write the OMPL log\n";
+      return 2;
+    }
+  }
+  const bool solved = experiment.runs.front().result.solved;
   std::cout << "cknn-plan: outputs in " << fs::absolute(a.out).string() << " (convergence.csv"
-            << (r.solved ? ", path.txt" : "") << (simplified ? ", path_simplified.txt" : "")
+            << (solved ? ", path.txt" : "") << (first_simplified ? ", path_simplified.txt" : "")
             << ", stats.json, tree.csv, environment.csv, robot.csv"
             << (fs::exists(a.out / "convergence.png") ? ", convergence.png, scene.png" : "")
-            << (fs::exists(a.out / "scene3d.png") ? ", scene3d.png" : "") << ")\n";
-  return r.solved ? 0 : 1;
+            << (fs::exists(a.out / "scene3d.png") ? ", scene3d.png" : "") << ")";
+  if (a.runs > 1) std::cout << " for run 1";
+  if (!a.ompl_log.empty())
+    std::cout << "; OMPL log of " << a.runs << " run" << (a.runs > 1 ? "s" : "") << " in "
+              << fs::absolute(a.ompl_log).string();
+  std::cout << "\n";
+  return all_solved ? 0 : 1;
 }
 
 int main(int argc, char** argv) {
