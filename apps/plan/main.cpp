@@ -368,7 +368,9 @@ int run(int argc, char** argv) {
   if (const int status = parse(argc, argv, a); status >= 0) return status;
   scene s;
   try {
-    s = !a.robot.empty() ? make_scene(a.spec) : a.scene == "builtin" ? builtin_scene() : load_scene(a.scene);
+    s = !a.robot.empty()        ? make_scene(a.spec)
+        : a.scene == "builtin" ? builtin_scene()
+                               : load_scene(a.scene);
   } catch (const scene_error& e) {
     std::cerr << "cknn-plan: " << e.what() << "\n";
     return 2;
@@ -422,14 +424,15 @@ int run(int argc, char** argv) {
                 << a.options.seed << (a.runs > 1 ? ", " + std::to_string(a.runs) + " runs" : "")
                 << "\n";
     }
-    const std::string run_name =
-        a.runs > 1 ? "run " + std::to_string(i + 1) + " (seed " + std::to_string(options.seed) + ") "
-                   : "";
+    const std::string run_name = a.runs > 1 ? "run " + std::to_string(i + 1) + " (seed " +
+                                                  std::to_string(options.seed) + ") "
+                                            : "";
     const prrt_result r = planner->solve([&](const progress& p) {
       if (a.quiet) return;
-      std::cout << std::fixed << std::setprecision(1) << "[" << std::setw(6) << p.elapsed << " s] samples "
-                << p.samples << "  tree " << p.tree_size << "  best "
-                << (std::isfinite(p.best_cost) ? std::to_string(p.best_cost) : std::string("none")) << "\n"
+      std::cout << std::fixed << std::setprecision(1) << "[" << std::setw(6) << p.elapsed
+                << " s] samples " << p.samples << "  tree " << p.tree_size << "  best "
+                << (std::isfinite(p.best_cost) ? std::to_string(p.best_cost) : std::string("none"))
+                << "\n"
                 << std::defaultfloat << std::flush;
     });
     record.memory_mb = std::max(0.0, apps::resident_mb() - memory_before);
@@ -442,7 +445,8 @@ int run(int argc, char** argv) {
       so.max_segment = planner->range();
       const auto t0 = std::chrono::steady_clock::now();
       simplified = simplify_path(planner->checker(), r.path, so);
-      record.simplify_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      record.simplify_seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       record.simplified_cost = path_cost(planner->checker().weights(), *simplified);
       record.simplified_states = simplified->size();
     }
@@ -453,21 +457,25 @@ int run(int argc, char** argv) {
         std::cerr << "cknn-plan: " << e.what() << "\n";
         return 2;
       }
-      for (const char* png : {"convergence.png", "scene.png", "scene3d.png"}) fs::remove(a.out / png, ec);  // no stale pictures
+      for (const char* png : {"convergence.png", "scene.png", "scene3d.png"})
+        fs::remove(a.out / png, ec);  // no stale pictures
       if (!a.no_plot) plot(a.out);
       first_simplified = simplified.has_value();
     }
 
     const double it = r.split.iterations ? double(r.split.iterations) : 1.0;
-    std::cout << std::setprecision(6) << "cknn-plan: " << run_name << (r.solved ? "solved" : "no solution")
-              << " after " << r.elapsed << " s: " << r.samples << " samples, " << r.nodes << " nodes";
+    std::cout << std::setprecision(6) << "cknn-plan: " << run_name
+              << (r.solved ? "solved" : "no solution") << " after " << r.elapsed << " s: "
+              << r.samples << " samples, " << r.nodes << " nodes";
     if (r.solved)
-      std::cout << ", first solution at " << r.first_solution_time << " s, best cost " << r.best_cost << " ("
-                << r.path.size() << " states)";
+      std::cout << ", first solution at " << r.first_solution_time << " s, best cost "
+                << r.best_cost << " (" << r.path.size() << " states)";
     if (simplified)
-      std::cout << "\ncknn-plan: " << run_name << "simplified in " << record.simplify_seconds << " s to cost "
-                << *record.simplified_cost << " (" << simplified->size() << " states)";
-    std::cout << "\ncknn-plan: " << run_name << "per iteration " << double(r.split.total_ns) / it * 1e-3
+      std::cout << "\ncknn-plan: " << run_name << "simplified in " << record.simplify_seconds
+                << " s to cost " << *record.simplified_cost << " (" << simplified->size()
+                << " states)";
+    std::cout << "\ncknn-plan: " << run_name << "per iteration "
+              << double(r.split.total_ns) / it * 1e-3
               << " us: nn " << double(r.split.nn_ns) / it * 1e-3 << ", lock wait "
               << double(r.split.lock_wait_ns) / it * 1e-3 << ", collision "
               << double(r.split.collision_ns) / it * 1e-3 << "\n";

@@ -179,7 +179,7 @@ scene make_scene(const scene_spec& spec) {
     if (!s.bounds.contains(p->position))
       throw scene_error(spec.context + (p == &s.start ? "start" : "goal") + " position " +
                         point_text(p->position) + " lies outside the bounds " + box_text(s.bounds) +
-                        (given ? "" : " (the environment's bounding box grown by the robot's radius)"));
+                        (given ? "" : " (the environment's box grown by the robot's radius)"));
   return s;
 }
 
