@@ -138,7 +138,9 @@ int parse(int argc, char** argv, arguments& a) {
   app.add_option("--seed", a.options.seed, "random seed");
   app.add_option("--nn", a.options.nn, "nearest-neighbour structure: " + structures)
       ->check(CLI::IsMember(names));
-  app.add_option("--alpha", a.options.weights.rotation, "rotation weight of the SE(3) metric")
+  app.add_option("--alpha", a.options.weights.rotation,
+                 "rotation weight of the SE(3) metric (100 suits OMPL.app's scenes, hundreds of "
+                 "units across; for a smaller scene, about its size)")
       ->check(positive);
   app.add_option("--out", a.out, "output folder");
   app.add_option("--range", a.options.range_fraction, "steering range, fraction of the metric's extent")
