@@ -26,6 +26,26 @@ cknn_test(approx_test approx_test.cpp)
 cknn_test(alloc_failure_test alloc_failure_test.cpp)  # replaces the global operator new
 cknn_test(churn_test churn_test.cpp)
 cknn_test(rebuild_depth_test rebuild_depth_test.cpp)
+cknn_test(reclaim_test reclaim_test.cpp)
+cknn_test(linearizability_test linearizability_test.cpp)
+
+# The operation fuzzer (tests/fuzz/): its checks replayed on the seed corpus and on every input
+# it ever failed on, in any build and with any compiler; the libFuzzer binary itself (clang only)
+# with -DCKNN_BUILD_FUZZ=ON, built and run by scripts/fuzz.sh.
+set(cknn_fuzz_sources fuzz/entry.cpp fuzz/spaces_lp.cpp fuzz/spaces_lp2.cpp fuzz/spaces_dyn_so2.cpp
+    fuzz/spaces_so3_se2.cpp fuzz/spaces_se3.cpp)
+add_executable(fuzz_ops_replay fuzz/replay.cpp ${cknn_fuzz_sources})
+target_link_libraries(fuzz_ops_replay PRIVATE cknn::cknn cknn_warnings)
+add_test(NAME fuzz_ops_replay
+  COMMAND fuzz_ops_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
+set_tests_properties(fuzz_ops_replay PROPERTIES LABELS core TIMEOUT 300)
+option(CKNN_BUILD_FUZZ "Build the libFuzzer target fuzz_ops (needs clang)" OFF)
+if(CKNN_BUILD_FUZZ)
+  add_executable(fuzz_ops ${cknn_fuzz_sources})
+  target_compile_options(fuzz_ops PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
+  target_link_options(fuzz_ops PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(fuzz_ops PRIVATE cknn::cknn cknn_warnings)
+endif()
 
 # A consumer built against an installed copy: proves install(EXPORT) + find_package(cknn) work.
 add_test(NAME install_consumer

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# The operation fuzzer (tests/fuzz/): builds fuzz_ops with clang (libFuzzer, AddressSanitizer,
+# UndefinedBehaviorSanitizer) in build/fuzz, replays the seed corpus and every past crash
+# (tests/fuzz/regressions/), then fuzzes for CKNN_FUZZ_SECONDS (default 60) on one process. New
+# corpus entries go to build/fuzz/corpus (not committed); a crash is written to build/fuzz/ as
+# crash-<sha1> and fails the run: copy it into tests/fuzz/regressions/ with the fix. CKNN_FUZZ_OPT
+# (default -O0: the build is the larger part of a short run) sets the optimisation level.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${CKNN_FUZZ_SECONDS:-60}"
+opt="${CKNN_FUZZ_OPT:--O0}"
+dir=build/fuzz
+start=$(date +%s)
+cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_COMPILER=clang++ \
+  -DCMAKE_CXX_FLAGS="$opt -gline-tables-only -fno-omit-frame-pointer" -DCKNN_WERROR=ON \
+  -DCKNN_BUILD_FUZZ=ON -DCKNN_BUILD_BENCH=OFF -DCKNN_BUILD_PLANNER=OFF -DCKNN_BUILD_PYTHON=OFF \
+  -DCKNN_BUILD_EXAMPLES=OFF >/dev/null
+cmake --build "$dir" -j "$(nproc)" --target fuzz_ops
+echo "== fuzz_ops built after $(( $(date +%s) - start )) s"
+export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+"$dir/tests/fuzz_ops" -runs=0 tests/fuzz/corpus tests/fuzz/regressions  # replay only
+mkdir -p "$dir/corpus"
+"$dir/tests/fuzz_ops" -max_total_time="$seconds" -timeout=20 -rss_limit_mb=4096 -max_len=4096 \
+  -print_final_stats=1 -artifact_prefix="$dir/" "$dir/corpus" tests/fuzz/corpus tests/fuzz/regressions
+echo "== fuzzing done after $(( $(date +%s) - start )) s"
