@@ -23,5 +23,6 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 "$dir/tests/fuzz_ops" -runs=0 tests/fuzz/corpus tests/fuzz/regressions  # replay only
 mkdir -p "$dir/corpus"
 "$dir/tests/fuzz_ops" -max_total_time="$seconds" -timeout=20 -rss_limit_mb=4096 -max_len=4096 \
-  -print_final_stats=1 -artifact_prefix="$dir/" "$dir/corpus" tests/fuzz/corpus tests/fuzz/regressions
+  -print_final_stats=1 -artifact_prefix="$dir/" \
+  "$dir/corpus" tests/fuzz/corpus tests/fuzz/regressions
 echo "== fuzzing done after $(( $(date +%s) - start )) s"
