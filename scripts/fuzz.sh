@@ -20,7 +20,7 @@ cmake --build "$dir" -j "$(nproc)" --target fuzz_ops
 echo "== fuzz_ops built after $(( $(date +%s) - start )) s"
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-"$dir/tests/fuzz_ops" -runs=0 tests/fuzz/corpus tests/fuzz/regressions  # replay only
+"$dir/tests/fuzz_ops" -runs=0 -artifact_prefix="$dir/" tests/fuzz/corpus tests/fuzz/regressions  # replay only
 mkdir -p "$dir/corpus"
 "$dir/tests/fuzz_ops" -max_total_time="$seconds" -timeout=20 -rss_limit_mb=4096 -max_len=4096 \
   -print_final_stats=1 -artifact_prefix="$dir/" \

@@ -407,8 +407,12 @@ class harness {
         for (std::size_t i = 0; i < got.size(); ++i) {
           FUZZ_CHECK(got[i].distance >= want[i].distance, where("eps") + ": beats the exact");
           FUZZ_CHECK(got[i].distance <= rad, where("eps") + ": beyond the radius");
-          FUZZ_CHECK(got[i].distance <= (1 + eps) * want[i].distance * (1 + 1e-12),
-                     where("eps") + ": rank " + std::to_string(i) + " beyond (1 + eps)");
+          // (1 + eps) * 0 is NaN for eps = inf: then there is no bound.
+          const double bound = (1 + eps) * want[i].distance * (1 + 1e-12);
+          FUZZ_CHECK(std::isinf(eps) || got[i].distance <= bound,
+                     where("eps") + ": rank " + std::to_string(i) + " at " +
+                         std::to_string(got[i].distance) + ", exact " +
+                         std::to_string(want[i].distance) + ", eps " + std::to_string(eps));
           FUZZ_CHECK(i == 0 || got[i - 1].distance <= got[i].distance, where("eps") + ": order");
         }
         check_members("eps", q, got);
