@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
 # The operation fuzzer (tests/fuzz/): builds fuzz_ops with clang (libFuzzer, AddressSanitizer,
-# UndefinedBehaviorSanitizer) in build/fuzz, replays the seed corpus and every past crash
-# (tests/fuzz/regressions/), then fuzzes for CKNN_FUZZ_SECONDS (default 60) on one process. New
-# corpus entries go to build/fuzz/corpus (not committed); a crash is written to build/fuzz/ as
-# crash-<sha1> and fails the run: copy it into tests/fuzz/regressions/ with the fix. CKNN_FUZZ_OPT
-# (default -O0: the build is the larger part of a short run) sets the optimisation level.
+# UndefinedBehaviorSanitizer) in CKNN_FUZZ_DIR (default build/fuzz), replays the seed corpus and
+# every past crash (tests/fuzz/regressions/), then fuzzes for CKNN_FUZZ_SECONDS (default 60) in one
+# process. New corpus entries go to $CKNN_FUZZ_DIR/corpus (not committed); a failing input is
+# written as $CKNN_FUZZ_DIR/crash-<sha1> and fails the run: add it to tests/fuzz/regressions/
+# with the fix. CKNN_FUZZ_OPT (default -O0: the build is most of a short run) sets the
+# optimisation level.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${CKNN_FUZZ_SECONDS:-60}"
 opt="${CKNN_FUZZ_OPT:--O0}"
-dir=build/fuzz
+dir="${CKNN_FUZZ_DIR:-build/fuzz}"
 start=$(date +%s)
 cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_CXX_FLAGS="$opt -gline-tables-only -fno-omit-frame-pointer" -DCKNN_WERROR=ON \
