@@ -263,7 +263,6 @@ TEST(reclaim, stress_no_reader_sees_a_freed_object) {
   EXPECT_EQ(violations.load(), 0u) << "readers saw freed objects";
   EXPECT_GT(reads.load(), 0u);
   const std::size_t retired = writers * per_writer;
-  EXPECT_LE(freed.load() + r.pending(), retired);
   EXPECT_EQ(freed.load() + r.pending(), retired) << "retired objects lost";
   r.collect();  // quiescent: everything retired is freed
   EXPECT_EQ(r.pending(), 0u);
