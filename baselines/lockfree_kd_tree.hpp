@@ -9,8 +9,9 @@
 // below the winner. Because a node never changes after publication except for its region (which
 // only grows) and its null children (which are set once), queries need no synchronisation beyond
 // acquire loads and are wait-free; inserts are lock-free. This is the structure the batched
-// kd_tree replaces (the paper's section 4.1): splits are chosen from one point, not a leaf's median,
-// so the tree is less balanced and a query visits a branch per value instead of scanning a leaf.
+// kd_tree replaces (the paper's section 4.1): splits are chosen from one point, not a leaf's
+// median, so the tree is less balanced and a query visits a branch per value instead of scanning a
+// leaf.
 //
 // It works in any cknn space (R^n, SO(3), products such as se3): keys are stored and compared in
 // the space's stored form, regions use the space protocol (cknn/space.hpp), and the split of a new
@@ -110,8 +111,10 @@ class lockfree_kd_tree {
       // [lf.child.read] acquire: pairs with [lf.child.publish]; a node read here is fully built.
       node* n = slot->load(std::memory_order_acquire);
       if (!n) {
-        if (!fresh) fresh = make_node(value, flat.data(), ctx, parent);
-        else rechoose_split(fresh, ctx, parent);  // lost a race one level up: new parent
+        if (!fresh)
+          fresh = make_node(value, flat.data(), ctx, parent);
+        else
+          rechoose_split(fresh, ctx, parent);  // lost a race one level up: new parent
         // [lf.child.publish] release on success: the node (key, value, split, region) and every
         // region grown on the way down are visible to whoever acquires this pointer; pairs with
         // [lf.child.read]. acquire on failure: the winner's node is read next, so it must be
@@ -126,7 +129,8 @@ class lockfree_kd_tree {
       // n is a published node: grow its region, then go below it.
       cknn::detail::kd::grow_box<0>(region(n), box_, rp.data());  // [lf.region.grow]
       const std::size_t c = child_of(n, rp.data());
-      if (n->volume_split) cknn::detail::kd::enter_volume(space_, ctx.data(), n->axis, static_cast<int>(c));
+      if (n->volume_split)
+        cknn::detail::kd::enter_volume(space_, ctx.data(), n->axis, static_cast<int>(c));
       parent = n;
       slot = &n->child[c];
     }
@@ -172,13 +176,15 @@ class lockfree_kd_tree {
   lockfree_stats stats() const {
     lockfree_stats s;
     std::vector<std::pair<const node*, std::size_t>> todo;
-    if (const node* r = root_.load(std::memory_order_acquire)) todo.push_back({r, 1});  // [lf.child.read]
+    if (const node* r = root_.load(std::memory_order_acquire))
+      todo.push_back({r, 1});  // [lf.child.read]
     while (!todo.empty()) {
       const auto [n, d] = todo.back();
       todo.pop_back();
       ++s.values, s.depth = std::max(s.depth, d), s.bytes += node_bytes_;
       for (const auto& c : n->child)
-        if (const node* m = c.load(std::memory_order_acquire)) todo.push_back({m, d + 1});  // [lf.child.read]
+        if (const node* m = c.load(std::memory_order_acquire))
+          todo.push_back({m, d + 1});  // [lf.child.read]
     }
     return s;
   }
@@ -189,34 +195,38 @@ class lockfree_kd_tree {
     // [lf.child.publish]/[lf.child.read]: null until one insert CASes a complete node in; never
     // changes again. child[c] holds keys on side c of the split (volume c for a volume node).
     std::array<std::atomic<node*>, max_children> child{};
-    T value;              // immutable after publication
-    scalar split{};       // immutable: the node's own coordinate on `axis` (binary nodes)
-    std::uint32_t axis{}; // immutable
-    bool volume_split{};  // immutable: four children by SO(3) volume instead of two
-    context_t context{};  // immutable: the SO(3) volumes this node's region lies in
+    T value;               // immutable after publication
+    scalar split{};        // immutable: the node's own coordinate on `axis` (binary nodes)
+    std::uint32_t axis{};  // immutable
+    bool volume_split{};   // immutable: four children by SO(3) volume instead of two
+    context_t context{};   // immutable: the SO(3) volumes this node's region lies in
     explicit node(const T& v) : value(v) {}
   };
 
-  static constexpr std::size_t align_up(std::size_t n, std::size_t a) { return (n + a - 1) / a * a; }
+  static constexpr std::size_t align_up(std::size_t n, std::size_t a) {
+    return (n + a - 1) / a * a;
+  }
   scalar* key(const node* n) const noexcept {
-    return std::launder(reinterpret_cast<scalar*>(reinterpret_cast<char*>(const_cast<node*>(n)) + key_off_));
+    return std::launder(
+        reinterpret_cast<scalar*>(reinterpret_cast<char*>(const_cast<node*>(n)) + key_off_));
   }
   cknn::detail::kd::cell_region<scalar, cell, 0> view(const node* n) const noexcept {
     return {region(n), n->context.data(), box_};
   }
   cell* region(const node* n) const noexcept {
-    return std::launder(reinterpret_cast<cell*>(reinterpret_cast<char*>(const_cast<node*>(n)) + region_off_));
+    return std::launder(
+        reinterpret_cast<cell*>(reinterpret_cast<char*>(const_cast<node*>(n)) + region_off_));
   }
 
   /// A complete, unpublished node for a key that will hang below `parent` in context ctx.
   node* make_node(const T& value, const scalar* flat, const context_t& ctx,
                   const node* parent) const {
-    void* mem = ::operator new(node_bytes_, std::align_val_t{alignof(node)});
+    void* mem = ::operator new (node_bytes_, std::align_val_t{alignof(node)});
     node* n;
     try {
       n = ::new (mem) node(value);
     } catch (...) {
-      ::operator delete(mem, std::align_val_t{alignof(node)});
+      ::operator delete (mem, std::align_val_t{alignof(node)});
       throw;
     }
     std::copy(flat, flat + dim_, key(n));
@@ -248,7 +258,8 @@ class lockfree_kd_tree {
     const scalar c = rp[n->axis];
     if (c < n->split) return 0;
     if (c > n->split) return 1;
-    thread_local std::uint64_t state = 0x2545f4914f6cdd1dull ^ reinterpret_cast<std::uintptr_t>(&state);
+    thread_local std::uint64_t state =
+        0x2545f4914f6cdd1dull ^ reinterpret_cast<std::uintptr_t>(&state);
     state ^= state << 13, state ^= state >> 7, state ^= state << 17;  // xorshift64
     return static_cast<std::size_t>(state >> 63);
   }
@@ -262,7 +273,7 @@ class lockfree_kd_tree {
       for (auto& c : n->child)
         if (node* m = c.load(std::memory_order_relaxed)) todo.push_back(m);  // not shared any more
       n->~node();
-      ::operator delete(static_cast<void*>(n), std::align_val_t{alignof(node)});
+      ::operator delete (static_cast<void*>(n), std::align_val_t{alignof(node)});
     }
   }
 
@@ -338,7 +349,8 @@ class lockfree_kd_tree {
       if (const node* k = c.load(std::memory_order_acquire))  // [lf.child.read]
         kids[m++] = {bound(k, q), k};
     for (std::size_t i = 1; i < m; ++i)  // nearer child first (insertion sort of <= 4)
-      for (std::size_t j = i; j > 0 && kids[j].first < kids[j - 1].first; --j) std::swap(kids[j], kids[j - 1]);
+      for (std::size_t j = i; j > 0 && kids[j].first < kids[j - 1].first; --j)
+        std::swap(kids[j], kids[j - 1]);
     for (std::size_t i = 0; i < m; ++i) visit(kids[i].second, q, set, kids[i].first);
   }
 
@@ -347,7 +359,7 @@ class lockfree_kd_tree {
   std::size_t dim_, rp_, box_, cells_;
   std::size_t key_off_ = 0, region_off_ = 0, node_bytes_ = 0;
   context_t root_context_{};
-  std::atomic<node*> root_{nullptr};          // [lf.child.publish]/[lf.child.read], as a child slot
+  std::atomic<node*> root_{nullptr};  // [lf.child.publish]/[lf.child.read], as a child slot
   alignas(64) std::atomic<std::size_t> size_{0};  // [lf.size]
 };
 

@@ -79,8 +79,8 @@ concept erases = adapter<A> && requires(A& a, id_t i, const std::vector<id_t>& i
 
 /// Answers a range of query keys in one call (a static index's batch rows).
 template <class A>
-concept answers_batches =
-    adapter<A> && requires(A& a, id_t first, std::size_t n, std::vector<hit>& out) {
+concept answers_batches = adapter<A> &&
+    requires(A& a, id_t first, std::size_t n, std::vector<hit>& out) {
   requires std::same_as<decltype(A::batch_parallel), const bool>;
   a.batch_k(first, n, n, n);
   a.batch_r(first, n, 0.0, n);
@@ -89,14 +89,16 @@ concept answers_batches =
 
 /// Answers approximate k-nearest queries (the approximate rows).
 template <class A>
-concept approximates =
-    adapter<A> && requires(const A& a, id_t q, std::size_t k, std::vector<hit>& out) {
+concept approximates = adapter<A> &&
+    requires(const A& a, id_t q, std::size_t k, std::vector<hit>& out) {
   a.nearest_k_approx(q, k, 0.0, out);
 };
 
 /// Names the same structure on a counting_space (the rows' visits per query).
 template <class A>
-concept counts_visits = adapter<A> && requires { typename A::counted; };
+concept counts_visits = adapter<A> && requires {
+  typename A::counted;
+};
 
 /// Looks a key up by id: the KeyOf of cknn structures that store ids.
 template <class W>
@@ -124,17 +126,11 @@ class cknn_adapter {
   static constexpr bool shared_queries = true;
   cknn_adapter(const W& w, std::size_t) : s_(w.space, key_of_id<W>{&w}), w_(w) {}
   void insert(id_t i) { s_.insert(i); }
-  void erase(id_t i)
-    requires requires(Structure& s) { s.erase(i); }
-  {
-    s_.erase(i);
-  }
+  void erase(id_t i) requires requires(Structure& s) { s.erase(i); }
+  { s_.erase(i); }
   /// One range erase of every id in `ids`.
-  void erase_each(const std::vector<id_t>& ids)
-    requires requires(Structure& s) { s.erase(ids); }
-  {
-    s_.erase(ids);
-  }
+  void erase_each(const std::vector<id_t>& ids) requires requires(Structure& s) { s.erase(ids); }
+  { s_.erase(ids); }
   void nearest(id_t q, std::vector<hit>& out) const {
     out.clear();
     if (const auto n = s_.nearest(w_.key(q))) out.push_back(hit{n->value, n->distance});
@@ -156,8 +152,13 @@ class cknn_adapter {
       s.depth = double(t.depth), s.bytes = double(t.bytes);
       if constexpr (requires { t.mean_leaf_fill; }) s.mean_leaf_fill = t.mean_leaf_fill;
     };
-    if constexpr (requires { cknn::stats(s_); }) fill(cknn::stats(s_));  // kd_tree
-    else if constexpr (requires { s_.stats().depth; s_.stats().bytes; }) fill(s_.stats());
+    if constexpr (requires { cknn::stats(s_); })
+      fill(cknn::stats(s_));  // kd_tree
+    else if constexpr (requires {
+                         s_.stats().depth;
+                         s_.stats().bytes;
+                       })
+      fill(s_.stats());
     return s;
   }
 
@@ -178,14 +179,14 @@ struct counting_space : Space {
     thread_local counts c;
     return c;
   }
-  counting_space(const Space& s) : Space(s) {}  // NOLINT: implicit, as the adapters construct trees from W::space
+  counting_space(const Space& s)
+      : Space(s) {}  // NOLINT: implicit, as the adapters construct trees from W::space
   scalar rdistance(const scalar* a, const scalar* b) const noexcept {
     ++tally().keys;
     return Space::rdistance(a, b);
   }
   scalar rdistance_capped(const scalar* a, const scalar* b, scalar cap) const noexcept
-    requires(cknn::declares<Space>(cknn::feature::capped_distance))
-  {
+      requires(cknn::declares<Space>(cknn::feature::capped_distance)) {
     ++tally().keys;
     return Space::rdistance_capped(a, b, cap);
   }
@@ -196,16 +197,16 @@ struct counting_space : Space {
   }
   template <cknn::region_view<scalar> Region>
   scalar region_rbound_capped(Region r, const scalar* q, scalar cap) const noexcept
-    requires(cknn::declares<Space>(cknn::feature::capped_bound))
-  {
+      requires(cknn::declares<Space>(cknn::feature::capped_bound)) {
     ++tally().bounds;
     return Space::region_rbound_capped(r, q, cap);
   }
 };
 
 template <class W, class Policy, std::size_t LeafSize = cknn::default_leaf_size>
-using cknn_tree = cknn_adapter<W, cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>, Policy, LeafSize>,
-                               !std::is_same_v<Policy, cknn::single_thread>>;
+using cknn_tree =
+    cknn_adapter<W, cknn::kd_tree<id_t, typename W::space_type, key_of_id<W>, Policy, LeafSize>,
+                 !std::is_same_v<Policy, cknn::single_thread>>;
 /// cknn's concurrent tree as a static index: build(n, threads) is one insert(range, threads) of
 /// the first n ids into the empty tree (the balanced bulk build); batches go through
 /// cknn::batch_nearest and cknn::batch_within.
@@ -227,7 +228,8 @@ class cknn_bulk : public cknn_tree<W, cknn::concurrent> {
   void batch_k(id_t first, std::size_t count, std::size_t k, std::size_t threads) {
     knn_.resize(count * k);
     k_ = k, radius_batch_ = false;
-    cknn::batch_nearest(this->s_, queries(first, count), k, std::span(knn_), missing, {.threads = threads});
+    cknn::batch_nearest(this->s_, queries(first, count), k, std::span(knn_), missing,
+                        {.threads = threads});
   }
   void batch_r(id_t first, std::size_t count, double r, std::size_t threads) {
     radius_batch_ = true;
@@ -236,7 +238,8 @@ class cknn_bulk : public cknn_tree<W, cknn::concurrent> {
   void batch_hits(std::size_t i, std::vector<hit>& out) const {
     out.clear();
     if (radius_batch_) {
-      for (std::size_t j = offsets_[i]; j < offsets_[i + 1]; ++j) out.push_back(hit{values_[j].value, values_[j].distance});
+      for (std::size_t j = offsets_[i]; j < offsets_[i + 1]; ++j)
+        out.push_back(hit{values_[j].value, values_[j].distance});
       return;
     }
     for (std::size_t j = i * k_; j < (i + 1) * k_ && knn_[j].value != missing.value; ++j)
@@ -244,7 +247,8 @@ class cknn_bulk : public cknn_tree<W, cknn::concurrent> {
   }
 
  private:
-  static constexpr neighbor_type missing{std::numeric_limits<id_t>::max(), std::numeric_limits<double>::infinity()};
+  static constexpr neighbor_type missing{std::numeric_limits<id_t>::max(),
+                                         std::numeric_limits<double>::infinity()};
   std::span<const typename W::key_type> queries(id_t first, std::size_t count) const {
     return {this->w_.keys.data() + first, count};
   }
@@ -254,11 +258,13 @@ class cknn_bulk : public cknn_tree<W, cknn::concurrent> {
   bool radius_batch_ = false;
 };
 
-/// cknn-concurrent (leaves of LeafSize) on the counting space: run only to count what queries visit.
+/// cknn-concurrent (leaves of LeafSize) on the counting space: run only to count what queries
+/// visit.
 template <class W, std::size_t LeafSize = cknn::default_leaf_size>
-using cknn_counted =
-    cknn_adapter<W, cknn::kd_tree<id_t, counting_space<typename W::space_type>, key_of_id<W>, cknn::concurrent, LeafSize>,
-                 true>;
+using cknn_counted = cknn_adapter<W,
+                                  cknn::kd_tree<id_t, counting_space<typename W::space_type>,
+                                                key_of_id<W>, cknn::concurrent, LeafSize>,
+                                  true>;
 /// cknn-concurrent (leaves of LeafSize), the structure the other rows are compared with: besides
 /// the protocol it counts what its queries visit (counted) and, at the default leaf size, answers
 /// approximate k-nearest queries.
@@ -271,8 +277,7 @@ class cknn_reference : public cknn_tree<W, cknn::concurrent, LeafSize> {
   using base::base;
   /// The approximate k nearest (eps > 0: the i-th within (1 + eps) of the true i-th distance).
   void nearest_k_approx(id_t q, std::size_t k, double eps, std::vector<hit>& out) const
-    requires(LeafSize == cknn::default_leaf_size)
-  {
+      requires(LeafSize == cknn::default_leaf_size) {
     thread_local std::vector<cknn::neighbor<id_t, double>> buf;
     this->s_.nearest(this->w_.key(q), k, buf, eps);
     copy_hits(buf, out);
@@ -280,15 +285,17 @@ class cknn_reference : public cknn_tree<W, cknn::concurrent, LeafSize> {
 };
 
 template <class W, class Policy>
-using cknn_linear = cknn_adapter<W, cknn::linear<id_t, typename W::space_type, key_of_id<W>, Policy>,
-                                 !std::is_same_v<Policy, cknn::single_thread>>;
+using cknn_linear =
+    cknn_adapter<W, cknn::linear<id_t, typename W::space_type, key_of_id<W>, Policy>,
+                 !std::is_same_v<Policy, cknn::single_thread>>;
 
 // ---- the paper's prior work ------------------------------------------------------------------
 
 /// The paper's point-per-node lock-free kd-tree (baselines/), with cknn's interface.
 template <class W>
 using lockfree_adapter =
-    cknn_adapter<W, cknn_baselines::lockfree_kd_tree<id_t, typename W::space_type, key_of_id<W>>, true>;
+    cknn_adapter<W, cknn_baselines::lockfree_kd_tree<id_t, typename W::space_type, key_of_id<W>>,
+                 true>;
 
 // ---- a reader/writer lock around a structure that is not thread-safe ------------------------
 
@@ -335,25 +342,25 @@ class rw_locked {
     std::lock_guard g(lock_);
     inner_.insert(i);
   }
-  void erase(id_t i)
-    requires erases<Inner>
-  {
+  void erase(id_t i) requires erases<Inner> {
     std::lock_guard g(lock_);
     inner_.erase(i);
   }
   /// Erases every id in `ids` under one acquisition of the lock.
-  void erase_each(const std::vector<id_t>& ids)
-    requires erases<Inner>
-  {
+  void erase_each(const std::vector<id_t>& ids) requires erases<Inner> {
     std::lock_guard g(lock_);
     inner_.erase_each(ids);
   }
   void build(std::size_t n, std::size_t threads) { inner_.build(n, threads); }
-  void nearest(id_t q, std::vector<hit>& out) const { query([&] { inner_.nearest(q, out); }); }
+  void nearest(id_t q, std::vector<hit>& out) const {
+    query([&] { inner_.nearest(q, out); });
+  }
   void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
     query([&] { inner_.nearest_k(q, k, out); });
   }
-  void within(id_t q, double r, std::vector<hit>& out) const { query([&] { inner_.within(q, r, out); }); }
+  void within(id_t q, double r, std::vector<hit>& out) const {
+    query([&] { inner_.within(q, r, out); });
+  }
   std::uint64_t lock_wait_ns() const { return lock_.wait_ns(); }
   shape_info shape() const { return inner_.shape(); }
 

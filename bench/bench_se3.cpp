@@ -8,9 +8,11 @@
 namespace cknn_bench {
 
 void run_se3(const options& opt, results& res) {
-  const std::size_t data = opt.sizes.empty() ? 0 : *std::max_element(opt.sizes.begin(), opt.sizes.end());
+  const std::size_t data =
+      opt.sizes.empty() ? 0 : *std::max_element(opt.sizes.begin(), opt.sizes.end());
   const bool planner = opt.wants_workload("planner");
-  const workload<se3_keys> w(data, planner ? std::max(opt.query_pool, data) : opt.query_pool, opt.seed + 2);
+  const workload<se3_keys> w(data, planner ? std::max(opt.query_pool, data) : opt.query_pool,
+                             opt.seed + 2);
   auto none = [](run_context&, const oracle&, std::size_t, std::size_t) {};
   if (opt.wants_workload("se3")) run_suite(opt, res, "se3", w, false, none);
   if (planner) {
@@ -21,7 +23,8 @@ void run_se3(const options& opt, results& res) {
   // OMPL's default SE(3) scaling (unit workspace, rotation weight 1), static and in the loop.
   const bool unit_planner = opt.wants_workload("planner-unit");
   if (!opt.wants_workload("se3-unit") && !unit_planner) return;
-  const workload<se3_unit_keys> u(data, unit_planner ? std::max(opt.query_pool, data) : opt.query_pool, opt.seed + 3);
+  const workload<se3_unit_keys> u(
+      data, unit_planner ? std::max(opt.query_pool, data) : opt.query_pool, opt.seed + 3);
   if (opt.wants_workload("se3-unit")) run_suite(opt, res, "se3-unit", u, false, none);
   if (unit_planner) {
     options p = opt;

@@ -23,7 +23,8 @@ struct churn_keys {
   using keys_type = Keys;
   using space_type = typename Keys::space_type;
   using key_type = typename Keys::key_type;
-  churn_keys(pattern p, std::size_t live, std::size_t ids, std::size_t query_count, std::uint64_t seed)
+  churn_keys(pattern p, std::size_t live, std::size_t ids, std::size_t query_count,
+             std::uint64_t seed)
       : space(Keys::space()), n(live), total(ids), queries(query_count), rng(seed) {
     keys.reserve(total + queries);
     for (std::size_t i = 0; i < total; ++i) {
@@ -34,13 +35,17 @@ struct churn_keys {
     keys.resize(total + queries);
   }
   static Eigen::Vector3d& first(Eigen::Vector3d& k) { return k; }
-  static Eigen::Vector3d& first(std::tuple<Eigen::Vector3d, Eigen::Quaterniond>& k) { return std::get<0>(k); }
+  static Eigen::Vector3d& first(std::tuple<Eigen::Vector3d, Eigen::Quaterniond>& k) {
+    return std::get<0>(k);
+  }
   /// Query points like the live values: for a window, x within the live span ending at `front`.
   void draw_queries(pattern p, std::size_t front) {
     for (std::size_t i = 0; i < queries; ++i) {
       key_type k = Keys::draw(rng);
       if (p == pattern::window)
-        first(k).x() = (double(front) - double(n) * std::uniform_real_distribution<double>(0, 1)(rng)) / double(n);
+        first(k).x() =
+            (double(front) - double(n) * std::uniform_real_distribution<double>(0, 1)(rng)) /
+            double(n);
       keys[total + i] = k;
     }
   }
@@ -71,7 +76,8 @@ struct live_set {
   std::vector<id_t> ids;
   std::size_t head = 0;  // window: the oldest; random: the slot taken last
   id_t take(pattern p, std::mt19937_64& rng) {
-    if (p == pattern::random) head = std::uniform_int_distribution<std::size_t>(0, ids.size() - 1)(rng);
+    if (p == pattern::random)
+      head = std::uniform_int_distribution<std::size_t>(0, ids.size() - 1)(rng);
     return ids[head];
   }
   /// Puts new_id where take() found the erased one.
@@ -100,7 +106,8 @@ struct churn_sink {
 
 /// The k nearest distances from query q among the live values, by brute force (sorted).
 template <class W>
-std::vector<double> brute_force_k(const W& w, const std::vector<live_set>& live, id_t q, std::size_t k) {
+std::vector<double> brute_force_k(const W& w, const std::vector<live_set>& live, id_t q,
+                                  std::size_t k) {
   std::vector<double> d;
   for (const auto& l : live)
     for (id_t v : l.ids) d.push_back(w.distance(v, q));
@@ -118,7 +125,8 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
   const std::size_t n = w.n, churners = mode == "2c" ? 2 : 1, batch = opt.churn_batch;
   const auto run_start = clock_type::now();
   const double budget_ns = opt.churn_budget_s * 1e9;
-  std::fprintf(stderr, "churn: %s %s n=%zu threads %s: started\n", name.c_str(), workload.c_str(), n, mode.c_str());
+  std::fprintf(stderr, "churn: %s %s n=%zu threads %s: started\n", name.c_str(), workload.c_str(),
+               n, mode.c_str());
   std::vector<live_set> live(churners);
   for (std::size_t t = 0; t < churners; ++t) live[t].ids.reserve(n / churners + 1);
   std::mt19937_64 pick(opt.seed + 7);
@@ -133,7 +141,8 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
   };
   auto churned = std::make_unique<S>(w, w.total);
   for (id_t i = 0; i < n; ++i) churned->insert(i), live[i % churners].ids.push_back(i);
-  std::size_t next = n;  // next id to insert; thread t inserts ids next + t, next + t + churners, ...
+  std::size_t next =
+      n;  // next id to insert; thread t inserts ids next + t, next + t + churners, ...
   std::size_t done_windows = 0;
   std::atomic<bool> stop_queries{false};
   for (std::size_t cp : checkpoints) {
@@ -162,7 +171,8 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
         std::vector<id_t> olds, news;
         const auto t0 = clock_type::now();
         for (std::size_t s = t, done = 0; s < steps; s += churners, ++done) {
-          if ((done & 1023) == 0 && (over_budget.load(std::memory_order_relaxed) || ns_since(run_start) > budget_ns)) {
+          if ((done & 1023) == 0 &&
+              (over_budget.load(std::memory_order_relaxed) || ns_since(run_start) > budget_ns)) {
             over_budget.store(true, std::memory_order_relaxed);
             break;
           }
@@ -198,9 +208,12 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
     stop_queries.store(true);
     if (reader.joinable()) reader.join();
     if (over_budget.load()) {  // the checkpoint is incomplete: nothing of it is reported
-      std::fprintf(stderr, "churn: %s %s n=%zu threads %s: stopped during window %zu of %zu, past the %.0f s "
-                   "budget (--churn-budget-s)\n", name.c_str(), workload.c_str(), n, mode.c_str(), done_windows + 1, cp,
-                   opt.churn_budget_s);
+      std::fprintf(
+          stderr,
+          "churn: %s %s n=%zu threads %s: stopped during window %zu of %zu, past the %.0f s "
+          "budget (--churn-budget-s)\n",
+          name.c_str(), workload.c_str(), n, mode.c_str(), done_windows + 1, cp,
+          opt.churn_budget_s);
       return;
     }
     next += steps, done_windows = cp;
@@ -256,11 +269,14 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
       for (int which = 0; which < 2; ++which) {
         const auto& t = which ? tfr : tc;
         row r;
-        r.structure = name, r.workload = workload, r.size = n, r.threads = churners + (mode == "2q" ? 1 : 0);
-        r.op = mode + "/w" + std::to_string(cp) + "/nearest-" + std::to_string(k) + (which ? "/fresh" : "/churned");
+        r.structure = name, r.workload = workload, r.size = n,
+        r.threads = churners + (mode == "2q" ? 1 : 0);
+        r.op = mode + "/w" + std::to_string(cp) + "/nearest-" + std::to_string(k) +
+               (which ? "/fresh" : "/churned");
         r.locking = locking_name(sync);
         r.k = k, r.repeats = repeats, r.ops = w.queries * repeats;
-        r.ns_min = *std::min_element(t.begin(), t.end()), r.ns_median = median_of(t), r.ns_max = *std::max_element(t.begin(), t.end());
+        r.ns_min = *std::min_element(t.begin(), t.end()), r.ns_median = median_of(t),
+        r.ns_max = *std::max_element(t.begin(), t.end());
         const S& measured = which ? *fresh : *churned;
         const double heap_bytes = which ? fresh_bytes : churned_bytes;
         r.memory = per_value(heap_bytes, measured.shape(), double(values.size()));
@@ -282,7 +298,8 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
     // erase), timed apart.
     const std::size_t erases = std::min(later, n / 16);
     if (p == pattern::window)
-      std::partial_sort(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(2 * erases), values.end());
+      std::partial_sort(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(2 * erases),
+                        values.end());
     const auto te = clock_type::now();
     for (std::size_t i = 0; i < erases; ++i) fresh->erase(values[i]);
     const double erase_at_n_ns = ns_since(te) / double(erases);
@@ -295,11 +312,13 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
     }
     const double erase16_at_n_ns = ns_since(tr) / double(erases);
     row ch;
-    ch.structure = name, ch.workload = workload, ch.size = n, ch.threads = churners + (mode == "2q" ? 1 : 0);
+    ch.structure = name, ch.workload = workload, ch.size = n,
+    ch.threads = churners + (mode == "2q" ? 1 : 0);
     ch.locking = locking_name(sync);
     ch.repeats = 1, ch.ops = steps;
     ch.op = mode + "/w" + std::to_string(cp) + "/erase+insert";
-    const double churn_ns = *std::max_element(busy.begin(), busy.end()) * double(churners) / double(steps);
+    const double churn_ns =
+        *std::max_element(busy.begin(), busy.end()) * double(churners) / double(steps);
     ch.ns_min = ch.ns_median = ch.ns_max = churn_ns;
     record(ch);
     ch.op = mode + "/w" + std::to_string(cp) + "/insert-fresh";
@@ -323,11 +342,13 @@ void churn_one(const options& opt, churn_sink& sink, const std::string& name, lo
       ch.ns_min = ch.ns_median = ch.ns_max = query_ns.load() / double(queried.load());
       record(ch);
     }
-    std::fprintf(stderr, "churn: %s %s n=%zu threads %s w%zu (%.0f s): erase+insert %.0f ns, insert %.0f ns and "
-                 "erase %.0f ns (%.0f ns by 16) at n (%.0f ns building); bytes %.0f vs %.0f\n",
-                 name.c_str(), workload.c_str(), n, mode.c_str(), cp, ns_since(run_start) * 1e-9, churn_ns, insert_at_n_ns,
-                 erase_at_n_ns, erase16_at_n_ns, insert_ns,
-                 churned_bytes / double(values.size()), fresh_bytes / double(values.size()));
+    std::fprintf(
+        stderr,
+        "churn: %s %s n=%zu threads %s w%zu (%.0f s): erase+insert %.0f ns, insert %.0f ns and "
+        "erase %.0f ns (%.0f ns by 16) at n (%.0f ns building); bytes %.0f vs %.0f\n",
+        name.c_str(), workload.c_str(), n, mode.c_str(), cp, ns_since(run_start) * 1e-9, churn_ns,
+        insert_at_n_ns, erase_at_n_ns, erase16_at_n_ns, insert_ns,
+        churned_bytes / double(values.size()), fresh_bytes / double(values.size()));
   }
 }
 
@@ -342,8 +363,10 @@ void churn_pattern(const options& opt, churn_sink& sink, pattern p, const std::s
       if (cp <= 10 || n * (cp + 1) <= 22000000)
         checkpoints.push_back(cp);
       else
-        std::fprintf(stderr, "churn: %s n=%zu: no comparison after %zu windows (more than 2.2 * 10^7 keys)\n",
-                     workload.c_str(), n, cp);
+        std::fprintf(
+            stderr,
+            "churn: %s n=%zu: no comparison after %zu windows (more than 2.2 * 10^7 keys)\n",
+            workload.c_str(), n, cp);
     if (checkpoints.empty()) continue;
     // Beyond the last window's ids, the ids a checkpoint inserts into the fresh structure.
     const std::size_t total = n * (checkpoints.back() + 1) + later_inserts(n);
@@ -351,18 +374,19 @@ void churn_pattern(const options& opt, churn_sink& sink, pattern p, const std::s
     for (const std::string mode : {"1", "2q", "2c"}) {
       using keys = churn_keys<Keys>;
       if (opt.wants("cknn-concurrent"))
-        churn_one<cknn_tree<keys, cknn::concurrent>>(opt, sink, "cknn-concurrent", locking::concurrent, w, p,
-                                                     workload, checkpoints, mode);
+        churn_one<cknn_tree<keys, cknn::concurrent>>(
+            opt, sink, "cknn-concurrent", locking::concurrent, w, p, workload, checkpoints, mode);
       // The peers sit behind one lock, so their 2-thread modes only show that lock; they run at
       // n <= 10^4, where they finish within the budget.
       if (mode != "1" && n > 10000) continue;
       if constexpr (WithNanoflann)
         if (opt.wants("nanoflann-dynamic"))
-          churn_one<rw_locked<nanoflann_dynamic<keys, true>>>(opt, sink, "nanoflann-dynamic", locking::bench_lock,
-                                                              w, p, workload, checkpoints, mode);
+          churn_one<rw_locked<nanoflann_dynamic<keys, true>>>(opt, sink, "nanoflann-dynamic",
+                                                              locking::bench_lock, w, p, workload,
+                                                              checkpoints, mode);
       if (opt.wants("ompl-gnat"))
-        churn_one<rw_locked<ompl_gnat<keys>>>(opt, sink, "ompl-gnat", locking::bench_lock, w, p, workload,
-                                              checkpoints, mode);
+        churn_one<rw_locked<ompl_gnat<keys>>>(opt, sink, "ompl-gnat", locking::bench_lock, w, p,
+                                              workload, checkpoints, mode);
     }
   }
 }

@@ -51,7 +51,8 @@ class flann_static {
     rows.resize(k), d2.resize(k);
     flann::Matrix<std::size_t> mi(rows.data(), 1, k);
     flann::Matrix<double> md(d2.data(), 1, k);
-    const std::size_t found = static_cast<std::size_t>(index_->knnSearch(query(q), mi, md, k, params()));
+    const std::size_t found =
+        static_cast<std::size_t>(index_->knnSearch(query(q), mi, md, k, params()));
     out.clear();
     for (std::size_t i = 0; i < std::min(found, k); ++i)
       out.push_back(hit{static_cast<id_t>(rows[i]), std::sqrt(d2[i])});
@@ -60,14 +61,16 @@ class flann_static {
     thread_local std::vector<std::vector<std::size_t>> rows;
     thread_local std::vector<std::vector<double>> d2;
     const double r2 = r * r;
-    const float wide = std::nextafter(static_cast<float>(r2), std::numeric_limits<float>::infinity());
+    const float wide =
+        std::nextafter(static_cast<float>(r2), std::numeric_limits<float>::infinity());
     index_->radiusSearch(query(q), rows, d2, wide, params());
     out.clear();
     for (std::size_t i = 0; i < rows[0].size(); ++i)
       if (d2[0][i] <= r2) out.push_back(hit{static_cast<id_t>(rows[0][i]), std::sqrt(d2[0][i])});
   }
   void batch_k(id_t first, std::size_t count, std::size_t k, std::size_t threads) {
-    rows_.resize(count * k), d2_.assign(count * k, std::numeric_limits<double>::infinity());  // inf: not found
+    rows_.resize(count * k),
+        d2_.assign(count * k, std::numeric_limits<double>::infinity());  // inf: not found
     k_ = k, radius_batch_ = false;
     flann::Matrix<std::size_t> mi(rows_.data(), count, k);
     flann::Matrix<double> md(d2_.data(), count, k);
@@ -75,14 +78,16 @@ class flann_static {
   }
   void batch_r(id_t first, std::size_t count, double r, std::size_t threads) {
     r2_ = r * r, radius_batch_ = true;
-    const float wide = std::nextafter(static_cast<float>(r2_), std::numeric_limits<float>::infinity());
+    const float wide =
+        std::nextafter(static_cast<float>(r2_), std::numeric_limits<float>::infinity());
     index_->radiusSearch(query(first, count), radius_rows_, radius_d2_, wide, params(threads));
   }
   void batch_hits(std::size_t i, std::vector<hit>& out) const {
     out.clear();
     if (radius_batch_) {
       for (std::size_t j = 0; j < radius_rows_[i].size(); ++j)
-        if (radius_d2_[i][j] <= r2_) out.push_back(hit{static_cast<id_t>(radius_rows_[i][j]), std::sqrt(radius_d2_[i][j])});
+        if (radius_d2_[i][j] <= r2_)
+          out.push_back(hit{static_cast<id_t>(radius_rows_[i][j]), std::sqrt(radius_d2_[i][j])});
       return;
     }
     for (std::size_t j = i * k_; j < (i + 1) * k_ && std::isfinite(d2_[j]); ++j)

@@ -14,11 +14,11 @@
 // queries; any difference from brute force is recorded as an error.
 // A static index is built by one build(n, threads) call; a "build" row is that call's wall time
 // over n. One that answers batches (cknn-bulk, nanoflann-static, flann-static) also times one batch
-// of the first batch_queries query keys per op ("batch-*" rows: the call's wall time over the queries) and answers the
-// oracle's queries as a batch. cknn-concurrent with one thread also times approximate k-nearest
-// queries ("nearest-eps*", "knn-eps*"): their speed-up over eps = 0 timed in the same repeat, their
-// recall, and the (1 + eps) bound of every checked answer (a violation is a mismatch).
-// Thread contract: one run at a time; a run starts and joins its own threads.
+// of the first batch_queries query keys per op ("batch-*" rows: the call's wall time over the
+// queries) and answers the oracle's queries as a batch. cknn-concurrent with one thread also times
+// approximate k-nearest queries ("nearest-eps*", "knn-eps*"): their speed-up over eps = 0 timed in
+// the same repeat, their recall, and the (1 + eps) bound of every checked answer (a violation is a
+// mismatch). Thread contract: one run at a time; a run starts and joins its own threads.
 #include <malloc.h>
 
 #include <algorithm>
@@ -51,20 +51,22 @@ struct options {
   std::vector<std::string> workloads{"r3", "so3", "se3", "planner", "se3-unit", "planner-unit"};
   std::vector<std::string> structures;  // empty: all
   std::uint64_t seed = 20260612;
-  std::size_t repeats = 3;         // for sizes below big_size
-  std::size_t big_size = 1000000;  // sizes >= this run once
-  std::size_t planner_max = 100000;  // the planner-like loop stops at this size, runs it once
+  std::size_t repeats = 3;                 // for sizes below big_size
+  std::size_t big_size = 1000000;          // sizes >= this run once
+  std::size_t planner_max = 100000;        // the planner-like loop stops at this size, runs it once
   std::size_t linear_planner_max = 10000;  // cknn-linear's planner loop is O(n^2)
-  std::size_t query_pool = 10000;  // distinct query keys per static workload
-  std::size_t batch_queries = 10000;  // queries per timed batch (the first query keys)
-  std::size_t samples = 32;        // oracle queries checked per run
-  double budget_ms = 100;          // per op and repeat, per thread
-  double churn_budget_s = 120;     // per churn run: structure, pattern, size and threads
+  std::size_t query_pool = 10000;          // distinct query keys per static workload
+  std::size_t batch_queries = 10000;       // queries per timed batch (the first query keys)
+  std::size_t samples = 32;                // oracle queries checked per run
+  double budget_ms = 100;                  // per op and repeat, per thread
+  double churn_budget_s = 120;             // per churn run: structure, pattern, size and threads
   std::size_t churn_batch = 1;  // churn: values erased per erase call (a range erase above 1)
-  std::vector<std::size_t> churn_windows{1, 5, 10, 20, 40};  // churn: compare with a fresh structure after these (quick: 1, 2)
+  std::vector<std::size_t> churn_windows{
+      1, 5, 10, 20, 40};  // churn: compare with a fresh structure after these (quick: 1, 2)
   std::string out_dir = "bench-out";
   bool wants(const std::string& structure) const {
-    return structures.empty() || std::find(structures.begin(), structures.end(), structure) != structures.end();
+    return structures.empty() ||
+           std::find(structures.begin(), structures.end(), structure) != structures.end();
   }
   bool wants_workload(const std::string& w) const {
     return std::find(workloads.begin(), workloads.end(), w) != workloads.end();
@@ -109,10 +111,10 @@ struct row {
   double ns_min = 0, ns_median = 0, ns_max = 0;  // per op, per thread (lock waits included)
   double throughput = 0;                         // ops per second of wall time (median repeat)
   std::size_t checked = 0, errors = 0;           // oracle queries compared, mismatches
-  std::optional<double> lock_wait_share;  // of busy time (median), behind the bench's lock
-  std::optional<double> radius;           // radius queries
-  std::optional<memory_shape> memory;     // rows of a build, a loop or a churned structure
-  std::optional<visit_counts> visits;     // counts_visits structures, one thread
+  std::optional<double> lock_wait_share;         // of busy time (median), behind the bench's lock
+  std::optional<double> radius;                  // radius queries
+  std::optional<memory_shape> memory;            // rows of a build, a loop or a churned structure
+  std::optional<visit_counts> visits;            // counts_visits structures, one thread
   // k-nearest rows of those, the floor: what any exact k-nearest search over the same tree must
   // evaluate, that is, what a radius search just inside the k-th distance evaluates (every key of
   // every leaf whose region meets that open ball, and the bounds on the way to them)
@@ -136,11 +138,16 @@ struct results {
 enum class locking { concurrent, library_lock, bench_lock, none, static_index };
 inline const char* locking_name(locking l) {
   switch (l) {
-    case locking::concurrent: return "concurrent";
-    case locking::library_lock: return "locked (library)";
-    case locking::bench_lock: return "locked (bench rwlock)";
-    case locking::none: return "single thread";
-    case locking::static_index: return "static, read-only";
+    case locking::concurrent:
+      return "concurrent";
+    case locking::library_lock:
+      return "locked (library)";
+    case locking::bench_lock:
+      return "locked (bench rwlock)";
+    case locking::none:
+      return "single thread";
+    case locking::static_index:
+      return "static, read-only";
   }
   return "";
 }
@@ -194,12 +201,15 @@ phase run_threads(std::size_t threads, std::size_t count, double budget_ns, Body
 
 // ---- checking against the oracle ----------------------------------------------------------------
 
-inline bool close(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b)); }
+inline bool close(double a, double b) {
+  return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(b));
+}
 
 /// The true distances of an answer's ids to query q, ascending, into d; returns "" when every id
 /// was inserted, appears once and carries its true distance (where it reports one).
 template <class W>
-std::string true_distances(const W& w, id_t q, std::size_t n, const std::vector<hit>& got, std::vector<double>& d) {
+std::string true_distances(const W& w, id_t q, std::size_t n, const std::vector<hit>& got,
+                           std::vector<double>& d) {
   std::vector<id_t> seen;
   d.clear();
   for (const hit& h : got) {
@@ -227,22 +237,27 @@ std::string compare(const W& w, id_t q, std::size_t n, const std::vector<hit>& g
   if (std::isfinite(radius)) {  // keys within rounding of the radius may fall either way
     const double slack = 1e-9 * std::max(1.0, radius);
     for (double x : d)
-      if (x > radius + slack) return "returned distance " + std::to_string(x) + " beyond the radius";
-    auto inside = [&](std::vector<double>& v) { std::erase_if(v, [&](double x) { return x >= radius - slack; }); };
+      if (x > radius + slack)
+        return "returned distance " + std::to_string(x) + " beyond the radius";
+    auto inside = [&](std::vector<double>& v) {
+      std::erase_if(v, [&](double x) { return x >= radius - slack; });
+    };
     inside(d), inside(expect);
   }
   if (d.size() != expect.size())
-    return "returned " + std::to_string(d.size()) + " results, brute force finds " + std::to_string(expect.size());
+    return "returned " + std::to_string(d.size()) + " results, brute force finds " +
+           std::to_string(expect.size());
   for (std::size_t i = 0; i < d.size(); ++i)
     if (!close(d[i], expect[i]))
-      return "result " + std::to_string(i) + " at distance " + std::to_string(d[i]) + ", brute force " +
-             std::to_string(expect[i]);
+      return "result " + std::to_string(i) + " at distance " + std::to_string(d[i]) +
+             ", brute force " + std::to_string(expect[i]);
   return "";
 }
 
 /// Checks one approximate k-nearest answer against the oracle's k smallest distances `want`: as
-/// many results, the i-th (ascending) within (1 + eps) of the true i-th distance. Returns "" when it
-/// holds; `recall` gets the share of results within the true k-th distance (ties count as found).
+/// many results, the i-th (ascending) within (1 + eps) of the true i-th distance. Returns "" when
+/// it holds; `recall` gets the share of results within the true k-th distance (ties count as
+/// found).
 template <class W>
 std::string compare_approx(const W& w, id_t q, std::size_t n, const std::vector<hit>& got,
                            const std::vector<double>& want, double eps, double& recall) {
@@ -250,13 +265,14 @@ std::string compare_approx(const W& w, id_t q, std::size_t n, const std::vector<
   recall = 0;
   if (std::string why = true_distances(w, q, n, got, d); !why.empty()) return why;
   if (d.size() != want.size())
-    return "returned " + std::to_string(d.size()) + " results, brute force finds " + std::to_string(want.size());
+    return "returned " + std::to_string(d.size()) + " results, brute force finds " +
+           std::to_string(want.size());
   std::size_t found = 0;
   for (std::size_t i = 0; i < d.size(); ++i) {
     const double bound = (1 + eps) * want[i];
     if (d[i] > bound + 1e-9 * std::max(1.0, bound))
-      return "result " + std::to_string(i) + " at distance " + std::to_string(d[i]) + ", beyond (1 + " +
-             std::to_string(eps) + ") x the true " + std::to_string(want[i]);
+      return "result " + std::to_string(i) + " at distance " + std::to_string(d[i]) +
+             ", beyond (1 + " + std::to_string(eps) + ") x the true " + std::to_string(want[i]);
     if (d[i] <= want.back() || close(d[i], want.back())) ++found;
   }
   recall = want.empty() ? 1 : double(found) / double(want.size());
@@ -271,7 +287,8 @@ std::vector<std::string> check(const W& w, const A& s, const oracle& o) {
   const double inf = std::numeric_limits<double>::infinity();
   for (const oracle_answer& a : o.answers) {
     auto note = [&](const char* op, const std::string& why) {
-      if (!why.empty()) bad.push_back(std::string(op) + " query " + std::to_string(a.query) + ": " + why);
+      if (!why.empty())
+        bad.push_back(std::string(op) + " query " + std::to_string(a.query) + ": " + why);
     };
     s.nearest(a.query, out);
     note("1-nearest", compare(w, a.query, o.n, out, {a.nearest}, inf));
@@ -292,9 +309,9 @@ struct run_context {
 };
 
 /// Aggregates repeats of one op into a row.
-inline row make_row(const std::string& structure, const std::string& workload, const std::string& op,
-                    locking l, std::size_t n, std::size_t threads, const std::vector<phase>& reps,
-                    bool lock_counted) {
+inline row make_row(const std::string& structure, const std::string& workload,
+                    const std::string& op, locking l, std::size_t n, std::size_t threads,
+                    const std::vector<phase>& reps, bool lock_counted) {
   row r;
   r.structure = structure, r.workload = workload, r.op = op, r.locking = locking_name(l);
   r.size = n, r.threads = threads, r.repeats = reps.size();
@@ -312,9 +329,12 @@ inline row make_row(const std::string& structure, const std::string& workload, c
   return r;
 }
 
-inline void record_errors(run_context& ctx, const std::string& what, const std::vector<std::string>& bad) {
-  for (std::size_t i = 0; i < bad.size() && i < 5; ++i) ctx.res.errors.push_back(what + ": " + bad[i]);
-  if (bad.size() > 5) ctx.res.errors.push_back(what + ": ... " + std::to_string(bad.size() - 5) + " more");
+inline void record_errors(run_context& ctx, const std::string& what,
+                          const std::vector<std::string>& bad) {
+  for (std::size_t i = 0; i < bad.size() && i < 5; ++i)
+    ctx.res.errors.push_back(what + ": " + bad[i]);
+  if (bad.size() > 5)
+    ctx.res.errors.push_back(what + ": ... " + std::to_string(bad.size() - 5) + " more");
 }
 
 /// Key distances and region bounds per query of Counted (a structure on a counting space, built
@@ -334,10 +354,14 @@ std::array<visit_counts, 4> count_visits(const W& w, const oracle& o, std::size_
   for (int op = 0; op < 4; ++op) {
     tally = counts{};
     for (const oracle_answer& a : o.answers) {
-      if (op == 0) s.nearest(a.query, out);
-      else if (op == 1) s.nearest_k(a.query, k_query, out);
-      else if (op == 2) s.within(a.query, o.radius, out);
-      else if (!a.k_nearest.empty()) s.within(a.query, std::nextafter(a.k_nearest.back(), 0.0), out);
+      if (op == 0)
+        s.nearest(a.query, out);
+      else if (op == 1)
+        s.nearest_k(a.query, k_query, out);
+      else if (op == 2)
+        s.within(a.query, o.radius, out);
+      else if (!a.k_nearest.empty())
+        s.within(a.query, std::nextafter(a.k_nearest.back(), 0.0), out);
     }
     const double q = double(std::max<std::size_t>(o.answers.size(), 1));
     per_query[std::size_t(op)] = {double(tally.keys) / q, double(tally.bounds) / q};
@@ -346,7 +370,8 @@ std::array<visit_counts, 4> count_visits(const W& w, const oracle& o, std::size_
 }
 
 /// The approximation factors of the approximate k-nearest rows, with their names in op names.
-inline constexpr std::array<std::pair<double, const char*>, 3> approx_eps{{{0.1, "0.1"}, {0.5, "0.5"}, {1.0, "1"}}};
+inline constexpr std::array<std::pair<double, const char*>, 3> approx_eps{
+    {{0.1, "0.1"}, {0.5, "0.5"}, {1.0, "1"}}};
 /// k of the approximate rows (and of the batch k-nearest rows): 1 and k_query.
 inline constexpr std::array<std::size_t, 2> approx_k{1, k_query};
 
@@ -372,8 +397,10 @@ std::vector<std::string> check_batches(const W& w, A& s, const oracle& o, std::s
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<hit> out;
   for (int op = 0; op < 3; ++op) {
-    if (op < 2) s.batch_k(first, count, approx_k[std::size_t(op)], threads);
-    else s.batch_r(first, count, o.radius, threads);
+    if (op < 2)
+      s.batch_k(first, count, approx_k[std::size_t(op)], threads);
+    else
+      s.batch_r(first, count, o.radius, threads);
     for (std::size_t i = 0; i < count; ++i) {
       const oracle_answer& a = o.answers[i];
       s.batch_hits(i, out);
@@ -381,7 +408,9 @@ std::vector<std::string> check_batches(const W& w, A& s, const oracle& o, std::s
                               : op == 1 ? compare(w, a.query, o.n, out, a.k_nearest, inf)
                                         : compare(w, a.query, o.n, out, a.within, o.radius);
       if (!why.empty())
-        bad.push_back(std::string(op == 0 ? "batch 1-nearest" : op == 1 ? "batch k-nearest" : "batch radius") +
+        bad.push_back(std::string(op == 0   ? "batch 1-nearest"
+                                  : op == 1 ? "batch k-nearest"
+                                            : "batch radius") +
                       " query " + std::to_string(a.query) + ": " + why);
     }
   }
@@ -424,7 +453,10 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
     if (rep == 0) {
       const auto bad = check(w, *s, o);
       checked += o.answers.size() * 3, errors += bad.size();
-      record_errors(ctx, name + " " + ctx.workload + " n=" + std::to_string(n) + " threads=" + std::to_string(threads), bad);
+      record_errors(ctx,
+                    name + " " + ctx.workload + " n=" + std::to_string(n) +
+                        " threads=" + std::to_string(threads),
+                    bad);
     }
     auto time_queries = [&](auto&& op) {
       const double w0 = double(s->lock_wait_ns());
@@ -436,19 +468,26 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
       return p;
     };
     near_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->nearest(q, out); }));
-    knn_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->nearest_k(q, k_query, out); }));
-    radius_p.push_back(time_queries([&](id_t q, std::vector<hit>& out) { s->within(q, o.radius, out); }));
+    knn_p.push_back(
+        time_queries([&](id_t q, std::vector<hit>& out) { s->nearest_k(q, k_query, out); }));
+    radius_p.push_back(
+        time_queries([&](id_t q, std::vector<hit>& out) { s->within(q, o.radius, out); }));
     if constexpr (answers_batches<A>) {
       if (batch_here) {
         const id_t first = w.query(0);
         const std::size_t count = std::min(w.queries, opt.batch_queries);
         for (std::size_t i = 0; i < approx_k.size(); ++i)
-          batch_p[i].push_back(time_call(count, [&] { s->batch_k(first, count, approx_k[i], threads); }));
-        batch_p[2].push_back(time_call(count, [&] { s->batch_r(first, count, o.radius, threads); }));
+          batch_p[i].push_back(
+              time_call(count, [&] { s->batch_k(first, count, approx_k[i], threads); }));
+        batch_p[2].push_back(
+            time_call(count, [&] { s->batch_r(first, count, o.radius, threads); }));
         if (rep == 0) {
           const auto bad = check_batches(w, *s, o, threads);
           checked += o.answers.size() * 3, errors += bad.size();
-          record_errors(ctx, name + " " + ctx.workload + " batch n=" + std::to_string(n) + " threads=" + std::to_string(threads), bad);
+          record_errors(ctx,
+                        name + " " + ctx.workload + " batch n=" + std::to_string(n) +
+                            " threads=" + std::to_string(threads),
+                        bad);
         }
       }
     }
@@ -458,8 +497,8 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
           for (std::size_t ei = 0; ei <= approx_eps.size(); ++ei) {
             const std::size_t k = approx_k[ki];
             const double eps = ei == 0 ? 0.0 : approx_eps[ei - 1].first;
-            approx_p[ki][ei].push_back(
-                time_queries([&](id_t q, std::vector<hit>& out) { s->nearest_k_approx(q, k, eps, out); }));
+            approx_p[ki][ei].push_back(time_queries(
+                [&](id_t q, std::vector<hit>& out) { s->nearest_k_approx(q, k, eps, out); }));
             if (rep != 0) continue;
             std::vector<std::string> bad;
             std::vector<hit> out;
@@ -467,16 +506,18 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
             for (const oracle_answer& a : o.answers) {
               s->nearest_k_approx(a.query, k, eps, out);
               double r = 0;
-              const std::string why = compare_approx(w, a.query, o.n, out, k == 1 ? std::vector<double>{a.nearest}
-                                                                                  : a.k_nearest, eps, r);
+              const std::string why =
+                  compare_approx(w, a.query, o.n, out,
+                                 k == 1 ? std::vector<double>{a.nearest} : a.k_nearest, eps, r);
               if (!why.empty())
-                bad.push_back(std::to_string(k) + "-nearest, eps " + std::to_string(eps) + ", query " +
-                              std::to_string(a.query) + ": " + why);
+                bad.push_back(std::to_string(k) + "-nearest, eps " + std::to_string(eps) +
+                              ", query " + std::to_string(a.query) + ": " + why);
               sum += r;
             }
             recall[ki][ei] = o.answers.empty() ? 1 : sum / double(o.answers.size());
             checked += o.answers.size(), errors += bad.size();
-            record_errors(ctx, name + " " + ctx.workload + " approximate n=" + std::to_string(n), bad);
+            record_errors(ctx, name + " " + ctx.workload + " approximate n=" + std::to_string(n),
+                          bad);
           }
       }
     }
@@ -517,7 +558,8 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
         a.eps = approx_eps[ei - 1].first, a.recall = recall[ki][ei];
         std::vector<double> up;
         for (std::size_t rep = 0; rep < approx_p[ki][ei].size(); ++rep) {
-          const double exact = approx_p[ki][0][rep].ns_per_op(), approx = approx_p[ki][ei][rep].ns_per_op();
+          const double exact = approx_p[ki][0][rep].ns_per_op(),
+                       approx = approx_p[ki][ei][rep].ns_per_op();
           if (approx > 0) up.push_back(exact / approx);
         }
         if (!up.empty()) a.speedup = median_of(up);
@@ -526,7 +568,8 @@ void run_static(run_context& ctx, const std::string& name, locking l, const W& w
 
 /// k of the planner-like loop: ceil(e (1 + 1/d) ln size), at least 1 (RRT*'s k-nearest).
 inline std::size_t planner_k(std::size_t size, int d) {
-  const double k = std::ceil(std::numbers::e * (1 + 1.0 / d) * std::log(double(std::max<std::size_t>(size, 1))));
+  const double k =
+      std::ceil(std::numbers::e * (1 + 1.0 / d) * std::log(double(std::max<std::size_t>(size, 1))));
   return std::max<std::size_t>(1, static_cast<std::size_t>(k));
 }
 
@@ -558,7 +601,9 @@ void run_planner(run_context& ctx, const std::string& name, locking l, const W& 
     if (rep == 0) {
       const auto bad = check(w, *s, o);
       checked += o.answers.size() * 3, errors += bad.size();
-      record_errors(ctx, name + " planner n=" + std::to_string(n) + " threads=" + std::to_string(threads), bad);
+      record_errors(
+          ctx, name + " planner n=" + std::to_string(n) + " threads=" + std::to_string(threads),
+          bad);
     }
   }
   row r = make_row(name, ctx.workload, "step", l, n, threads, reps, l == locking::bench_lock);

@@ -51,14 +51,18 @@ struct nigh_metric<so3_keys> {
 };
 template <>
 struct nigh_metric<se3_keys> {
-  static_assert(se3_keys::rotation_weight == 100, "nigh's SE(3) scale is compile time: keep it in step");
-  using type = nigh::metric::CartesianSpace<nigh::metric::L2Space<double, 3>,
-                                            nigh::metric::ScaledSpace<nigh::metric::SO3Space<double>, std::ratio<100>>>;
+  static_assert(se3_keys::rotation_weight == 100,
+                "nigh's SE(3) scale is compile time: keep it in step");
+  using type = nigh::metric::CartesianSpace<
+      nigh::metric::L2Space<double, 3>,
+      nigh::metric::ScaledSpace<nigh::metric::SO3Space<double>, std::ratio<100>>>;
 };
 template <>
 struct nigh_metric<se3_unit_keys> {
-  static_assert(se3_unit_keys::rotation_weight == 1, "nigh's SE(3) scale is compile time: keep it in step");
-  using type = nigh::metric::CartesianSpace<nigh::metric::L2Space<double, 3>, nigh::metric::SO3Space<double>>;
+  static_assert(se3_unit_keys::rotation_weight == 1,
+                "nigh's SE(3) scale is compile time: keep it in step");
+  using type = nigh::metric::CartesianSpace<nigh::metric::L2Space<double, 3>,
+                                            nigh::metric::SO3Space<double>>;
 };
 
 /// Tree is a nigh structure over ids whose key function looks ids up in the workload.
@@ -68,14 +72,19 @@ class nigh_adapter {
   static constexpr bool inserts = true;
   static constexpr bool thread_safe = ThreadSafe;
   static constexpr bool shared_queries = true;
-  nigh_adapter(const W& w, std::size_t) : t_(typename nigh_metric<typename W::keys_type>::type{}, key_of_id<W>{&w}), w_(w) {}
+  nigh_adapter(const W& w, std::size_t)
+      : t_(typename nigh_metric<typename W::keys_type>::type{}, key_of_id<W>{&w}), w_(w) {}
   void insert(id_t i) { t_.insert(i); }
   void nearest(id_t q, std::vector<hit>& out) const {
     out.clear();
     if (const auto n = t_.nearest(w_.key(q))) out.push_back(hit{n->first, n->second});
   }
-  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const { query(q, k, std::numeric_limits<double>::infinity(), out); }
-  void within(id_t q, double r, std::vector<hit>& out) const { query(q, std::max<std::size_t>(t_.size(), 1), r, out); }
+  void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
+    query(q, k, std::numeric_limits<double>::infinity(), out);
+  }
+  void within(id_t q, double r, std::vector<hit>& out) const {
+    query(q, std::max<std::size_t>(t_.size(), 1), r, out);
+  }
   std::uint64_t lock_wait_ns() const { return 0; }
   shape_info shape() const { return {}; }  // nigh reports no shape (its depth() counts retries)
 
@@ -92,19 +101,21 @@ class nigh_adapter {
 };
 
 template <class W>
-using nigh_tree = nigh::Nigh<id_t, typename nigh_metric<typename W::keys_type>::type, key_of_id<W>, nigh::Concurrent,
-                             nigh::KDTreeBatch<8>>;
+using nigh_tree = nigh::Nigh<id_t, typename nigh_metric<typename W::keys_type>::type, key_of_id<W>,
+                             nigh::Concurrent, nigh::KDTreeBatch<8>>;
 template <class W>
 using nigh_concurrent = nigh_adapter<W, nigh_tree<W>, true>;
 template <class W>
 using nigh_locked = nigh_adapter<
     W,
-    nigh::impl::LockedNearest<nigh::Nigh<id_t, typename nigh_metric<typename W::keys_type>::type, key_of_id<W>,
-                                         nigh::ConcurrentRead, nigh::KDTreeBatch<8>>>,
+    nigh::impl::LockedNearest<nigh::Nigh<id_t, typename nigh_metric<typename W::keys_type>::type,
+                                         key_of_id<W>, nigh::ConcurrentRead, nigh::KDTreeBatch<8>>>,
     true>;
 template <class W>
-using nigh_single_thread = nigh_adapter<
-    W, nigh::Nigh<id_t, typename nigh_metric<typename W::keys_type>::type, key_of_id<W>, nigh::NoThreadSafety, nigh::KDTreeBatch<8>>,
-    false>;
+using nigh_single_thread =
+    nigh_adapter<W,
+                 nigh::Nigh<id_t, typename nigh_metric<typename W::keys_type>::type, key_of_id<W>,
+                            nigh::NoThreadSafety, nigh::KDTreeBatch<8>>,
+                 false>;
 
 }  // namespace cknn_bench

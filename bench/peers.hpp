@@ -104,11 +104,12 @@ struct nanoflann_cloud {
 /// Queries shared by the dynamic and the static index (Index::findNeighbors).
 template <class W, class Index>
 struct nanoflann_queries {
-  static void nearest(const W& w, const Index& idx, const nanoflann_cloud<W>& c, id_t q, std::vector<hit>& out) {
+  static void nearest(const W& w, const Index& idx, const nanoflann_cloud<W>& c, id_t q,
+                      std::vector<hit>& out) {
     nearest_k(w, idx, c, q, 1, out);
   }
-  static void nearest_k(const W& w, const Index& idx, const nanoflann_cloud<W>& c, id_t q, std::size_t k,
-                        std::vector<hit>& out) {
+  static void nearest_k(const W& w, const Index& idx, const nanoflann_cloud<W>& c, id_t q,
+                        std::size_t k, std::vector<hit>& out) {
     thread_local std::vector<id_t> slots;
     thread_local std::vector<double> d2;
     slots.resize(k), d2.resize(k);
@@ -116,7 +117,8 @@ struct nanoflann_queries {
     set.init(slots.data(), d2.data());
     idx.findNeighbors(set, w.key(q).data(), nanoflann::SearchParams());
     out.clear();
-    for (std::size_t i = 0; i < set.size(); ++i) out.push_back(hit{c.ids[slots[i]], std::sqrt(d2[i])});
+    for (std::size_t i = 0; i < set.size(); ++i)
+      out.push_back(hit{c.ids[slots[i]], std::sqrt(d2[i])});
   }
   static void within(const W& w, const Index& idx, const nanoflann_cloud<W>& c, id_t q, double r,
                      std::vector<hit>& out) {
@@ -124,7 +126,8 @@ struct nanoflann_queries {
     found.clear();
     nanoflann::RadiusResultSet<double, id_t> set(r * r, found);  // squared radius: L2_Simple
     idx.findNeighbors(set, w.key(q).data(), nanoflann::SearchParams());
-    std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    std::sort(found.begin(), found.end(),
+              [](const auto& a, const auto& b) { return a.second < b.second; });
     out.clear();
     for (const auto& [slot, d2] : found) out.push_back(hit{c.ids[slot], std::sqrt(d2)});
   }
@@ -140,7 +143,8 @@ inline constexpr std::size_t nanoflann_leaf = 10;  // nanoflann's default leaf_m
 template <class W, bool Erasable = false>
 class nanoflann_dynamic {
   static constexpr int dim = W::keys_type::dimension;
-  using index = nanoflann::KDTreeSingleIndexDynamicAdaptor<nanoflann_metric<W>, nanoflann_cloud<W>, dim, id_t>;
+  using index = nanoflann::KDTreeSingleIndexDynamicAdaptor<nanoflann_metric<W>, nanoflann_cloud<W>,
+                                                           dim, id_t>;
   using queries = nanoflann_queries<W, index>;
 
  public:
@@ -148,7 +152,8 @@ class nanoflann_dynamic {
   static constexpr bool thread_safe = false;
   static constexpr bool shared_queries = true;
   nanoflann_dynamic(const W& w, std::size_t capacity)
-      : w_(w), cloud_{&w, {}},
+      : w_(w),
+        cloud_{&w, {}},
         index_(dim, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf),
                std::max<std::size_t>(capacity, 2)) {
     cloud_.ids.reserve(capacity);
@@ -160,21 +165,19 @@ class nanoflann_dynamic {
     if constexpr (Erasable) slot_of_[i] = slot;
     index_.addPoints(slot, slot);
   }
-  void erase(id_t i)
-    requires Erasable
-  {
-    index_.removePoint(slot_of_[i]);
-  }
-  void erase_each(const std::vector<id_t>& ids)
-    requires Erasable
-  {
+  void erase(id_t i) requires Erasable { index_.removePoint(slot_of_[i]); }
+  void erase_each(const std::vector<id_t>& ids) requires Erasable {
     for (id_t i : ids) index_.removePoint(slot_of_[i]);
   }
-  void nearest(id_t q, std::vector<hit>& out) const { queries::nearest(w_, index_, cloud_, q, out); }
+  void nearest(id_t q, std::vector<hit>& out) const {
+    queries::nearest(w_, index_, cloud_, q, out);
+  }
   void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
     queries::nearest_k(w_, index_, cloud_, q, k, out);
   }
-  void within(id_t q, double r, std::vector<hit>& out) const { queries::within(w_, index_, cloud_, q, r, out); }
+  void within(id_t q, double r, std::vector<hit>& out) const {
+    queries::within(w_, index_, cloud_, q, r, out);
+  }
   std::uint64_t lock_wait_ns() const { return 0; }
   shape_info shape() const { return {}; }
 
@@ -192,7 +195,8 @@ class nanoflann_dynamic {
 template <class W>
 class nanoflann_static {
   static constexpr int dim = W::keys_type::dimension;
-  using index = nanoflann::KDTreeSingleIndexAdaptor<nanoflann_metric<W>, nanoflann_cloud<W>, dim, id_t>;
+  using index =
+      nanoflann::KDTreeSingleIndexAdaptor<nanoflann_metric<W>, nanoflann_cloud<W>, dim, id_t>;
   using queries = nanoflann_queries<W, index>;
 
  public:
@@ -204,14 +208,19 @@ class nanoflann_static {
   void build(std::size_t n, std::size_t) {
     cloud_.ids.resize(n);
     for (std::size_t i = 0; i < n; ++i) cloud_.ids[i] = static_cast<id_t>(i);
-    index_ = std::make_unique<index>(dim, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf));
+    index_ = std::make_unique<index>(dim, cloud_,
+                                     nanoflann::KDTreeSingleIndexAdaptorParams(nanoflann_leaf));
     index_->buildIndex();
   }
-  void nearest(id_t q, std::vector<hit>& out) const { queries::nearest(w_, *index_, cloud_, q, out); }
+  void nearest(id_t q, std::vector<hit>& out) const {
+    queries::nearest(w_, *index_, cloud_, q, out);
+  }
   void nearest_k(id_t q, std::size_t k, std::vector<hit>& out) const {
     queries::nearest_k(w_, *index_, cloud_, q, k, out);
   }
-  void within(id_t q, double r, std::vector<hit>& out) const { queries::within(w_, *index_, cloud_, q, r, out); }
+  void within(id_t q, double r, std::vector<hit>& out) const {
+    queries::within(w_, *index_, cloud_, q, r, out);
+  }
   void batch_k(id_t first, std::size_t count, std::size_t k, std::size_t threads) {
     slots_.resize(count * k), d2_.resize(count * k), found_.resize(count);
     k_ = k, radius_batch_ = false;
@@ -219,7 +228,8 @@ class nanoflann_static {
       for (std::size_t i = b; i < e; ++i) {
         nanoflann::KNNResultSet<double, id_t> set(k);
         set.init(slots_.data() + i * k, d2_.data() + i * k);
-        index_->findNeighbors(set, w_.key(static_cast<id_t>(first + i)).data(), nanoflann::SearchParams());
+        index_->findNeighbors(set, w_.key(static_cast<id_t>(first + i)).data(),
+                              nanoflann::SearchParams());
         found_[i] = set.size();
       }
     });
@@ -229,16 +239,19 @@ class nanoflann_static {
     radius_batch_ = true;
     in_blocks(threads, count, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i)  // sorted by distance (SearchParams' default)
-        index_->radiusSearch(w_.key(static_cast<id_t>(first + i)).data(), r * r, matches_[i], nanoflann::SearchParams());
+        index_->radiusSearch(w_.key(static_cast<id_t>(first + i)).data(), r * r, matches_[i],
+                             nanoflann::SearchParams());
     });
   }
   void batch_hits(std::size_t i, std::vector<hit>& out) const {
     out.clear();
     if (radius_batch_) {
-      for (const auto& [slot, d2] : matches_[i]) out.push_back(hit{cloud_.ids[slot], std::sqrt(d2)});
+      for (const auto& [slot, d2] : matches_[i])
+        out.push_back(hit{cloud_.ids[slot], std::sqrt(d2)});
       return;
     }
-    for (std::size_t j = i * k_; j < i * k_ + found_[i]; ++j) out.push_back(hit{cloud_.ids[slots_[j]], std::sqrt(d2_[j])});
+    for (std::size_t j = i * k_; j < i * k_ + found_[i]; ++j)
+      out.push_back(hit{cloud_.ids[slots_[j]], std::sqrt(d2_[j])});
   }
   std::uint64_t lock_wait_ns() const { return 0; }
   shape_info shape() const { return {}; }

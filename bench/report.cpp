@@ -42,9 +42,12 @@ std::string fmt(const std::optional<double>& x, int precision = 3) {
 /// A time in ns, shown in the unit that keeps it short.
 std::string fmt_time(double ns) {
   char buf[32];
-  if (ns >= 1e6) std::snprintf(buf, sizeof buf, "%.2f ms", ns / 1e6);
-  else if (ns >= 1e3) std::snprintf(buf, sizeof buf, "%.2f us", ns / 1e3);
-  else std::snprintf(buf, sizeof buf, "%.0f ns", ns);
+  if (ns >= 1e6)
+    std::snprintf(buf, sizeof buf, "%.2f ms", ns / 1e6);
+  else if (ns >= 1e3)
+    std::snprintf(buf, sizeof buf, "%.2f us", ns / 1e3);
+  else
+    std::snprintf(buf, sizeof buf, "%.0f ns", ns);
   return buf;
 }
 
@@ -57,7 +60,8 @@ std::string csv_field(const std::string& s) {
   return q + "\"";
 }
 
-using key = std::tuple<std::string, std::string, std::string, std::size_t, std::size_t>;  // s, w, op, n, t
+using key =
+    std::tuple<std::string, std::string, std::string, std::size_t, std::size_t>;  // s, w, op, n, t
 std::map<key, const row*> index_rows(const results& res) {
   std::map<key, const row*> m;
   for (const row& r : res.rows) m[{r.structure, r.workload, r.op, r.size, r.threads}] = &r;
@@ -100,7 +104,8 @@ churn_ratios churn_at(const Find& find, const std::string& s, const std::string&
                       const std::string& mode, std::size_t windows) {
   const std::size_t t = mode == "1" ? 1 : 2;
   const std::string at = mode + "/w" + std::to_string(windows) + "/";
-  auto ratio = [&](const std::string& a, const std::string& b, bool bytes) -> std::optional<double> {
+  auto ratio = [&](const std::string& a, const std::string& b,
+                   bool bytes) -> std::optional<double> {
     const row* x = find(s, w, at + a, n, t);
     const row* y = find(s, w, at + b, n, t);
     if (!x || !y) return std::nullopt;
@@ -110,10 +115,15 @@ churn_ratios churn_at(const Find& find, const std::string& s, const std::string&
     if (!(den > 0) || std::isnan(num)) return std::nullopt;
     return num / den;
   };
-  auto plus_one = [](std::optional<double> x) { return x ? std::optional<double>(1 + *x) : std::nullopt; };
-  return {ratio("nearest-1/churned", "nearest-1/fresh", true), ratio("nearest-1/churned", "nearest-1/fresh", false),
-          ratio("nearest-16/churned", "nearest-16/fresh", false), ratio("erase+insert", "insert-at-n", false),
-          ratio("erase+insert", "insert-fresh", false), plus_one(ratio("erase-at-n", "insert-at-n", false)),
+  auto plus_one = [](std::optional<double> x) {
+    return x ? std::optional<double>(1 + *x) : std::nullopt;
+  };
+  return {ratio("nearest-1/churned", "nearest-1/fresh", true),
+          ratio("nearest-1/churned", "nearest-1/fresh", false),
+          ratio("nearest-16/churned", "nearest-16/fresh", false),
+          ratio("erase+insert", "insert-at-n", false),
+          ratio("erase+insert", "insert-fresh", false),
+          plus_one(ratio("erase-at-n", "insert-at-n", false)),
           plus_one(ratio("erase16-at-n", "insert-at-n", false))};
 }
 const std::vector<std::size_t> churn_windows{10, 20, 40};
@@ -138,12 +148,14 @@ environment describe(const options& opt, const std::string& command) {
 }
 
 void write_csv_header(std::ostream& out, const environment& env) {
-  out << "# command: " << env.command << "\n# date: " << env.date << "\n# compiler: " << env.compiler
-      << "\n# flags: " << env.flags << "\n# cpu: " << env.cpu << " (" << env.hardware_threads
-      << " hardware threads)\n# seed: " << env.seed << "\n# mode: " << env.mode << "\n";
+  out << "# command: " << env.command << "\n# date: " << env.date
+      << "\n# compiler: " << env.compiler << "\n# flags: " << env.flags << "\n# cpu: " << env.cpu
+      << " (" << env.hardware_threads << " hardware threads)\n# seed: " << env.seed
+      << "\n# mode: " << env.mode << "\n";
   out << "structure,workload,size,threads,op,locking,ns_per_op_min,ns_per_op_median,ns_per_op_max,"
          "throughput_ops_per_s,lock_wait_share,repeats,ops,k,radius,bytes_per_value,"
-         "structure_bytes_per_value,depth,mean_leaf_fill,keys_per_query,bounds_per_query,checked,errors,seed,"
+         "structure_bytes_per_value,depth,mean_leaf_fill,keys_per_query,bounds_per_query,checked,"
+         "errors,seed,"
          "eps,speedup,recall,floor_keys_per_query,floor_bounds_per_query\n";
 }
 
@@ -153,11 +165,12 @@ void write_csv_row(std::ostream& out, const environment& env, const row& r) {
   const visit_counts v = r.visits.value_or(none), floor = r.knn_floor.value_or(none);
   const approximation a =
       r.approx.value_or(approximation{.eps = nan, .speedup = std::nullopt, .recall = nan});
-  out << csv_field(r.structure) << ',' << r.workload << ',' << r.size << ',' << r.threads << ',' << r.op
-      << ',' << csv_field(r.locking) << ',' << fmt(r.ns_min, 6) << ',' << fmt(r.ns_median, 6) << ','
-      << fmt(r.ns_max, 6) << ',' << fmt(r.throughput, 6) << ',' << fmt(r.lock_wait_share, 4) << ','
-      << r.repeats << ',' << r.ops << ',' << (r.k ? std::to_string(r.k) : "") << ',' << fmt(r.radius, 6)
-      << ',' << fmt(m.bytes_per_value, 5) << ',' << fmt(m.structure_bytes_per_value, 5) << ','
+  out << csv_field(r.structure) << ',' << r.workload << ',' << r.size << ',' << r.threads << ','
+      << r.op << ',' << csv_field(r.locking) << ',' << fmt(r.ns_min, 6) << ','
+      << fmt(r.ns_median, 6) << ',' << fmt(r.ns_max, 6) << ',' << fmt(r.throughput, 6) << ','
+      << fmt(r.lock_wait_share, 4) << ',' << r.repeats << ',' << r.ops << ','
+      << (r.k ? std::to_string(r.k) : "") << ',' << fmt(r.radius, 6) << ','
+      << fmt(m.bytes_per_value, 5) << ',' << fmt(m.structure_bytes_per_value, 5) << ','
       << fmt(m.depth, 4) << ',' << fmt(m.mean_leaf_fill, 4) << ',' << fmt(v.keys, 5) << ','
       << fmt(v.bounds, 5) << ',' << r.checked << ',' << r.errors << ',' << env.seed << ','
       << fmt(a.eps, 3) << ',' << fmt(a.speedup, 4) << ',' << fmt(a.recall, 4) << ','
@@ -170,8 +183,8 @@ void write_csv(const std::string& path, const environment& env, const results& r
   for (const row& r : res.rows) write_csv_row(out, env, r);
 }
 
-void write_summary(const std::string& path, const environment& env, const options& opt, const results& res,
-                   bool plots) {
+void write_summary(const std::string& path, const environment& env, const options& opt,
+                   const results& res, bool plots) {
   const auto rows = index_rows(res);
   auto find = [&](const std::string& s, const std::string& w, const std::string& op, std::size_t n,
                   std::size_t t) -> const row* {
@@ -182,33 +195,40 @@ void write_summary(const std::string& path, const environment& env, const option
   std::size_t checked = 0, errors = 0;
   for (const row& r : res.rows) checked += r.checked, errors += r.errors;
   out << "# cknn-bench results (" << env.mode << " mode)\n\n"
-      << "| | |\n|---|---|\n| command | `" << env.command << "` |\n| date | " << env.date << " |\n| compiler | "
-      << env.compiler << " |\n| flags | `" << env.flags << "` |\n| CPU | " << env.cpu << " (" << env.hardware_threads
-      << " hardware threads) |\n| seed | " << env.seed << " |\n| running time | " << fmt(res.seconds, 4) << " s |\n"
-      << "| correctness | " << checked << " answers compared with brute force, " << errors << " mismatches |\n\n";
+      << "| | |\n|---|---|\n| command | `" << env.command << "` |\n| date | " << env.date
+      << " |\n| compiler | " << env.compiler << " |\n| flags | `" << env.flags << "` |\n| CPU | "
+      << env.cpu << " (" << env.hardware_threads << " hardware threads) |\n| seed | " << env.seed
+      << " |\n| running time | " << fmt(res.seconds, 4) << " s |\n"
+      << "| correctness | " << checked << " answers compared with brute force, " << errors
+      << " mismatches |\n\n";
   if (!res.errors.empty()) {
     out << "## Mismatches against brute force\n\n";
     for (const auto& e : res.errors) out << "- " << e << "\n";
     out << "\n";
   }
   out << "Times are medians of " << opt.repeats << " repeats (1 at n >= " << opt.big_size
-      << ", and for the planner-like loop at n >= " << opt.planner_max << ") in time per operation per calling thread, lock waits included; the ratio in brackets is that "
-         "time over cknn-concurrent's in the same workload, size and thread count (above 1: cknn-concurrent "
+      << ", and for the planner-like loop at n >= " << opt.planner_max
+      << ") in time per operation per calling thread, lock waits included; the ratio in brackets "
+         "is that "
+         "time over cknn-concurrent's in the same workload, size and thread count (above 1: "
+         "cknn-concurrent "
          "is faster); for static builds and batches, over cknn-bulk's (the tree built by one "
-         "insert(range, threads)). Build and batch times are the wall time of one call over the values "
-         "built or the queries answered; nanoflann and FLANN build on one thread at every thread count.\n\n";
+         "insert(range, threads)). Build and batch times are the wall time of one call over the "
+         "values "
+         "built or the queries answered; nanoflann and FLANN build on one thread at every thread "
+         "count.\n\n";
 
   // ---- targets from the issue ----
   out << "## Targets\n\n| target | measured | met |\n|---|---|---|\n";
-  auto ratio = [&](const std::string& a, const std::string& b, const std::string& w, const std::string& op,
-                   std::size_t n, std::size_t t) -> std::optional<double> {
+  auto ratio = [&](const std::string& a, const std::string& b, const std::string& w,
+                   const std::string& op, std::size_t n, std::size_t t) -> std::optional<double> {
     const row* x = find(a, w, op, n, t);
     const row* y = find(b, w, op, n, t);
     if (!x || !y || x->ns_median <= 0) return std::nullopt;
     return y->ns_median / x->ns_median;
   };
-  auto target = [&](const std::string& what, std::optional<double> v, double need, bool at_most = false,
-                    const std::string& unit = "x") {
+  auto target = [&](const std::string& what, std::optional<double> v, double need,
+                    bool at_most = false, const std::string& unit = "x") {
     out << "| " << what << " | " << (v ? fmt(*v) + unit : std::string("not run")) << " | "
         << (v ? ((at_most ? *v <= need : *v >= need) ? "yes" : "**no**") : "-") << " |\n";
   };
@@ -221,18 +241,23 @@ void write_summary(const std::string& path, const environment& env, const option
   for (std::size_t pn : planner_sizes) {
     const std::string pat = " (n = " + std::to_string(pn) + ")";
     for (std::size_t t : opt.threads)
-      target("planner loop, " + std::to_string(t) + " thread(s): nigh-concurrent step time / cknn-concurrent's >= 1.5" + pat,
+      target("planner loop, " + std::to_string(t) +
+                 " thread(s): nigh-concurrent step time / cknn-concurrent's >= 1.5" + pat,
              ratio("cknn-concurrent", "nigh-concurrent", "planner", "step", pn, t), 1.5);
     const auto locked = ratio("cknn-concurrent", "nigh-locked", "planner", "step", pn, 1);
     const auto single = ratio("cknn-concurrent", "nigh-nothreadsafety", "planner", "step", pn, 1);
     std::optional<double> best;
     if (locked && single) best = std::min(*locked, *single);
-    target("planner loop, 1 thread: best of nigh-locked / nigh-nothreadsafety over cknn-concurrent >= 1.2" + pat,
-           best, 1.2);
+    target(
+        "planner loop, 1 thread: best of nigh-locked / nigh-nothreadsafety over cknn-concurrent >= "
+        "1.2" +
+            pat,
+        best, 1.2);
   }
   for (const char* w : {"se3", "so3", "r3"})
     for (const char* op : {"nearest", "knn", "radius"})
-      target(std::string(w) + ", 1 thread: nigh-concurrent " + op + " time / cknn-concurrent's >= 2" + at,
+      target(std::string(w) + ", 1 thread: nigh-concurrent " + op +
+                 " time / cknn-concurrent's >= 2" + at,
              ratio("cknn-concurrent", "nigh-concurrent", w, op, big, 1), 2);
   target("R^3, 1 thread: nanoflann-static 1-nearest time / cknn-concurrent's >= 1" + at,
          ratio("cknn-concurrent", "nanoflann-static", "r3", "nearest", big, 1), 1);
@@ -244,8 +269,9 @@ void write_summary(const std::string& path, const environment& env, const option
     const auto st = ratio("cknn-concurrent", "cknn-single_thread", w, "insert", big, 1);
     target(std::string(w) + ", 1 thread: cknn-concurrent insert time / single_thread's <= 1.2" + at,
            st ? std::optional<double>(1 / *st) : std::nullopt, 1.2, true);
-    target(std::string(w) + ", 1 thread: nigh-concurrent insert time / cknn-concurrent's >= 1.3" + at,
-           ratio("cknn-concurrent", "nigh-concurrent", w, "insert", big, 1), 1.3);
+    target(
+        std::string(w) + ", 1 thread: nigh-concurrent insert time / cknn-concurrent's >= 1.3" + at,
+        ratio("cknn-concurrent", "nigh-concurrent", w, "insert", big, 1), 1.3);
   }
   {
     const row* k = find("cknn-concurrent", "se3", "knn", big, 1);
@@ -263,9 +289,11 @@ void write_summary(const std::string& path, const environment& env, const option
   std::size_t un = 0;
   for (const row& r : res.rows)
     if (r.workload == "planner-unit") un = std::max(un, r.size);
-  target("planner loop in OMPL's SE(3) scaling, 1 thread: ompl-gnat step time / cknn-concurrent's >= 1.5 (n = " +
-             std::to_string(un) + ")",
-         ratio("cknn-concurrent", "ompl-gnat", "planner-unit", "step", un, 1), 1.5);
+  target(
+      "planner loop in OMPL's SE(3) scaling, 1 thread: ompl-gnat step time / cknn-concurrent's >= "
+      "1.5 (n = " +
+          std::to_string(un) + ")",
+      ratio("cknn-concurrent", "ompl-gnat", "planner-unit", "step", un, 1), 1.5);
   target("SE(3), 1 thread: ompl-gnat 16-nearest time / cknn-concurrent's >= 2" + at,
          ratio("cknn-concurrent", "ompl-gnat", "se3", "knn", big, 1), 2);
   {
@@ -275,18 +303,21 @@ void write_summary(const std::string& path, const environment& env, const option
     const row* two = find("cknn-concurrent", "planner", "step", pn, 2);
     const row* lock2 = find("cknn-locked", "planner", "step", pn, 2);
     target("planner loop: cknn-concurrent throughput, 2 threads / 1 thread >= 1.9" + pat,
-           one && two ? std::optional<double>(two->throughput / one->throughput) : std::nullopt, 1.9);
+           one && two ? std::optional<double>(two->throughput / one->throughput) : std::nullopt,
+           1.9);
     target("planner loop, 2 threads: cknn-concurrent throughput / cknn-locked's >= 1.8" + pat,
-           two && lock2 ? std::optional<double>(two->throughput / lock2->throughput) : std::nullopt, 1.8);
+           two && lock2 ? std::optional<double>(two->throughput / lock2->throughput) : std::nullopt,
+           1.8);
   }
   for (const char* w : {"r3", "se3"}) {
     const row* c = find("cknn-concurrent", w, "insert", big, 1);
     const row* s = find("cknn-single_thread", w, "insert", big, 1);
-    target(std::string("memory, ") + w + ": cknn-concurrent bytes per value / single_thread's <= 1.15" + at,
+    target(std::string("memory, ") + w +
+               ": cknn-concurrent bytes per value / single_thread's <= 1.15" + at,
            c && s && c->memory && s->memory
                ? std::optional<double>(c->memory->structure_bytes_per_value /
                                        s->memory->structure_bytes_per_value)
-                  : std::nullopt,
+               : std::nullopt,
            1.15, true);
   }
   std::map<std::string, std::set<std::size_t>> churn_sizes;  // workload -> sizes with churn rows
@@ -300,28 +331,36 @@ void write_summary(const std::string& path, const environment& env, const option
       target(w + ": bytes per value churned / fresh <= 1.25" + pat, c.bytes, 1.25, true);
       target(w + ": 1-nearest time churned / fresh <= 1.25" + pat, c.nearest1, 1.25, true);
       target(w + ": 16-nearest time churned / fresh <= 1.25" + pat, c.nearest16, 1.25, true);
-      target(w + ": erase+insert time / insert into fresh at n values <= 2" + pat, c.churn, 2, true);
+      target(w + ": erase+insert time / insert into fresh at n values <= 2" + pat, c.churn, 2,
+             true);
       if (c.floor)  // context for the row above, not a target
-        out << "| " << w << ": (erase + insert on the fresh structure at n values) / that insert, the floor of the "
+        out << "| " << w
+            << ": (erase + insert on the fresh structure at n values) / that insert, the floor of "
+               "the "
             << "row above" << pat << " | " << fmt(*c.floor) << "x | - |\n";
       if (c.floor16)
-        out << "| " << w << ": the same, erased 16 to a call (range erase)" << pat << " | " << fmt(*c.floor16)
-            << "x | - |\n";
+        out << "| " << w << ": the same, erased 16 to a call (range erase)" << pat << " | "
+            << fmt(*c.floor16) << "x | - |\n";
     }
   out << "\n";
 
   // ---- time tables ----
   std::vector<std::string> workloads;
   for (const row& r : res.rows)
-    if (std::find(workloads.begin(), workloads.end(), r.workload) == workloads.end()) workloads.push_back(r.workload);
+    if (std::find(workloads.begin(), workloads.end(), r.workload) == workloads.end())
+      workloads.push_back(r.workload);
   for (const auto& w : workloads) {
     out << "## " << w << "\n\n";
     if (plots) out << "![" << w << "](" << w << ".png)\n\n";
     if (w.rfind("churn-", 0) == 0) {  // ratios against a fresh structure, not times
-      out << "Each cell: bytes per live value churned / fresh, 1-nearest and 16-nearest time churned / "
-             "fresh, and erase+insert time / insert time into the fresh structure once it holds n values "
-             "(in brackets: / the mean insert time of its build from 0 to n), after that many windows "
-             "(threads 1: one thread churns; 2q: one churns, one queries; 2c: two churn). -: not measured "
+      out << "Each cell: bytes per live value churned / fresh, 1-nearest and 16-nearest time "
+             "churned / "
+             "fresh, and erase+insert time / insert time into the fresh structure once it holds n "
+             "values "
+             "(in brackets: / the mean insert time of its build from 0 to n), after that many "
+             "windows "
+             "(threads 1: one thread churns; 2q: one churns, one queries; 2c: two churn). -: not "
+             "measured "
              "(fewer windows at this size, or the run's time budget ran out first).\n\n"
           << "| structure | n | threads |";
       for (std::size_t cp : churn_windows) out << " " << cp << " windows |";
@@ -330,7 +369,8 @@ void write_summary(const std::string& path, const environment& env, const option
       out << "\n";
       std::vector<std::string> structures;
       for (const row& r : res.rows)
-        if (r.workload == w && std::find(structures.begin(), structures.end(), r.structure) == structures.end())
+        if (r.workload == w &&
+            std::find(structures.begin(), structures.end(), r.structure) == structures.end())
           structures.push_back(r.structure);
       for (const auto& st : structures)
         for (std::size_t n : churn_sizes[w])
@@ -340,9 +380,12 @@ void write_summary(const std::string& path, const environment& env, const option
             bool any = false;
             for (std::size_t cp : churn_windows) {
               const churn_ratios c = churn_at(find, st, w, n, mode, cp);
-              auto f = [](const std::optional<double>& v) { return v ? fmt(*v, 3) : std::string("-"); };
+              auto f = [](const std::optional<double>& v) {
+                return v ? fmt(*v, 3) : std::string("-");
+              };
               any = any || c.bytes || c.nearest1 || c.nearest16 || c.churn;
-              line << " " << f(c.bytes) << " / " << f(c.nearest1) << " / " << f(c.nearest16) << " / " << f(c.churn) << " (" << f(c.churn_build) << ") |";
+              line << " " << f(c.bytes) << " / " << f(c.nearest1) << " / " << f(c.nearest16)
+                   << " / " << f(c.churn) << " (" << f(c.churn_build) << ") |";
             }
             if (any) out << line.str() << "\n";
           }
@@ -355,7 +398,8 @@ void write_summary(const std::string& path, const environment& env, const option
       if (r.workload != w) continue;
       if (std::find(structures.begin(), structures.end(), r.structure) == structures.end())
         structures.push_back(r.structure);
-      if (!approximate(r) && std::find(ops.begin(), ops.end(), r.op) == ops.end()) ops.push_back(r.op);
+      if (!approximate(r) && std::find(ops.begin(), ops.end(), r.op) == ops.end())
+        ops.push_back(r.op);
       sizes.insert(r.size);
     }
     for (const auto& op : ops) {
@@ -387,7 +431,8 @@ void write_summary(const std::string& path, const environment& env, const option
       out << "\n";
     }
     // shape and memory at each size, one thread
-    out << "### memory and shape (1 thread)\n\n| structure | n | heap bytes per value | structure bytes per value "
+    out << "### memory and shape (1 thread)\n\n| structure | n | heap bytes per value | structure "
+           "bytes per value "
            "| depth | mean leaf fill |\n|---|---|---|---|---|---|\n";
     for (const auto& s : structures)
       for (std::size_t n : sizes) {
@@ -406,7 +451,8 @@ void write_summary(const std::string& path, const environment& env, const option
       if (r.workload != w || !approximate(r)) continue;
       if (!header)
         out << "### approximate k-nearest (" << r.structure << ", " << r.threads << " thread)\n\n"
-            << "| k | eps | n | time per query | speed-up over eps = 0 | recall |\n|---|---|---|---|---|---|\n";
+            << "| k | eps | n | time per query | speed-up over eps = 0 | recall "
+               "|\n|---|---|---|---|---|---|\n";
       header = true;
       out << "| " << r.k << " | " << fmt(r.approx->eps) << " | " << r.size << " | "
           << fmt_time(r.ns_median) << " | " << fmt(r.approx->speedup) << "x | "
@@ -414,13 +460,20 @@ void write_summary(const std::string& path, const environment& env, const option
     }
     if (header) out << "\n";
   }
-  out << "Heap bytes per value: growth of the allocator's bytes in use while the structure was built, "
-         "over n (it includes a structure's own copy of the keys; OMPL and nanoflann store ids only and "
-         "read the keys from the workload, which is not counted). Structure bytes: what the structure "
-         "reports of itself (cknn: tree_stats::bytes, retired leaves included; lockfree-kd: its nodes).\n\n"
-         "Approximate k-nearest: the i-th result within (1 + eps) of the true i-th distance, checked on every "
-         "checked query; speed-up is the time per query at eps = 0 over that at eps, timed in the same "
-         "repeat; recall is the share of the true k nearest returned (a result within the true k-th "
+  out << "Heap bytes per value: growth of the allocator's bytes in use while the structure was "
+         "built, "
+         "over n (it includes a structure's own copy of the keys; OMPL and nanoflann store ids "
+         "only and "
+         "read the keys from the workload, which is not counted). Structure bytes: what the "
+         "structure "
+         "reports of itself (cknn: tree_stats::bytes, retired leaves included; lockfree-kd: its "
+         "nodes).\n\n"
+         "Approximate k-nearest: the i-th result within (1 + eps) of the true i-th distance, "
+         "checked on every "
+         "checked query; speed-up is the time per query at eps = 0 over that at eps, timed in the "
+         "same "
+         "repeat; recall is the share of the true k nearest returned (a result within the true "
+         "k-th "
          "distance counts as found), averaged over the checked queries.\n";
 }
 

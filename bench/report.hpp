@@ -24,7 +24,7 @@ void write_csv(const std::string& path, const environment& env, const results& r
 void write_csv_header(std::ostream& out, const environment& env);
 void write_csv_row(std::ostream& out, const environment& env, const row& r);
 /// Tables of medians with ratios against cknn-concurrent, the paper's targets, shape and memory.
-void write_summary(const std::string& path, const environment& env, const options& opt, const results& res,
-                   bool plots);
+void write_summary(const std::string& path, const environment& env, const options& opt,
+                   const results& res, bool plots);
 
 }  // namespace cknn_bench

@@ -43,43 +43,54 @@ void maybe_run(run_context& ctx, const std::string& name, locking l, const W& w,
     if (planner) run_planner<A>(ctx, name, l, w, o, n, threads), ran = true;
   }
   if (!ran) run_static<A>(ctx, name, l, w, o, n, threads);
-  std::fprintf(stderr, "  %-20s %-8s n=%-8zu threads=%zu  %7.2f s\n", name.c_str(), ctx.workload.c_str(), n,
-               threads, ns_since(t0) * 1e-9);
+  std::fprintf(stderr, "  %-20s %-8s n=%-8zu threads=%zu  %7.2f s\n", name.c_str(),
+               ctx.workload.c_str(), n, threads, ns_since(t0) * 1e-9);
 }
 
 /// Structures that every workload has (cknn, the bulk-built cknn tree on static workloads, the
 /// lock-free baseline, OMPL, and nigh where its source was found). The rwlocked cknn
 /// tree runs only with several threads: with one it is cknn-single_thread plus a free lock.
 template <class W>
-void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, std::size_t threads, bool planner) {
+void run_common(run_context& ctx, const W& w, const oracle& o, std::size_t n, std::size_t threads,
+                bool planner) {
   const std::size_t lin = planner ? ctx.opt.linear_planner_max : caps::linear_static;
   const std::size_t olin = planner ? caps::ompl_linear_planner : caps::ompl_linear_static;
-  maybe_run<cknn_reference<W>>(ctx, "cknn-concurrent", locking::concurrent, w, o, n, threads, planner);
-  maybe_run<cknn_tree<W, cknn::locked>>(ctx, "cknn-locked", locking::library_lock, w, o, n, threads, planner);
-  maybe_run<cknn_tree<W, cknn::single_thread>>(ctx, "cknn-single_thread", locking::none, w, o, n, threads, planner);
+  maybe_run<cknn_reference<W>>(ctx, "cknn-concurrent", locking::concurrent, w, o, n, threads,
+                               planner);
+  maybe_run<cknn_tree<W, cknn::locked>>(ctx, "cknn-locked", locking::library_lock, w, o, n, threads,
+                                        planner);
+  maybe_run<cknn_tree<W, cknn::single_thread>>(ctx, "cknn-single_thread", locking::none, w, o, n,
+                                               threads, planner);
   // The same tree with the paper's leaves of 8 instead of the default 32 (a template parameter).
-  maybe_run<cknn_reference<W, 8>>(ctx, "cknn-concurrent-leaf8", locking::concurrent, w, o, n, threads,
-                                  planner);
+  maybe_run<cknn_reference<W, 8>>(ctx, "cknn-concurrent-leaf8", locking::concurrent, w, o, n,
+                                  threads, planner);
   // The same concurrent tree built by one insert(range, threads) into the empty tree; also batches.
-  if (!planner) maybe_run<cknn_bulk<W>>(ctx, "cknn-bulk", locking::concurrent, w, o, n, threads, planner);
+  if (!planner)
+    maybe_run<cknn_bulk<W>>(ctx, "cknn-bulk", locking::concurrent, w, o, n, threads, planner);
   if (threads > 1)
-    maybe_run<rw_locked<cknn_tree<W, cknn::single_thread>>>(ctx, "cknn-rwlock", locking::bench_lock, w, o, n,
-                                                            threads, planner);
-  maybe_run<rw_locked<cknn_linear<W, cknn::single_thread>>>(ctx, "cknn-linear", locking::bench_lock, w, o, n,
-                                                            threads, planner, lin);
-  maybe_run<lockfree_adapter<W>>(ctx, "lockfree-kd", locking::concurrent, w, o, n, threads, planner);
-  maybe_run<rw_locked<ompl_gnat<W>>>(ctx, "ompl-gnat", locking::bench_lock, w, o, n, threads, planner);
+    maybe_run<rw_locked<cknn_tree<W, cknn::single_thread>>>(ctx, "cknn-rwlock", locking::bench_lock,
+                                                            w, o, n, threads, planner);
+  maybe_run<rw_locked<cknn_linear<W, cknn::single_thread>>>(ctx, "cknn-linear", locking::bench_lock,
+                                                            w, o, n, threads, planner, lin);
+  maybe_run<lockfree_adapter<W>>(ctx, "lockfree-kd", locking::concurrent, w, o, n, threads,
+                                 planner);
+  maybe_run<rw_locked<ompl_gnat<W>>>(ctx, "ompl-gnat", locking::bench_lock, w, o, n, threads,
+                                     planner);
 #if CKNN_BENCH_HAVE_NIGH
-  maybe_run<nigh_concurrent<W>>(ctx, "nigh-concurrent", locking::concurrent, w, o, n, threads, planner);
+  maybe_run<nigh_concurrent<W>>(ctx, "nigh-concurrent", locking::concurrent, w, o, n, threads,
+                                planner);
   maybe_run<nigh_locked<W>>(ctx, "nigh-locked", locking::library_lock, w, o, n, threads, planner);
-  maybe_run<nigh_single_thread<W>>(ctx, "nigh-nothreadsafety", locking::none, w, o, n, threads, planner);
+  maybe_run<nigh_single_thread<W>>(ctx, "nigh-nothreadsafety", locking::none, w, o, n, threads,
+                                   planner);
 #endif
-  maybe_run<rw_locked<ompl_linear<W>>>(ctx, "ompl-linear", locking::bench_lock, w, o, n, threads, planner, olin);
+  maybe_run<rw_locked<ompl_linear<W>>>(ctx, "ompl-linear", locking::bench_lock, w, o, n, threads,
+                                       planner, olin);
 }
 
 /// The loop over sizes and thread counts; `extra` adds workload-specific structures.
 template <class W, class Extra>
-void run_suite(const options& opt, results& res, const std::string& name, const W& w, bool planner, Extra extra) {
+void run_suite(const options& opt, results& res, const std::string& name, const W& w, bool planner,
+               Extra extra) {
   run_context ctx{opt, res, name};
   for (std::size_t n : opt.sizes) {
     if (n > w.data) continue;

@@ -15,7 +15,8 @@ using clock_type = std::chrono::steady_clock;
 
 /// Nanoseconds from t0 to now (whole nanoseconds, as a double).
 inline double ns_since(clock_type::time_point t0) {
-  return double(std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now() - t0).count());
+  return double(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(clock_type::now() - t0).count());
 }
 
 /// The upper median of v (the element at index size / 2 once sorted); 0 for an empty v.

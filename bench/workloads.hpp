@@ -109,9 +109,9 @@ struct workload {
 /// Brute-force answers for a sample of queries against the first n keys.
 struct oracle_answer {
   id_t query;
-  double nearest;                  // distance of the nearest key
-  std::vector<double> k_nearest;   // the k smallest distances, ascending
-  std::vector<double> within;      // every distance <= radius, ascending
+  double nearest;                 // distance of the nearest key
+  std::vector<double> k_nearest;  // the k smallest distances, ascending
+  std::vector<double> within;     // every distance <= radius, ascending
 };
 
 struct oracle {
@@ -137,7 +137,8 @@ oracle make_oracle(const W& w, std::size_t n, std::size_t samples, std::size_t k
     std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(kk - 1), d.end());
     kth.push_back(d[kk - 1]);
   }
-  std::nth_element(kth.begin(), kth.begin() + static_cast<std::ptrdiff_t>(kth.size() / 2), kth.end());
+  std::nth_element(kth.begin(), kth.begin() + static_cast<std::ptrdiff_t>(kth.size() / 2),
+                   kth.end());
   o.radius = kth[kth.size() / 2];
   for (std::size_t s = 0; s < samples; ++s) {
     oracle_answer a;

@@ -47,8 +47,10 @@ int main(int argc, char** argv) {
   std::size_t values = 1'000'000;
   std::size_t threads = std::max(1u, std::thread::hardware_concurrency());
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--values") && i + 1 < argc) values = parse("--values", argv[++i]);
-    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = parse("--threads", argv[++i]);
+    if (!std::strcmp(argv[i], "--values") && i + 1 < argc)
+      values = parse("--values", argv[++i]);
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      threads = parse("--threads", argv[++i]);
     else {
       std::fprintf(stderr, "usage: cknn-example [--values N] [--threads T]\n");
       return 2;
@@ -57,8 +59,10 @@ int main(int argc, char** argv) {
 
   const space s{1.0, 100.0};  // position weight 1, rotation weight 100: the paper's SE(3) setting
   cknn::kd_tree<key, space> tree{s};
-  std::printf("cknn-example: %zu threads insert %zu SE(3) keys into one kd-tree; each thread runs "
-              "a 1-nearest and a 16-nearest query after every insert\n", threads, values);
+  std::printf(
+      "cknn-example: %zu threads insert %zu SE(3) keys into one kd-tree; each thread runs "
+      "a 1-nearest and a 16-nearest query after every insert\n",
+      threads, values);
 
   std::atomic<std::size_t> next{0}, queries{0};
   std::latch start(static_cast<std::ptrdiff_t>(threads));
@@ -85,7 +89,8 @@ int main(int argc, char** argv) {
   for (;;) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     const std::size_t done = std::min(next.load(std::memory_order_relaxed), values);
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("  %6.1f s  %zu / %zu inserted (tree size %zu)\n", secs, done, values, tree.size());
     std::fflush(stdout);
     if (done >= values) break;
@@ -110,11 +115,12 @@ int main(int argc, char** argv) {
   }
   cknn::verify(tree);
   const cknn::tree_stats st = cknn::stats(tree);
-  std::printf("done in %.2f s: %zu inserts and %zu queries (%.0f operations/s)\n", secs, tree.size(),
-              queries.load(), double(tree.size() + queries.load()) / secs);
+  std::printf("done in %.2f s: %zu inserts and %zu queries (%.0f operations/s)\n", secs,
+              tree.size(), queries.load(), double(tree.size() + queries.load()) / secs);
   std::printf("tree: %zu values in %zu leaves (mean fill %.2f), depth %zu, %.0f bytes per value\n",
-              st.values, st.leaves, st.mean_leaf_fill, st.depth, double(st.bytes) / double(st.values));
-  std::printf("brute-force check of %zu 16-nearest queries: %zu wrong; invariants verified\n", checks,
-              wrong);
+              st.values, st.leaves, st.mean_leaf_fill, st.depth,
+              double(st.bytes) / double(st.values));
+  std::printf("brute-force check of %zu 16-nearest queries: %zu wrong; invariants verified\n",
+              checks, wrong);
   return wrong == 0 && oracle.size() == values ? 0 : 1;
 }

@@ -49,9 +49,10 @@ int main() {
       mismatches += j >= got.size() || got[j].distance != want[j].distance;
   }
   const auto best = tree.nearest({3.1, -3.1, 0.0});
-  std::printf("%zu poses, %zu answers during the inserts; nearest to (3.1, -3.1, 0): "
-              "(%.3f, %.3f, %.3f) at %.4f; %zu mismatches against brute force\n",
-              tree.size(), answered, best->value[0], best->value[1], best->value[2],
-              best->distance, mismatches);
+  std::printf(
+      "%zu poses, %zu answers during the inserts; nearest to (3.1, -3.1, 0): "
+      "(%.3f, %.3f, %.3f) at %.4f; %zu mismatches against brute force\n",
+      tree.size(), answered, best->value[0], best->value[1], best->value[2], best->distance,
+      mismatches);
   return mismatches == 0 ? 0 : 1;
 }

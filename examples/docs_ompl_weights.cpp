@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
-#include <cknn/ompl.hpp>
-#include <cstdio>
-#include <memory>
 #include <ompl/base/ScopedState.h>
 #include <ompl/base/spaces/SE3StateSpace.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <cknn/ompl.hpp>
+#include <cstdio>
+#include <memory>
 
 template <class T>
 struct my_nn : cknn::ompl::se3_nearest_neighbors<T> {

@@ -89,8 +89,10 @@ class joint_space {
       const double lo = r.lo(i), hi = r.hi(i), x = q[i];
       if (lo > hi) return std::numeric_limits<double>::infinity();  // no key yet
       double gap = 0;
-      if (x > hi) gap = std::min(x - hi, two_pi - (x - lo));
-      else if (x < lo) gap = std::min(lo - x, two_pi - (hi - x));
+      if (x > hi)
+        gap = std::min(x - hi, two_pi - (x - lo));
+      else if (x < lo)
+        gap = std::min(lo - x, two_pi - (hi - x));
       gap *= w_[i];
       acc += gap * gap;
     }

@@ -96,7 +96,9 @@ bool rod_is_free(const ob::State* s) {
 /// runs would otherwise start from different seeds.
 template <class Sampler>
 struct seeded : Sampler {
-  seeded(const ob::StateSpace* space, std::uint32_t seed) : Sampler(space) { this->rng_.setLocalSeed(seed); }
+  seeded(const ob::StateSpace* space, std::uint32_t seed) : Sampler(space) {
+    this->rng_.setLocalSeed(seed);
+  }
 };
 
 struct run_result {
@@ -111,12 +113,14 @@ struct run_result {
 /// One RRT* run. With_cknn picks the nearest-neighbour structure; everything else is the same.
 run_result plan(bool with_cknn, unsigned iterations, std::uint32_t seed) {
   auto space = std::make_shared<ob::SE3StateSpace>();
-  space->getSubspace(0)->setStateSamplerAllocator([seed](const ob::StateSpace* s) -> ob::StateSamplerPtr {
-    return std::make_shared<seeded<ob::RealVectorStateSampler>>(s, seed);
-  });
-  space->getSubspace(1)->setStateSamplerAllocator([seed](const ob::StateSpace* s) -> ob::StateSamplerPtr {
-    return std::make_shared<seeded<ob::SO3StateSampler>>(s, seed + 1);
-  });
+  space->getSubspace(0)->setStateSamplerAllocator(
+      [seed](const ob::StateSpace* s) -> ob::StateSamplerPtr {
+        return std::make_shared<seeded<ob::RealVectorStateSampler>>(s, seed);
+      });
+  space->getSubspace(1)->setStateSamplerAllocator(
+      [seed](const ob::StateSpace* s) -> ob::StateSamplerPtr {
+        return std::make_shared<seeded<ob::SO3StateSampler>>(s, seed + 1);
+      });
   ob::RealVectorBounds bounds(3);
   bounds.setLow(0, -4), bounds.setHigh(0, 4);
   bounds.setLow(1, -4), bounds.setHigh(1, 4);
@@ -195,17 +199,20 @@ int main(int argc, char** argv) {
   unsigned iterations = 5000, seed = 42, repeats = 1;
   for (int i = 1; i + 1 < argc; i += 2) {
     const unsigned long v = std::strtoul(argv[i + 1], nullptr, 10);
-    if (std::strcmp(argv[i], "--iterations") == 0) iterations = static_cast<unsigned>(v);
-    else if (std::strcmp(argv[i], "--seed") == 0) seed = static_cast<unsigned>(v);
-    else if (std::strcmp(argv[i], "--repeats") == 0) repeats = std::max(1u, static_cast<unsigned>(v));
+    if (std::strcmp(argv[i], "--iterations") == 0)
+      iterations = static_cast<unsigned>(v);
+    else if (std::strcmp(argv[i], "--seed") == 0)
+      seed = static_cast<unsigned>(v);
+    else if (std::strcmp(argv[i], "--repeats") == 0)
+      repeats = std::max(1u, static_cast<unsigned>(v));
     else {
       std::fprintf(stderr, "usage: %s [--iterations N] [--seed S] [--repeats R]\n", argv[0]);
       return 2;
     }
   }
   ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
-  std::printf("RRT* on SE(3), rod through a window: %u iterations, seed %u, %u repeat(s)\n", iterations,
-              seed, repeats);
+  std::printf("RRT* on SE(3), rod through a window: %u iterations, seed %u, %u repeat(s)\n",
+              iterations, seed, repeats);
 
   const char* names[2] = {"cknn::ompl::se3_nearest_neighbors", "OMPL default (GNAT)"};
   std::vector<double> wall_rate[2], cpu_rate[2];
@@ -219,18 +226,22 @@ int main(int argc, char** argv) {
         return 1;
       }
       const run_result& r = results[k];
-      std::printf("%-34s  %s  %u iterations, %u states, cost %.4f; %.3f s wall = %.0f it/s, %.3f s CPU = %.0f it/s\n",
-                  names[k], r.solved ? "solved  " : "UNSOLVED", r.iterations, r.states, r.cost, r.seconds,
-                  r.iterations / r.seconds, r.cpu_seconds, r.iterations / r.cpu_seconds);
+      std::printf(
+          "%-34s  %s  %u iterations, %u states, cost %.4f; %.3f s wall = %.0f it/s, %.3f s CPU = "
+          "%.0f it/s\n",
+          names[k], r.solved ? "solved  " : "UNSOLVED", r.iterations, r.states, r.cost, r.seconds,
+          r.iterations / r.seconds, r.cpu_seconds, r.iterations / r.cpu_seconds);
       wall_rate[k].push_back(r.iterations / r.seconds);
       cpu_rate[k].push_back(r.iterations / r.cpu_seconds);
       ok = ok && r.solved;
     }
-    same_trees = same_trees && results[0].states == results[1].states && results[0].cost == results[1].cost;
+    same_trees =
+        same_trees && results[0].states == results[1].states && results[0].cost == results[1].cost;
   }
   std::printf("iterations/s, min / median / max over %u repeat(s):\n", repeats);
   for (int k = 0; k < 2; ++k)
-    std::printf("%-34s  wall %s  CPU %s\n", names[k], spread(wall_rate[k]).c_str(), spread(cpu_rate[k]).c_str());
+    std::printf("%-34s  wall %s  CPU %s\n", names[k], spread(wall_rate[k]).c_str(),
+                spread(cpu_rate[k]).c_str());
   std::printf("same tree (states and cost) in every repeat: %s\n", same_trees ? "yes" : "no");
   return ok ? 0 : 1;
 }

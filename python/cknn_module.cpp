@@ -210,16 +210,16 @@ class tree_of final : public any_tree {
     // Each answer goes straight into the numpy arrays from the thread that found it: nothing of
     // size m * k is allocated or copied here.
     const auto q = keys(x, m);
-    cknn::batch_nearest(
-        tree_, q, k,
-        [&](std::size_t i, std::span<const cknn::neighbor<id_t, double>> row) {
-          double* d = dist + i * k;
-          id_t* v = idx + i * k;
-          for (std::size_t j = 0; j < row.size(); ++j) d[j] = row[j].distance, v[j] = row[j].value;
-          std::fill(d + row.size(), d + k, std::numeric_limits<double>::infinity());
-          std::fill(v + row.size(), v + k, id_t{-1});
-        },
-        {.threads = threads, .radius = radius, .eps = eps});
+    cknn::batch_nearest(tree_, q, k,
+                        [&](std::size_t i, std::span<const cknn::neighbor<id_t, double>> row) {
+                          double* d = dist + i * k;
+                          id_t* v = idx + i * k;
+                          for (std::size_t j = 0; j < row.size(); ++j)
+                            d[j] = row[j].distance, v[j] = row[j].value;
+                          std::fill(d + row.size(), d + k, std::numeric_limits<double>::infinity());
+                          std::fill(v + row.size(), v + k, id_t{-1});
+                        },
+                        {.threads = threads, .radius = radius, .eps = eps});
   }
   void ball(const double* x, std::size_t m, double r, std::size_t threads,
             std::vector<std::size_t>& offsets, std::vector<id_t>& ids) const override {
@@ -452,8 +452,8 @@ class kd_tree_py {
   /// Pickle state: (format, space, dim or None, weights or None, every stored row, live ids).
   py::tuple state() const {
     const std::size_t n = tree_->stored(), w = tree_->width();
-    py::array_t<double> all(std::vector<py::ssize_t>{static_cast<py::ssize_t>(n),
-                                                     static_cast<py::ssize_t>(w)});
+    py::array_t<double> all(
+        std::vector<py::ssize_t>{static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(w)});
     std::vector<id_t> every(n), live;
     for (std::size_t i = 0; i < n; ++i) every[i] = static_cast<id_t>(i);
     {
@@ -464,10 +464,10 @@ class kd_tree_py {
     py::array_t<id_t> ids(static_cast<py::ssize_t>(live.size()));
     std::copy(live.begin(), live.end(), ids.mutable_data());
     const bool vector_space = space_ == "l1" || space_ == "l2" || space_ == "linf";
-    return py::make_tuple(pickle_format, space_, vector_space ? py::object(py::int_(w)) : py::none(),
-                          weights_ ? py::object(py::make_tuple(weights_->first, weights_->second))
-                                   : py::none(),
-                          all, ids);
+    return py::make_tuple(
+        pickle_format, space_, vector_space ? py::object(py::int_(w)) : py::none(),
+        weights_ ? py::object(py::make_tuple(weights_->first, weights_->second)) : py::none(), all,
+        ids);
   }
   /// The tree a state() describes. Throws: std::invalid_argument (ValueError) for a state of
   /// another format, a space this module does not know, rows of the wrong width, bad ids or rows.
@@ -674,8 +674,9 @@ text : str
 }  // namespace
 
 PYBIND11_MODULE(_cknn, m) {
-  m.doc() = "Exact, dynamic, thread-safe nearest neighbours over R^n, SO(2), SO(3), SE(2) and "
-            "SE(3); the extension behind the package cknn";
+  m.doc() =
+      "Exact, dynamic, thread-safe nearest neighbours over R^n, SO(2), SO(3), SE(2) and "
+      "SE(3); the extension behind the package cknn";
   m.attr("__version__") = CKNN_VERSION;
   py::class_<kd_tree_py>(m, "KDTree", class_doc)
       .def(py::init<const std::string&, std::optional<long>,

@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """Checks that the code blocks of README.md and docs/*.md are the files CI builds and runs.
 
-Usage: scripts/check_doc_blocks.py [REPO_ROOT]
+Usage: scripts/check_doc_blocks.py [--fix] [REPO_ROOT]
+(--fix rewrites each marked block from its file instead of reporting a difference.)
 
 Which blocks are checked:
 - A fenced block whose nearest non-blank line above is `<!-- example: PATH -->` must equal the
@@ -52,8 +53,23 @@ def blocks(md):
         i = j + 1
 
 
+def fix(md, root):
+    """Rewrites every block of md marked `<!-- example: PATH -->` from its file."""
+    lines = md.read_text(encoding="utf-8").split("\n")
+    for line, _, body, kind, value in reversed(list(blocks(md))):
+        target = root / value if kind == "example" else None
+        if target is not None and target.is_file():
+            n = body.count("\n")
+            lines[line:line + n] = strip_spdx(target.read_text(encoding="utf-8")).rstrip("\n").split("\n")
+    md.write_text("\n".join(lines), encoding="utf-8")
+
+
 def main():
-    root = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else ".").resolve()
+    args = [a for a in sys.argv[1:] if a != "--fix"]
+    root = pathlib.Path(args[0] if args else ".").resolve()
+    if "--fix" in sys.argv[1:]:
+        for md in [root / "README.md"] + sorted((root / "docs").glob("*.md")):
+            fix(md, root)
     pages = [root / "README.md"] + sorted((root / "docs").glob("*.md"))
     failures = checked = 0
     for md in pages:

@@ -27,8 +27,12 @@ void* allocate(std::size_t n, std::size_t align) {
 
 void* operator new(std::size_t n) { return allocate(n, alignof(std::max_align_t)); }
 void* operator new[](std::size_t n) { return allocate(n, alignof(std::max_align_t)); }
-void* operator new(std::size_t n, std::align_val_t a) { return allocate(n, static_cast<std::size_t>(a)); }
-void* operator new[](std::size_t n, std::align_val_t a) { return allocate(n, static_cast<std::size_t>(a)); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  return allocate(n, static_cast<std::size_t>(a));
+}
+void* operator new[](std::size_t n, std::align_val_t a) {
+  return allocate(n, static_cast<std::size_t>(a));
+}
 // Every operator new above allocates with posix_memalign, so free() is the matching release. gcc
 // (at -O1, once it inlines a delete into gtest's `new TestClass`) takes it for a mismatch with the
 // standard operator new, which this file replaces.
@@ -91,7 +95,8 @@ TYPED_TEST(alloc_failure, every_failing_allocation_of_insert_and_erase_keeps_the
   std::size_t attempts = 0, failures = 0;
   // Keys sorted along x trigger splits and rebuilds of too-deep subtrees; then random keys.
   std::vector<key> keys;
-  for (int i = 0; i < 400; ++i) keys.push_back(i < 250 ? key(i, 0.5, 0) : key(Eigen::Vector3d::Random() * 100));
+  for (int i = 0; i < 400; ++i)
+    keys.push_back(i < 250 ? key(i, 0.5, 0) : key(Eigen::Vector3d::Random() * 100));
   for (const key& k : keys) {
     for (long fail_at = 0;; ++fail_at) {
       const std::vector<double> before = contents(tree);

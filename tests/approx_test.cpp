@@ -12,9 +12,10 @@ using namespace cknn_test;
 
 template <class Space>
 class approximate : public ::testing::Test {};
-using spaces = ::testing::Types<cknn::l1<3>, cknn::l2<3>, cknn::linf<3>, cknn::lp<4, 3>, cknn::l2<Eigen::Dynamic>,
-                                cknn::l2<3, float>, cknn::so2<>, cknn::so3<>, cknn::se2<>, cknn::se3<>,
-                                cknn::se3<float>, cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>>;
+using spaces = ::testing::Types<cknn::l1<3>, cknn::l2<3>, cknn::linf<3>, cknn::lp<4, 3>,
+                                cknn::l2<Eigen::Dynamic>, cknn::l2<3, float>, cknn::so2<>,
+                                cknn::so3<>, cknn::se2<>, cknn::se3<>, cknn::se3<float>,
+                                cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>>;
 TYPED_TEST_SUITE(approximate, spaces);
 
 TYPED_TEST(approximate, ith_neighbour_within_one_plus_eps_of_true_ith) {
@@ -44,7 +45,8 @@ TYPED_TEST(approximate, ith_neighbour_within_one_plus_eps_of_true_ith) {
         tree.nearest(q, 10, got, eps);
         ASSERT_EQ(got.size(), want.size());
         for (std::size_t j = 0; j < got.size(); ++j) {
-          ASSERT_LE(double(got[j].distance), (1 + double(eps)) * double(want[j].distance) * (1 + slack) + 1e-30)
+          ASSERT_LE(double(got[j].distance),
+                    (1 + double(eps)) * double(want[j].distance) * (1 + slack) + 1e-30)
               << "eps " << eps << ", rank " << j << ", query " << i;
           ASSERT_EQ(stored_distance(s, q, got[j].value), got[j].distance);
           if (j) {
@@ -68,7 +70,8 @@ TEST(approximate_checks, eps_zero_is_bit_for_bit_the_exact_search_and_eps_is_che
   using key = Eigen::Vector3d;
   cknn::kd_tree<key, cknn::l2<3>> tree;
   rng_t rng(2);
-  for (int i = 0; i < 5000; ++i) tree.insert(gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::clustered));
+  for (int i = 0; i < 5000; ++i)
+    tree.insert(gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::clustered));
   std::vector<cknn::neighbor<key, double>> a, b;
   for (int i = 0; i < 200; ++i) {
     const key q = gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::clustered);
@@ -84,7 +87,8 @@ TEST(approximate_checks, eps_zero_is_bit_for_bit_the_exact_search_and_eps_is_che
     ASSERT_EQ(b.size(), 8u);
   }
   EXPECT_THROW(tree.nearest(key::Zero(), 3, a, -0.1), std::invalid_argument);
-  EXPECT_THROW(tree.nearest(key::Zero(), 3, a, std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
+  EXPECT_THROW(tree.nearest(key::Zero(), 3, a, std::numeric_limits<double>::quiet_NaN()),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -42,15 +42,28 @@ TYPED_TEST_SUITE(bad_input, policies);
 TYPED_TEST(bad_input, rejects_non_finite_and_non_unit_keys_and_leaves_tree_unchanged) {
   cknn::kd_tree<se3_key, cknn::se3<>, std::identity, TypeParam> tree{paper_se3()};
   rng_t rng(1);
-  for (int i = 0; i < 200; ++i) tree.insert(gen<cknn::se3<>>::key(tree.space(), rng, shape::uniform));
+  for (int i = 0; i < 200; ++i)
+    tree.insert(gen<cknn::se3<>>::key(tree.space(), rng, shape::uniform));
   const se3_key probe{Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Quaterniond::Identity()};
   const auto before = fingerprint(tree, probe);
   const Eigen::Quaterniond id = Eigen::Quaterniond::Identity();
   expect_invalid([&] { tree.insert({Eigen::Vector3d(nan, 0, 0), id}); }, "not finite");
   expect_invalid([&] { tree.insert({Eigen::Vector3d(0, inf, 0), id}); }, "coordinate 1");
-  expect_invalid([&] { tree.insert({Eigen::Vector3d(0, 0, 0), Eigen::Quaterniond(1, 0, 0, 0.01)}); }, "norm");
-  expect_invalid([&] { tree.insert({Eigen::Vector3d(0, 0, 0), Eigen::Quaterniond(0, 0, 0, 0)}); }, "norm");
-  expect_invalid([&] { tree.insert({Eigen::Vector3d(0, 0, 0), Eigen::Quaterniond(nan, 0, 0, 1)}); }, "component 3");
+  expect_invalid(
+      [&] {
+        tree.insert({Eigen::Vector3d(0, 0, 0), Eigen::Quaterniond(1, 0, 0, 0.01)});
+      },
+      "norm");
+  expect_invalid(
+      [&] {
+        tree.insert({Eigen::Vector3d(0, 0, 0), Eigen::Quaterniond(0, 0, 0, 0)});
+      },
+      "norm");
+  expect_invalid(
+      [&] {
+        tree.insert({Eigen::Vector3d(0, 0, 0), Eigen::Quaterniond(nan, 0, 0, 1)});
+      },
+      "component 3");
   expect_invalid([&] { (void)tree.nearest({Eigen::Vector3d(nan, 0, 0), id}); }, "not finite");
   expect_invalid([&] { (void)tree.erase({Eigen::Vector3d(nan, 0, 0), id}); }, "not finite");
   std::vector<cknn::neighbor<se3_key, double>> out;

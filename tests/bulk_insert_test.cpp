@@ -17,9 +17,11 @@ struct config {
   using space = Space;
   using policy = Policy;
 };
-using configs = ::testing::Types<config<cknn::l2<3>>, config<cknn::l1<3>>, config<cknn::l2<Eigen::Dynamic>>,
-                                 config<cknn::so2<>>, config<cknn::so3<>>, config<cknn::se2<>>, config<cknn::se3<>>,
-                                 config<cknn::se3<>, cknn::locked>, config<cknn::l2<3>, cknn::single_thread>>;
+using configs =
+    ::testing::Types<config<cknn::l2<3>>, config<cknn::l1<3>>, config<cknn::l2<Eigen::Dynamic>>,
+                     config<cknn::so2<>>, config<cknn::so3<>>, config<cknn::se2<>>,
+                     config<cknn::se3<>>, config<cknn::se3<>, cknn::locked>,
+                     config<cknn::l2<3>, cknn::single_thread>>;
 
 template <class C>
 class bulk_insert : public ::testing::Test {
@@ -74,7 +76,8 @@ TYPED_TEST(bulk_insert, into_non_empty_tree_inserts_every_value) {
     tree.insert(k), oracle.insert(k);
   }
   std::list<typename T::key> more;  // not contiguous: the values are copied first
-  for (int i = 0; i < 20000; ++i) more.push_back(gen<typename T::space>::key(s, rng, shape::clustered));
+  for (int i = 0; i < 20000; ++i)
+    more.push_back(gen<typename T::space>::key(s, rng, shape::clustered));
   tree.insert(more, 2);
   for (const auto& k : more) oracle.insert(k);
   this->compare(tree, oracle, s, rng, shape::clustered);

@@ -61,7 +61,7 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
   const auto steps = static_cast<std::uint32_t>(60000 * scale) + 2000;
   constexpr std::uint32_t window = 3000;
   constexpr int churners = 2;
-  constexpr std::uint32_t stride = 1u << 24;  // churner t issues ids t * stride + i
+  constexpr std::uint32_t stride = 1u << 24;                  // churner t issues ids t * stride + i
   auto doomed = [](const item& v) { return v.id % 7 == 0; };  // what erase_if removes
   tree3<> tree;
   std::atomic<bool> done{false};
@@ -91,14 +91,18 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
         if (t == 1 && mine.size() >= window + 8) {  // random churn erases eight at a time, by range
           std::vector<item> batch;
           for (int j = 0; j < 8; ++j) {
-            const std::size_t at = std::uniform_int_distribution<std::size_t>(0, mine.size() - 1)(rng);
+            const std::size_t at =
+                std::uniform_int_distribution<std::size_t>(0, mine.size() - 1)(rng);
             batch.push_back(mine[at]);
             mine.erase(mine.begin() + static_cast<std::ptrdiff_t>(at));
           }
-          const auto kept = static_cast<std::size_t>(std::count_if(batch.begin(), batch.end(), [&](const item& b) { return !doomed(b); }));
+          const auto kept = static_cast<std::size_t>(
+              std::count_if(batch.begin(), batch.end(), [&](const item& b) { return !doomed(b); }));
           const std::size_t erased = tree.erase(batch);
-          if (erased < kept) wrong.fetch_add(1);  // only erase_if may have taken some first
-          else doomed_erased[1] += erased - kept;
+          if (erased < kept)
+            wrong.fetch_add(1);  // only erase_if may have taken some first
+          else
+            doomed_erased[1] += erased - kept;
           if (tree.erase(batch) != 0) wrong.fetch_add(1);  // exactly one copy of each was stored
           continue;
         }
@@ -106,8 +110,10 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
         const item gone = mine.front();  // the window erases its oldest, one at a time
         mine.pop_front();
         const bool erased = tree.erase(gone);
-        if (doomed(gone)) doomed_erased[static_cast<std::size_t>(t)] += erased ? 1 : 0;
-        else if (!erased) wrong.fetch_add(1);  // only erase_if may have taken it first
+        if (doomed(gone))
+          doomed_erased[static_cast<std::size_t>(t)] += erased ? 1 : 0;
+        else if (!erased)
+          wrong.fetch_add(1);  // only erase_if may have taken it first
         if (erased && tree.erase(gone)) wrong.fetch_add(1);  // exactly one copy was stored
       }
     });
@@ -121,7 +127,8 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
       for (std::size_t j = 0; j < out.size(); ++j) {
         const item& v = out[j].value;
         const std::uint32_t t = v.id / stride, i = v.id % stride;
-        if (t >= churners || i >= issued[t].load(std::memory_order_acquire) + 64) wrong.fetch_add(1);
+        if (t >= churners || i >= issued[t].load(std::memory_order_acquire) + 64)
+          wrong.fetch_add(1);
         if (out[j].distance != (v.key - q).norm() || (j && out[j].distance < out[j - 1].distance))
           wrong.fetch_add(1);
       }
@@ -141,7 +148,8 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
 
   EXPECT_EQ(wrong.load(), 0u);
   std::size_t inserted = 0, erased = 0;
-  for (std::size_t t = 0; t < churners; ++t) inserted += doomed_inserted[t], erased += doomed_erased[t];
+  for (std::size_t t = 0; t < churners; ++t)
+    inserted += doomed_inserted[t], erased += doomed_erased[t];
   // Every doomed value left exactly once, by erase or by erase_if.
   EXPECT_EQ(inserted, erased + removed_by_erase_if.load());
   std::vector<std::uint32_t> expected, got;
@@ -155,7 +163,8 @@ TEST(churn_stress, erase_insert_query_and_erase_if_keep_exactly_the_live_values)
   EXPECT_EQ(tree.size(), expected.size());
   ASSERT_NO_THROW(cknn::verify(tree));
   const cknn::tree_stats s = cknn::stats(tree);
-  EXPECT_LE(s.depth, 2 * std::bit_width(expected.size() / tree3<>::leaf_size + 1) + 7) << "depth " << s.depth;
+  EXPECT_LE(s.depth, 2 * std::bit_width(expected.size() / tree3<>::leaf_size + 1) + 7)
+      << "depth " << s.depth;
 }
 
 // ---- differential -------------------------------------------------------------------------------
@@ -184,7 +193,7 @@ TYPED_TEST(churn_differential, long_mixed_sequences_answer_as_linear_does) {
     if (r < p_insert || live.empty()) {
       vec3 k = uniform_key(rng);
       if (coin(rng) < 0.5) k.x() = drift, drift = drift < 1 ? drift + 1e-4 : -1;  // advancing front
-      if (coin(rng) < 0.05 && !live.empty()) k = live[rng() % live.size()].key;  // a duplicate key
+      if (coin(rng) < 0.05 && !live.empty()) k = live[rng() % live.size()].key;   // a duplicate key
       const item v{next_id++, k};
       tree.insert(v);
       live.push_back(v);
@@ -202,13 +211,17 @@ TYPED_TEST(churn_differential, long_mixed_sequences_answer_as_linear_does) {
         const std::size_t m = 1 + rng() % 40;
         for (std::size_t j = 0; j < m; ++j) {
           const double c = coin(rng);
-          if (c < 0.1) batch.push_back(item{next_id + 1000000 + std::uint32_t(j), uniform_key(rng)});
-          else if (c < 0.2 && !batch.empty()) batch.push_back(batch[rng() % batch.size()]);
-          else batch.push_back(live[c < 0.5 ? std::min(j, live.size() - 1) : rng() % live.size()]);
+          if (c < 0.1)
+            batch.push_back(item{next_id + 1000000 + std::uint32_t(j), uniform_key(rng)});
+          else if (c < 0.2 && !batch.empty())
+            batch.push_back(batch[rng() % batch.size()]);
+          else
+            batch.push_back(live[c < 0.5 ? std::min(j, live.size() - 1) : rng() % live.size()]);
         }
         for (const item& v : batch) listed.insert(v.id);
         const auto before = live.size();
-        live.erase(std::remove_if(live.begin(), live.end(), [&](const item& v) { return listed.count(v.id) != 0; }),
+        live.erase(std::remove_if(live.begin(), live.end(),
+                                  [&](const item& v) { return listed.count(v.id) != 0; }),
                    live.end());
         ASSERT_EQ(tree.erase(batch), before - live.size()) << "op " << op;
         ASSERT_EQ(tree.erase(batch), 0u) << "op " << op;
@@ -219,7 +232,8 @@ TYPED_TEST(churn_differential, long_mixed_sequences_answer_as_linear_does) {
       ASSERT_TRUE(tree.erase(live[at])) << "op " << op;
       live.erase(live.begin() + static_cast<std::ptrdiff_t>(at));
     } else {
-      const std::uint32_t mod = 3 + static_cast<std::uint32_t>(rng() % 20), rem = static_cast<std::uint32_t>(rng() % mod);
+      const std::uint32_t mod = 3 + static_cast<std::uint32_t>(rng() % 20),
+                          rem = static_cast<std::uint32_t>(rng() % mod);
       auto pred = [&](const item& v) { return v.id % mod == rem; };
       const auto before = live.size();
       live.erase(std::remove_if(live.begin(), live.end(), pred), live.end());
@@ -274,7 +288,8 @@ TEST(churn_differential, id_values_erase_exactly_the_id_asked_for) {
   for (std::size_t op = 0; op < ops; ++op) {
     if (coin(rng) < 0.55 || live.empty()) {
       // A fifth of the keys repeat a live key, so erases must tell ids with equal keys apart.
-      keys.push_back(coin(rng) < 0.2 && !live.empty() ? keys[live[rng() % live.size()]] : uniform_key(rng));
+      keys.push_back(coin(rng) < 0.2 && !live.empty() ? keys[live[rng() % live.size()]]
+                                                      : uniform_key(rng));
       const auto id = static_cast<std::uint32_t>(keys.size() - 1);
       tree.insert(id);
       live.push_back(id);
@@ -294,10 +309,11 @@ TEST(churn_differential, id_values_erase_exactly_the_id_asked_for) {
   tree.for_each([&](std::uint32_t id) { stored.push_back(id); });
   std::sort(stored.begin(), stored.end());
   std::sort(live.begin(), live.end());
-  ASSERT_EQ(stored, live);  // the live ids exactly, each once
+  ASSERT_EQ(stored, live);         // the live ids exactly, each once
   for (std::uint32_t id : live) {  // every live id is found at distance 0 among its equal keys
     tree.within(keys[id], 0.0, got);
-    ASSERT_TRUE(std::any_of(got.begin(), got.end(), [&](const auto& g) { return g.value == id; })) << "id " << id;
+    ASSERT_TRUE(std::any_of(got.begin(), got.end(), [&](const auto& g) { return g.value == id; }))
+        << "id " << id;
   }
   ASSERT_NO_THROW(cknn::verify(tree));
 }
@@ -341,7 +357,8 @@ TYPED_TEST(range_erase, removes_exactly_the_listed_ids_on_every_shape) {
       expected += !gone[i];
       gone[i] = true;
     }
-    for (std::uint32_t i = n; i < n + n / 10; i += 3) batch.push_back(i);  // absent, keys shared or not
+    for (std::uint32_t i = n; i < n + n / 10; i += 3)
+      batch.push_back(i);  // absent, keys shared or not
     std::shuffle(batch.begin(), batch.end(), rng);
     ASSERT_EQ(tree.erase(batch), expected);
     ASSERT_EQ(tree.size(), n - expected);
@@ -354,7 +371,8 @@ TYPED_TEST(range_erase, removes_exactly_the_listed_ids_on_every_shape) {
     ASSERT_NO_THROW(cknn::verify(tree));
     ASSERT_EQ(tree.erase(batch), 0u);  // nothing listed is left
     // A range of another element type, converted to the tree's value type, erases the same way.
-    const std::vector<std::uint64_t> rest(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(want.size() / 2));
+    const std::vector<std::uint64_t> rest(
+        want.begin(), want.begin() + static_cast<std::ptrdiff_t>(want.size() / 2));
     ASSERT_EQ(tree.erase(rest), want.size() / 2);
     ASSERT_EQ(tree.size(), want.size() - want.size() / 2);
     ASSERT_NO_THROW(cknn::verify(tree));
@@ -383,14 +401,15 @@ tree3<> fresh_copy(std::vector<item> values, rng_t& rng) {
   return fresh;
 }
 
-void expect_within_bounds(const tree3<>& churned, const std::vector<item>& live, rng_t& rng, const char* what) {
+void expect_within_bounds(const tree3<>& churned, const std::vector<item>& live, rng_t& rng,
+                          const char* what) {
   const tree3<> fresh = fresh_copy({live.begin(), live.end()}, rng);
   const cknn::tree_stats c = cknn::stats(churned), f = cknn::stats(fresh);
   EXPECT_EQ(c.values, live.size()) << what;
   // Without tightening these churns ended at 2.8x to 3.4x the bytes of a fresh tree.
   EXPECT_LE(double(c.bytes), 1.25 * double(f.bytes))
-      << what << ": " << c.bytes << " bytes in " << c.leaves << " leaves (" << c.retired_leaves << " retired) vs "
-      << f.bytes << " in " << f.leaves << " fresh";
+      << what << ": " << c.bytes << " bytes in " << c.leaves << " leaves (" << c.retired_leaves
+      << " retired) vs " << f.bytes << " in " << f.leaves << " fresh";
   // Between surveys (and the rebalancing of too-deep inserts) the sorted front of a sliding
   // window sits up to five levels deeper than a fresh tree: 14 and 17 against 12 here.
   EXPECT_LE(c.depth, f.depth + 6) << what;
@@ -407,7 +426,11 @@ TEST(churn_bounds, sliding_window_stays_as_small_and_shallow_as_a_fresh_tree) {
   tree3<> tree;
   std::deque<item> window;
   std::uint32_t id = 0;
-  auto key_at = [&](std::uint32_t i) { vec3 k = uniform_key(rng); k.x() = double(i) / n; return k; };
+  auto key_at = [&](std::uint32_t i) {
+    vec3 k = uniform_key(rng);
+    k.x() = double(i) / n;
+    return k;
+  };
   for (; id < n; ++id) tree.insert(window.emplace_back(item{id, key_at(id)}));
   for (std::size_t w = 1; w <= 20; ++w) {
     for (std::size_t s = 0; s < n; ++s, ++id) {
@@ -415,7 +438,8 @@ TEST(churn_bounds, sliding_window_stays_as_small_and_shallow_as_a_fresh_tree) {
       window.pop_front();
       tree.insert(window.emplace_back(item{id, key_at(id)}));
     }
-    if (w == 10 || w == 20) expect_within_bounds(tree, {window.begin(), window.end()}, rng, "sliding window");
+    if (w == 10 || w == 20)
+      expect_within_bounds(tree, {window.begin(), window.end()}, rng, "sliding window");
   }
   ASSERT_NO_THROW(cknn::verify(tree));
 }
@@ -475,7 +499,8 @@ counted_tree near_and_far(std::vector<item>& near, std::vector<item>& far, rng_t
   std::uniform_real_distribution<double> u(0, 1);
   std::uint32_t id = 0;
   for (int i = 0; i < 16; ++i) tree.insert(near.emplace_back(item{id++, {u(rng), u(rng), u(rng)}}));
-  for (int i = 0; i < 4; ++i) tree.insert(far.emplace_back(item{id++, {50 + u(rng), 50 + u(rng), 50 + u(rng)}}));
+  for (int i = 0; i < 4; ++i)
+    tree.insert(far.emplace_back(item{id++, {50 + u(rng), 50 + u(rng), 50 + u(rng)}}));
   return tree;
 }
 
@@ -489,7 +514,8 @@ void expect_far_query_scans_nothing(const counted_tree& tree, const std::vector<
   counting_l2::keys() = 0;
   tree.within(vec3(50, 50, 50), 10.0, got);
   EXPECT_TRUE(got.empty());
-  EXPECT_EQ(counting_l2::keys(), 0u) << "the query scanned the leaf: its region still holds the erased keys";
+  EXPECT_EQ(counting_l2::keys(), 0u)
+      << "the query scanned the leaf: its region still holds the erased keys";
   const auto nearest = tree.nearest(vec3(50, 50, 50));
   ASSERT_TRUE(nearest.has_value());
   double best = std::numeric_limits<double>::infinity();
@@ -503,11 +529,13 @@ TEST(churn_compaction, erase_compacts_the_leaf_and_tightens_its_region) {
   std::vector<item> near, far;
   counted_tree tree = near_and_far(near, far, rng);
   for (std::size_t i = 0; i < far.size(); ++i) {
-    EXPECT_EQ(cknn::stats(tree).erased_slots, i) << "compacted before a quarter of the live values was dead";
+    EXPECT_EQ(cknn::stats(tree).erased_slots, i)
+        << "compacted before a quarter of the live values was dead";
     ASSERT_TRUE(tree.erase(far[i]));
   }
   expect_far_query_scans_nothing(tree, near);
-  for (const item& v : near) tree.insert(item{v.id + 100, v.key + vec3(0.5, 0, 0)});  // the leaf grows again
+  for (const item& v : near)
+    tree.insert(item{v.id + 100, v.key + vec3(0.5, 0, 0)});  // the leaf grows again
   ASSERT_NO_THROW(cknn::verify(tree));
   EXPECT_EQ(tree.size(), 32u);
 }

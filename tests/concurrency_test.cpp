@@ -21,7 +21,9 @@ struct item {
   bool operator==(const item& o) const { return id == o.id; }
 };
 struct key_of_item {
-  const std::tuple<Eigen::Vector3d, Eigen::Quaterniond>& operator()(const item& i) const { return i.key; }
+  const std::tuple<Eigen::Vector3d, Eigen::Quaterniond>& operator()(const item& i) const {
+    return i.key;
+  }
 };
 
 template <class Policy>
@@ -45,18 +47,21 @@ TYPED_TEST(concurrent_use, eight_threads_insert_and_query_then_tree_equals_brute
       start.arrive_and_wait();
       for (std::uint32_t i = 0; i < per_thread; ++i) {
         const shape sh = i % 3 == 0 ? shape::duplicates : shape::uniform;
-        const item it{static_cast<std::uint32_t>(t) * per_thread + i, gen<cknn::se3<>>::key(s, rng, sh)};
+        const item it{static_cast<std::uint32_t>(t) * per_thread + i,
+                      gen<cknn::se3<>>::key(s, rng, sh)};
         tree.insert(it);
         made[static_cast<std::size_t>(t)].push_back(it);
         // My own insert has returned: I must find it, by its id (other threads store the same
         // duplicate keys, so a value at distance 0 alone proves nothing).
         tree.within(it.key, 0, out);
-        if (std::none_of(out.begin(), out.end(), [&](const auto& n) { return n.value.id == it.id; }))
+        if (std::none_of(out.begin(), out.end(),
+                         [&](const auto& n) { return n.value.id == it.id; }))
           wrong.fetch_add(1, std::memory_order_relaxed);
         // No phantoms: every result carries its true distance.
         tree.nearest(it.key, 4, out);
         for (const auto& n : out)
-          if (stored_distance(s, it.key, n.value.key) != n.distance) wrong.fetch_add(1, std::memory_order_relaxed);
+          if (stored_distance(s, it.key, n.value.key) != n.distance)
+            wrong.fetch_add(1, std::memory_order_relaxed);
       }
     });
   }
@@ -88,14 +93,16 @@ TYPED_TEST(concurrent_use, for_each_beside_inserts_visits_every_earlier_value_on
   // Writers insert while readers call for_each. Each for_each must visit every value whose insert
   // completed before it began (learned through release/acquire counters) exactly once, and any
   // other value at most once; nothing it visits may be a value whose insert had not begun.
-  constexpr std::uint32_t writers = 3, readers = 3, initial = 5000, per_writer = 10000, calls_per_reader = 40;
+  constexpr std::uint32_t writers = 3, readers = 3, initial = 5000, per_writer = 10000,
+                          calls_per_reader = 40;
   constexpr std::uint32_t total = initial + writers * per_writer;
   const cknn::se3<> s = paper_se3();
   cknn::kd_tree<item, cknn::se3<>, key_of_item, TypeParam> tree{s};
   rng_t keys_rng(11);
   std::vector<item> items;
   for (std::uint32_t id = 0; id < total; ++id)
-    items.push_back({id, gen<cknn::se3<>>::key(s, keys_rng, id % 5 ? shape::uniform : shape::duplicates)});
+    items.push_back(
+        {id, gen<cknn::se3<>>::key(s, keys_rng, id % 5 ? shape::uniform : shape::duplicates)});
   for (std::uint32_t id = 0; id < initial; ++id) tree.insert(items[id]);
   // Writer w inserts ids initial + w * per_writer + [0, per_writer): started / done count them.
   std::vector<std::atomic<std::uint32_t>> started(writers), done(writers);
@@ -123,16 +130,21 @@ TYPED_TEST(concurrent_use, for_each_beside_inserts_visits_every_earlier_value_on
       for (std::uint32_t call = 0; call < calls_per_reader; ++call) {
         std::this_thread::sleep_for(std::chrono::microseconds(200));
         const bool overlapping = writing.load(std::memory_order_acquire) > 0;
-        for (std::uint32_t w = 0; w < writers; ++w) before[w] = done[w].load(std::memory_order_acquire);
+        for (std::uint32_t w = 0; w < writers; ++w)
+          before[w] = done[w].load(std::memory_order_acquire);
         std::fill(seen.begin(), seen.end(), 0u);
         tree.for_each([&](const item& it) { ++seen[it.id]; });
-        for (std::uint32_t w = 0; w < writers; ++w) after[w] = started[w].load(std::memory_order_relaxed);
+        for (std::uint32_t w = 0; w < writers; ++w)
+          after[w] = started[w].load(std::memory_order_relaxed);
         if (overlapping && writing.load(std::memory_order_acquire) > 0)
           concurrent_calls.fetch_add(1, std::memory_order_relaxed);
         for (std::uint32_t id = 0; id < total; ++id) {
-          const bool earlier = id < initial || (id - initial) % per_writer < before[(id - initial) / per_writer];
-          const bool begun = id < initial || (id - initial) % per_writer < after[(id - initial) / per_writer];
-          if (earlier ? seen[id] != 1 : seen[id] > (begun ? 1u : 0u)) wrong.fetch_add(1, std::memory_order_relaxed);
+          const bool earlier =
+              id < initial || (id - initial) % per_writer < before[(id - initial) / per_writer];
+          const bool begun =
+              id < initial || (id - initial) % per_writer < after[(id - initial) / per_writer];
+          if (earlier ? seen[id] != 1 : seen[id] > (begun ? 1u : 0u))
+            wrong.fetch_add(1, std::memory_order_relaxed);
         }
       }
     });
@@ -174,7 +186,8 @@ TYPED_TEST(concurrent_erase, erasers_inserters_and_readers_agree_at_the_end) {
       std::vector<cknn::neighbor<value, double>> out;
       start.arrive_and_wait();
       for (std::uint32_t i = 0; i < per_thread; ++i) {
-        const value v{static_cast<std::uint32_t>(t) * per_thread + i, gen<cknn::l2<3>>::key(s, rng, shape::uniform)};
+        const value v{static_cast<std::uint32_t>(t) * per_thread + i,
+                      gen<cknn::l2<3>>::key(s, rng, shape::uniform)};
         tree.insert(v);
         if (i % 2) {  // erase every other value right away: once erased, never found again
           if (!tree.erase(v)) wrong.fetch_add(1, std::memory_order_relaxed);
@@ -230,7 +243,8 @@ TYPED_TEST(concurrent_erase, erases_racing_rebuilds_leave_exactly_the_survivors)
       start.arrive_and_wait();
       for (std::uint32_t i = 0; i < per_inserter; i += 2) {
         while (done[e % inserters].load(std::memory_order_acquire) <= i) std::this_thread::yield();
-        if (!tree.erase(make(i * inserters + e % inserters))) failed_erases.fetch_add(1, std::memory_order_relaxed);
+        if (!tree.erase(make(i * inserters + e % inserters)))
+          failed_erases.fetch_add(1, std::memory_order_relaxed);
       }
     });
   for (auto& th : pool) th.join();

@@ -23,7 +23,8 @@ const Eigen::Quaterniond quarter_turn_x{r, r, 0, 0};  // d = acos(sqrt(1/2)) = p
 TEST(so3_edges, exact_angles_are_exact) {
   const cknn::so3<> s;
   EXPECT_EQ(s.distance(identity, identity), 0);
-  EXPECT_EQ(s.distance(identity, Eigen::Quaterniond(-1, 0, 0, 0)), 0) << "q and -q are one rotation";
+  EXPECT_EQ(s.distance(identity, Eigen::Quaterniond(-1, 0, 0, 0)), 0)
+      << "q and -q are one rotation";
   EXPECT_EQ(s.distance(half_turn_x, Eigen::Quaterniond(0, -1, 0, 0)), 0);
   EXPECT_EQ(s.distance(identity, half_turn_x), half_pi) << "orthogonal quaternions";
   EXPECT_EQ(s.distance(Eigen::Quaterniond(0, 0, 1, 0), Eigen::Quaterniond(0, 0, 0, -1)), half_pi);
@@ -48,7 +49,8 @@ TEST(so3_edges, no_distance_exceeds_half_pi) {
 }
 
 template <class Tree>
-std::vector<typename Tree::neighbor_type> within(const Tree& t, const typename Tree::key_type& q, double radius) {
+std::vector<typename Tree::neighbor_type> within(const Tree& t, const typename Tree::key_type& q,
+                                                 double radius) {
   std::vector<typename Tree::neighbor_type> out;
   t.within(q, radius, out);
   return out;
@@ -68,7 +70,8 @@ TEST(so3_edges, radius_queries_include_keys_at_exactly_the_radius) {
     oracle.insert(q);
   }
   const cknn::so3<> s;
-  EXPECT_EQ(within(tree, identity, half_pi).size(), 204u) << "pi/2, the largest distance, holds everything";
+  EXPECT_EQ(within(tree, identity, half_pi).size(), 204u)
+      << "pi/2, the largest distance, holds everything";
   for (const double radius : {0.0, s.distance(identity, quarter_turn_x), half_pi}) {
     const auto got = within(tree, identity, radius), want = within(oracle, identity, radius);
     EXPECT_TRUE(same_results(s, identity, got, want)) << "radius " << radius;
@@ -87,13 +90,17 @@ TEST(se3_edges, radius_queries_include_keys_at_exactly_the_radius) {
   cknn::kd_tree<pose, cknn::se3<>> tree{s};
   cknn::linear<pose, cknn::se3<>> oracle{s};
   const Eigen::Vector3d o = Eigen::Vector3d::Zero(), x{3, 4, 0};
-  std::vector<pose> edges{{o, identity}, {o, half_turn_x}, {o, quarter_turn_x}, {x, half_turn_x},
+  std::vector<pose> edges{{o, identity},
+                          {o, half_turn_x},
+                          {o, quarter_turn_x},
+                          {x, half_turn_x},
                           {x, Eigen::Quaterniond(-1, 0, 0, 0)}};
   // Far keys with almost the query's rotation: the rotation's share of the distance is below the
   // rounding of the position's, which a capped distance must not turn into a rejection.
   for (int i = 1; i <= 8; ++i) {
     const Eigen::Vector3d far{250.0 - 7 * i, -130.0 + 11 * i, 77.5 * i};
-    edges.emplace_back(far, Eigen::Quaterniond(Eigen::AngleAxisd(i * 2.1e-7, Eigen::Vector3d(1, i, 2).normalized())));
+    edges.emplace_back(far, Eigen::Quaterniond(Eigen::AngleAxisd(
+                                i * 2.1e-7, Eigen::Vector3d(1, i, 2).normalized())));
   }
   for (const pose& p : edges) tree.insert(p), oracle.insert(p);
   cknn_test::rng_t rng(13);
@@ -107,7 +114,8 @@ TEST(se3_edges, radius_queries_include_keys_at_exactly_the_radius) {
     const auto got = within(tree, q, radius), want = within(oracle, q, radius);
     EXPECT_TRUE(same_results(s, q, got, want)) << "radius " << radius;
     bool found = false;
-    for (const auto& n : got) found = found || (std::get<0>(n.value) == std::get<0>(p) && n.distance == radius);
+    for (const auto& n : got)
+      found = found || (std::get<0>(n.value) == std::get<0>(p) && n.distance == radius);
     EXPECT_TRUE(found) << "the key at exactly radius " << radius;
   }
   EXPECT_EQ(s.distance(q, edges[3]), 5 + 100 * half_pi);
@@ -119,7 +127,8 @@ TEST(kd_tree_move, moves_values_and_leaves_an_empty_usable_tree) {
   for (int i = 0; i < 1000; ++i) a.insert(Eigen::Vector3d::Random());
   tree_t b(std::move(a));
   EXPECT_EQ(b.size(), 1000u);
-  EXPECT_EQ(a.size(), 0u);  // NOLINT(bugprone-use-after-move): moved-from trees are empty and usable
+  EXPECT_EQ(a.size(),
+            0u);  // NOLINT(bugprone-use-after-move): moved-from trees are empty and usable
   EXPECT_NO_THROW(cknn::verify(b));
   EXPECT_NO_THROW(cknn::verify(a));
   a.insert(Eigen::Vector3d::Zero());
@@ -132,7 +141,8 @@ TEST(kd_tree_move, moves_values_and_leaves_an_empty_usable_tree) {
   EXPECT_NO_THROW(cknn::verify(c));
   std::vector<tree_t> many;  // a vector of trees grows by moving them
   for (int i = 0; i < 5; ++i) many.emplace_back().insert(Eigen::Vector3d::Constant(i));
-  for (int i = 0; i < 5; ++i) EXPECT_EQ(many[std::size_t(i)].nearest(Eigen::Vector3d::Zero())->value.x(), i);
+  for (int i = 0; i < 5; ++i)
+    EXPECT_EQ(many[std::size_t(i)].nearest(Eigen::Vector3d::Zero())->value.x(), i);
 }
 
 template <class Tree, class K>

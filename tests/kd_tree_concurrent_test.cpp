@@ -4,7 +4,7 @@
 #include "kd_tree_vs_brute_force.hpp"
 
 namespace cknn_test {
-using concurrent_configs =
-    configs<cknn::concurrent, config<cknn::se3<>, cknn::concurrent, 2>, config<cknn::se3<>, cknn::concurrent, 32>>;
+using concurrent_configs = configs<cknn::concurrent, config<cknn::se3<>, cknn::concurrent, 2>,
+                                   config<cknn::se3<>, cknn::concurrent, 32>>;
 INSTANTIATE_TYPED_TEST_SUITE_P(concurrent, kd_tree_vs_brute_force, concurrent_configs);
 }  // namespace cknn_test

@@ -63,7 +63,8 @@ void check_sorted(std::vector<Eigen::Vector3d> keys) {
   std::vector<cknn::neighbor<Eigen::Vector3d, double>> got, want;
   rng_t rng(8);
   for (int i = 0; i < 100; ++i) {
-    const Eigen::Vector3d q = i % 2 ? keys[rng() % keys.size()] : gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform);
+    const Eigen::Vector3d q = i % 2 ? keys[rng() % keys.size()]
+                                    : gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform);
     tree.nearest(q, 10, got);
     oracle.nearest(q, 10, want);
     ASSERT_TRUE(same_results(cknn::l2<3>{}, q, got, want)) << "query " << i;
@@ -82,7 +83,8 @@ TEST(kd_tree, sorted_keys_on_a_line_keep_depth_logarithmic) {
 TEST(kd_tree, keys_sorted_by_one_coordinate_keep_depth_logarithmic) {
   rng_t rng(9);
   std::vector<Eigen::Vector3d> keys;
-  for (int i = 0; i < 100'000; ++i) keys.push_back(gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform));
+  for (int i = 0; i < 100'000; ++i)
+    keys.push_back(gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform));
   std::sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) { return a.x() < b.x(); });
   cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>> tree;
   for (const auto& k : keys) tree.insert(k);
@@ -107,7 +109,8 @@ TEST(kd_tree, identical_se3_keys_with_both_quaternion_signs) {
 TEST(kd_tree, results_reuse_the_output_capacity) {
   cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>> tree;
   rng_t rng(1);
-  for (int i = 0; i < 1000; ++i) tree.insert(gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform));
+  for (int i = 0; i < 1000; ++i)
+    tree.insert(gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform));
   std::vector<cknn::neighbor<Eigen::Vector3d, double>> out;
   out.reserve(64);
   const auto* data = out.data();
@@ -116,7 +119,6 @@ TEST(kd_tree, results_reuse_the_output_capacity) {
   EXPECT_EQ(out.data(), data);
   EXPECT_LE(out.size(), 64u);
 }
-
 
 /// A value that counts its live copies and can be told to throw on copy.
 struct counted {
@@ -147,8 +149,10 @@ TYPED_TEST(value_lifetime, every_copy_is_destroyed_through_splits_erases_rebuild
   ASSERT_EQ(counted::live, 0);
   {
     cknn::kd_tree<counted, cknn::l2<3>, key_of_counted, TypeParam> tree;
-    for (int i = 0; i < 20'000; ++i) tree.insert(counted{i, Eigen::Vector3d(i, 0, 0)});  // sorted: rebuilds
-    for (int i = 0; i < 20'000; i += 3) ASSERT_TRUE(tree.erase(counted{i, Eigen::Vector3d(i, 0, 0)}));
+    for (int i = 0; i < 20'000; ++i)
+      tree.insert(counted{i, Eigen::Vector3d(i, 0, 0)});  // sorted: rebuilds
+    for (int i = 0; i < 20'000; i += 3)
+      ASSERT_TRUE(tree.erase(counted{i, Eigen::Vector3d(i, 0, 0)}));
     for (int i = 0; i < 5'000; ++i) tree.insert(counted{-i - 1, Eigen::Vector3d(0.5 + i, 1, 0)});
     EXPECT_GT(cknn::stats(tree).rebuilds, 0u);
     ASSERT_NO_THROW(cknn::verify(tree));
@@ -168,7 +172,8 @@ TYPED_TEST(value_lifetime, a_throwing_copy_leaves_the_tree_intact) {
       const std::size_t before = tree.size();
       counted::copies_until_throw = static_cast<int>(rng() % 12);  // the throw lands in an append,
       try {                                                        // a split or a compaction
-        for (int i = 0; i < 12; ++i) tree.insert(counted{next++, gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform)});
+        for (int i = 0; i < 12; ++i)
+          tree.insert(counted{next++, gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::uniform)});
       } catch (const std::runtime_error&) {
         ++thrown;
       }

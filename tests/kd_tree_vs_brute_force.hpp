@@ -23,14 +23,14 @@ struct config {
 template <class Policy, class... Extra>
 using configs = ::testing::Types<
     config<cknn::l1<3>, Policy>, config<cknn::l2<3>, Policy>, config<cknn::linf<3>, Policy>,
-    config<cknn::lp<4, 3>, Policy>, config<cknn::l2<Eigen::Dynamic>, Policy>, config<cknn::l2<3, float>, Policy>,
-    config<cknn::so2<>, Policy>, config<cknn::so3<>, Policy>, config<cknn::so3<float>, Policy>,
-    config<cknn::se2<>, Policy>, config<cknn::se3<>, Policy>, config<cknn::se3<float>, Policy>,
+    config<cknn::lp<4, 3>, Policy>, config<cknn::l2<Eigen::Dynamic>, Policy>,
+    config<cknn::l2<3, float>, Policy>, config<cknn::so2<>, Policy>, config<cknn::so3<>, Policy>,
+    config<cknn::so3<float>, Policy>, config<cknn::se2<>, Policy>, config<cknn::se3<>, Policy>,
+    config<cknn::se3<float>, Policy>,
     config<cknn::cartesian<cknn::l2<2>, cknn::so2<>, cknn::so3<>>, Policy>,
     config<cknn::cartesian<cknn::so3<>, cknn::l2<2>>, Policy>, config<arm::joint_space<3>, Policy>,
     config<cknn::lp_norm<3>, Policy>, config<cknn::lp_norm<Eigen::Dynamic>, Policy>,
-    config<cknn::torus<3>, Policy>, config<cknn::torus<Eigen::Dynamic>, Policy>,
-    Extra...>;
+    config<cknn::torus<3>, Policy>, config<cknn::torus<Eigen::Dynamic>, Policy>, Extra...>;
 
 template <class C>
 class kd_tree_vs_brute_force : public ::testing::Test {
@@ -120,7 +120,8 @@ TYPED_TEST_P(kd_tree_vs_brute_force, erase_interleaved_with_inserts_and_queries)
   for (int step = 0; step < 4000; ++step) {
     const auto action = rng() % 10;
     if (action < 6 || live.empty()) {
-      live.push_back(gen<typename TestFixture::space>::key(s, rng, step % 3 ? shape::uniform : shape::duplicates));
+      live.push_back(gen<typename TestFixture::space>::key(
+          s, rng, step % 3 ? shape::uniform : shape::duplicates));
       tree.insert(live.back());
     } else if (action < 9) {
       const std::size_t i = rng() % live.size();
@@ -151,7 +152,8 @@ TYPED_TEST_P(kd_tree_vs_brute_force, clear_empties_and_tree_is_reusable) {
   const auto s = gen<typename TestFixture::space>::make();
   typename TestFixture::tree_t tree{s};
   rng_t rng(3);
-  for (int i = 0; i < 500; ++i) tree.insert(gen<typename TestFixture::space>::key(s, rng, shape::uniform));
+  for (int i = 0; i < 500; ++i)
+    tree.insert(gen<typename TestFixture::space>::key(s, rng, shape::uniform));
   tree.clear();
   EXPECT_TRUE(tree.empty());
   const auto k = gen<typename TestFixture::space>::key(s, rng, shape::uniform);
@@ -175,7 +177,8 @@ TYPED_TEST_P(kd_tree_vs_brute_force, large_k_matches_a_full_sort) {
     const std::size_t n = 5 * heap_limit;
     typename TestFixture::tree_t tree{s};
     std::vector<typename TestFixture::key> keys;
-    for (std::size_t i = 0; i < n; ++i) keys.push_back(gen<space_t>::key(s, rng, sh)), tree.insert(keys.back());
+    for (std::size_t i = 0; i < n; ++i)
+      keys.push_back(gen<space_t>::key(s, rng, sh)), tree.insert(keys.back());
     typename TestFixture::result got;
     for (int query = 0; query < 6; ++query) {
       const auto q = gen<space_t>::key(s, rng, sh);
@@ -203,7 +206,8 @@ TYPED_TEST_P(kd_tree_vs_brute_force, large_k_matches_a_full_sort) {
       // Within a radius that holds more than k values, and one that holds fewer.
       for (std::size_t at : {3 * heap_limit, heap_limit / 2}) {
         const scalar_t r = all[at];
-        const auto inside = static_cast<std::size_t>(std::upper_bound(all.begin(), all.end(), r) - all.begin());
+        const auto inside =
+            static_cast<std::size_t>(std::upper_bound(all.begin(), all.end(), r) - all.begin());
         tree.nearest(q, heap_limit + 3, r, got);
         check_prefix(std::min(heap_limit + 3, inside), 0, "k nearest within r");
       }
@@ -213,8 +217,9 @@ TYPED_TEST_P(kd_tree_vs_brute_force, large_k_matches_a_full_sort) {
   }
 }
 
-REGISTER_TYPED_TEST_SUITE_P(kd_tree_vs_brute_force, every_query_matches_on_every_shape, tiny_trees_match,
-                            empty_tree_answers_nothing, erase_interleaved_with_inserts_and_queries,
+REGISTER_TYPED_TEST_SUITE_P(kd_tree_vs_brute_force, every_query_matches_on_every_shape,
+                            tiny_trees_match, empty_tree_answers_nothing,
+                            erase_interleaved_with_inserts_and_queries,
                             clear_empties_and_tree_is_reusable, large_k_matches_a_full_sort);
 
 }  // namespace cknn_test

@@ -60,7 +60,8 @@ TYPED_TEST(linear_structure, erase_removes_one_value_with_the_key_and_an_equal_v
   EXPECT_EQ(at_seven, (std::vector<int>{7, 207}));
   s.nearest(Eigen::Vector3d(7, 0, 0), 300, out);
   EXPECT_EQ(out.size(), 299u);
-  EXPECT_TRUE(std::none_of(out.begin(), out.end(), [](const auto& n) { return n.value.id == 107; }));
+  EXPECT_TRUE(
+      std::none_of(out.begin(), out.end(), [](const auto& n) { return n.value.id == 107; }));
   EXPECT_EQ(TestFixture::ids(s).size(), 299u);
 }
 
@@ -90,7 +91,8 @@ TYPED_TEST(linear_structure, erase_matches_a_kd_tree_given_the_same_operations) 
   std::vector<cknn::neighbor<key, double>> got, want;
   for (int step = 0; step < 3000; ++step) {
     if (rng() % 3 || stored.empty()) {
-      stored.push_back(gen<cknn::se3<>>::key(space, rng, step % 2 ? shape::duplicates : shape::uniform));
+      stored.push_back(
+          gen<cknn::se3<>>::key(space, rng, step % 2 ? shape::duplicates : shape::uniform));
       s.insert(stored.back()), tree.insert(stored.back());
     } else {
       const std::size_t i = rng() % stored.size();
@@ -190,12 +192,14 @@ TYPED_TEST(linear_concurrent, erasers_inserters_and_readers_agree_at_the_end) {
       for (int i = 0; i < per_thread; ++i) {
         // Every thread uses the same few keys, so that erasers race for equal-key slots and only
         // the id tells the values apart.
-        const tagged v{t * per_thread + i, gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::duplicates)};
+        const tagged v{t * per_thread + i,
+                       gen<cknn::l2<3>>::key(cknn::l2<3>{}, rng, shape::duplicates)};
         s.insert(v);
         if (i % 2) {
           if (!s.erase(v)) wrong.fetch_add(1, std::memory_order_relaxed);
           s.within(v.p, 0, out);
-          if (std::any_of(out.begin(), out.end(), [&](const auto& n) { return n.value.id == v.id; }))
+          if (std::any_of(out.begin(), out.end(),
+                          [&](const auto& n) { return n.value.id == v.id; }))
             wrong.fetch_add(1, std::memory_order_relaxed);
         }
       }
@@ -218,7 +222,7 @@ TYPED_TEST(linear_concurrent, racing_erases_of_one_copy_let_exactly_one_win) {
   constexpr int rounds = 5000;
   cknn::linear<tagged, cknn::l2<3>, key_of_tagged, TypeParam> s;
   const tagged x{1, Eigen::Vector3d(0.5, 0.5, 0.5)};
-  s.insert({2, x.p});  // same key, other value: never erased
+  s.insert({2, x.p});                   // same key, other value: never erased
   std::atomic<int> go{0}, finished{0};  // round released / erases finished, counted up
   std::atomic<int> wins{0};
   int bad_rounds = 0;

@@ -167,8 +167,7 @@ void run_history(int threads) {
         if (!(l->insert_end < q.begin) || l->erase_begin < q.end) continue;
         const double d = stored_distance(space, q.q, l->v.key);
         closest_certain = std::min(closest_certain, d);
-        if (!q.nearest && d <= q.radius &&
-            !std::binary_search(seen.begin(), seen.end(), l->v.id))
+        if (!q.nearest && d <= q.radius && !std::binary_search(seen.begin(), seen.end(), l->v.id))
           report(q, "misses a certainly present value within the radius");
       }
       if (q.nearest) {

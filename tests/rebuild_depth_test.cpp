@@ -35,7 +35,8 @@ double env_or(const char* name, double fallback) {
 }
 
 constexpr std::size_t inserters = 2;
-constexpr std::uint32_t erase_every = 6;  // the eraser removes inserted key i of a thread iff i % 6 == 0
+constexpr std::uint32_t erase_every =
+    6;  // the eraser removes inserted key i of a thread iff i % 6 == 0
 
 struct run_result {
   std::size_t live = 0, depth = 0, rebuilds = 0;
@@ -129,10 +130,12 @@ TEST(rebuild_depth, sorted_inserts_beside_erases_and_queries_stay_logarithmic) {
   for (std::size_t r = 0; r < runs; ++r) {
     SCOPED_TRACE("run " + std::to_string(r));
     const run_result res = run_once(per_thread, 1000 + r);
-    // Contract (rebuild.hpp): every insert deeper than depth_limit(n) = 2 log2(n / leaf) + 6 is rebalanced; + 6 margin.
-    const std::size_t bound = 2 * std::size_t(std::bit_width(res.live / tree_t::leaf_size + 1)) + 12;
-    std::printf("run %zu: %zu live values, depth %zu (bound %zu), %zu rebuilds\n", r, res.live, res.depth, bound,
-                res.rebuilds);
+    // Contract (rebuild.hpp): every insert deeper than depth_limit(n) = 2 log2(n / leaf) + 6 is
+    // rebalanced; + 6 margin.
+    const std::size_t bound =
+        2 * std::size_t(std::bit_width(res.live / tree_t::leaf_size + 1)) + 12;
+    std::printf("run %zu: %zu live values, depth %zu (bound %zu), %zu rebuilds\n", r, res.live,
+                res.depth, bound, res.rebuilds);
     EXPECT_LE(res.depth, bound) << "depth must stay logarithmic in the live values";
   }
 }

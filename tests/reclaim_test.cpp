@@ -7,8 +7,8 @@
 // oversubscribed) checks that no reader ever sees a freed object: the free callback poisons a
 // plain (non-atomic) payload that readers read, so a premature free is both a failed check here
 // and a data race under ThreadSanitizer. CKNN_STRESS_SCALE (default 1) scales the stress.
-#include <cknn/detail/reclaim.hpp>
 #include <gtest/gtest.h>
+#include <cknn/detail/reclaim.hpp>
 
 #include <atomic>
 #include <cstdint>

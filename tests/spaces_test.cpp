@@ -12,14 +12,14 @@ using namespace cknn_test;
 
 template <class Space>
 class space_properties : public ::testing::Test {};
-using spaces = ::testing::Types<cknn::l1<3>, cknn::l2<3>, cknn::linf<3>, cknn::lp<4, 3>,
-                                cknn::l2<Eigen::Dynamic>, cknn::l2<3, float>, cknn::so2<>,
-                                cknn::so2<float>, cknn::so3<>, cknn::so3<float>, cknn::se2<>,
-                                cknn::se3<>, cknn::se3<float>,
-                                cknn::cartesian<cknn::l1<2>, cknn::so2<>, cknn::so3<>>,
-                                cknn::cartesian<cknn::so3<>, cknn::l2<2>>, arm::joint_space<3>,
-                                cknn::lp_norm<3>, cknn::lp_norm<Eigen::Dynamic>, cknn::torus<3>,
-                                cknn::torus<Eigen::Dynamic>, cknn::torus<2, float>>;
+using spaces =
+    ::testing::Types<cknn::l1<3>, cknn::l2<3>, cknn::linf<3>, cknn::lp<4, 3>,
+                     cknn::l2<Eigen::Dynamic>, cknn::l2<3, float>, cknn::so2<>, cknn::so2<float>,
+                     cknn::so3<>, cknn::so3<float>, cknn::se2<>, cknn::se3<>, cknn::se3<float>,
+                     cknn::cartesian<cknn::l1<2>, cknn::so2<>, cknn::so3<>>,
+                     cknn::cartesian<cknn::so3<>, cknn::l2<2>>, arm::joint_space<3>,
+                     cknn::lp_norm<3>, cknn::lp_norm<Eigen::Dynamic>, cknn::torus<3>,
+                     cknn::torus<Eigen::Dynamic>, cknn::torus<2, float>>;
 TYPED_TEST_SUITE(space_properties, spaces);
 
 TYPED_TEST(space_properties, metric_axioms_hold) {
@@ -36,7 +36,8 @@ TYPED_TEST(space_properties, metric_axioms_hold) {
       EXPECT_GE(stored_distance(s, a, b), 0);
       EXPECT_LE(stored_distance(s, a, c), stored_distance(s, a, b) + stored_distance(s, b, c) + tol)
           << name(sh);
-      EXPECT_NEAR(s.distance(a, b), stored_distance(s, a, b), tol) << "public and stored forms agree";
+      EXPECT_NEAR(s.distance(a, b), stored_distance(s, a, b), tol)
+          << "public and stored forms agree";
     }
   }
 }
@@ -54,8 +55,10 @@ TYPED_TEST(space_properties, capped_distance_keeps_every_key_within_the_cap) {
   for (shape sh : all_shapes) {
     for (int i = 0; i < 2000; ++i) {
       s.encode(gen<TypeParam>::key(s, rng, sh), x.data());
-      if (i % 5 == 0) y = x;  // identical keys: distance 0, at a cap of 0
-      else s.encode(gen<TypeParam>::key(s, rng, sh), y.data());
+      if (i % 5 == 0)
+        y = x;  // identical keys: distance 0, at a cap of 0
+      else
+        s.encode(gen<TypeParam>::key(s, rng, sh), y.data());
       const scalar rd = s.rdistance(x.data(), y.data());
       for (scalar cap : {rd, std::nextafter(rd, inf), rd * 2, inf}) {
         ASSERT_EQ(cknn::detail::reduced_distance(s, x.data(), y.data(), cap), rd)
@@ -63,7 +66,8 @@ TYPED_TEST(space_properties, capped_distance_keeps_every_key_within_the_cap) {
       }
       if (rd > 0) {
         const scalar below = std::nextafter(rd, scalar(0));
-        ASSERT_GT(cknn::detail::reduced_distance(s, x.data(), y.data(), below), below) << name(sh) << " pair " << i;
+        ASSERT_GT(cknn::detail::reduced_distance(s, x.data(), y.data(), below), below)
+            << name(sh) << " pair " << i;
       }
     }
   }
@@ -85,11 +89,14 @@ TYPED_TEST(floored_space, distance_floor_never_exceeds_the_squared_distance) {
   for (shape sh : all_shapes) {
     for (int i = 0; i < 2000; ++i) {
       s.encode(gen<TypeParam>::key(s, rng, sh), x.data());
-      if (i % 5 == 0) y = x;
-      else s.encode(gen<TypeParam>::key(s, rng, sh), y.data());
+      if (i % 5 == 0)
+        y = x;
+      else
+        s.encode(gen<TypeParam>::key(s, rng, sh), y.data());
       const scalar d = s.unreduce(s.rdistance(x.data(), y.data()));
       // the floor may carry the rounding of a squared distance: a few ulps of it
-      ASSERT_LE(s.distance_floor_sq(x.data(), y.data()), d * d * (1 + 8 * std::numeric_limits<scalar>::epsilon()))
+      ASSERT_LE(s.distance_floor_sq(x.data(), y.data()),
+                d * d * (1 + 8 * std::numeric_limits<scalar>::epsilon()))
           << name(sh) << " pair " << i;
     }
   }
@@ -112,7 +119,8 @@ TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
       // Keys of one region: a random sample, restricted to one volume per component after the
       // volume splits (as a subtree below a volume node would be).
       std::vector<std::vector<scalar>> flats, rps;
-      std::vector<std::int8_t> ctx(std::max<std::size_t>(1, cknn::detail::context_size_of<TypeParam>()));
+      std::vector<std::int8_t> ctx(
+          std::max<std::size_t>(1, cknn::detail::context_size_of<TypeParam>()));
       cknn::detail::kd::clear_context(s, ctx.data());
       std::vector<cell> cells(2 * box);
       cknn::detail::kd::clear_box<0>(cells.data(), box);
@@ -124,7 +132,8 @@ TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
         if (enter)
           for (std::size_t axis = 0; axis < rpn; ++axis)
             if (volume_axis(axis))
-              s.enter_volume(ctx.data(), axis, static_cast<int>(cknn::detail::kd::volume_of(axis, first_rp.data())));
+              s.enter_volume(ctx.data(), axis,
+                             static_cast<int>(cknn::detail::kd::volume_of(axis, first_rp.data())));
       }
       for (int i = 0; i < 200 && flats.size() < 12; ++i) {
         std::vector<scalar> f(dim), rp(rpn);
@@ -133,8 +142,7 @@ TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
         bool same_volume = true;
         if (enter)
           for (std::size_t axis = 0; axis < rpn; ++axis)
-            if (volume_axis(axis))
-              same_volume = same_volume && rp[axis] == first_rp[axis];
+            if (volume_axis(axis)) same_volume = same_volume && rp[axis] == first_rp[axis];
         if (!same_volume) continue;
         cknn::detail::kd::grow_box<0>(cells.data(), box, rp.data());
         const cknn::detail::kd::cell_region<scalar, cell, 0> region{cells.data(), ctx.data(), box};
@@ -154,7 +162,8 @@ TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
         }
         const scalar bound = s.unreduce(s.region_rbound(region, q.data()));
         scalar nearest = std::numeric_limits<scalar>::infinity();
-        for (const auto& f : flats) nearest = std::min(nearest, s.unreduce(s.rdistance(q.data(), f.data())));
+        for (const auto& f : flats)
+          nearest = std::min(nearest, s.unreduce(s.rdistance(q.data(), f.data())));
         ASSERT_LE(bound, nearest) << name(sh) << " trial " << trial << " query " << qi;
       }
     }
@@ -173,7 +182,8 @@ TEST(so3, a_quaternion_and_its_negative_are_the_same_rotation) {
     const Eigen::Quaterniond r = gen<cknn::so3<>>::uniform(rng);
     EXPECT_EQ(s.distance(q, r), s.distance(nq, r));
     EXPECT_LE(s.distance(q, r), std::numbers::pi / 2);
-    EXPECT_NEAR(s.distance(q, r), std::acos(std::min(1.0, std::abs(q.coeffs().dot(r.coeffs())))), 1e-7);
+    EXPECT_NEAR(s.distance(q, r), std::acos(std::min(1.0, std::abs(q.coeffs().dot(r.coeffs())))),
+                1e-7);
   }
 }
 
@@ -228,7 +238,8 @@ TEST(cartesian, capped_distance_at_the_largest_rotation_distance) {
     s.encode(b, y.data());
     const double rd = s.rdistance(x.data(), y.data());
     EXPECT_EQ(cknn::detail::reduced_distance(s, x.data(), y.data(), rd), rd);
-    EXPECT_GT(cknn::detail::reduced_distance(s, x.data(), y.data(), std::nextafter(rd, 0.0)), std::nextafter(rd, 0.0));
+    EXPECT_GT(cknn::detail::reduced_distance(s, x.data(), y.data(), std::nextafter(rd, 0.0)),
+              std::nextafter(rd, 0.0));
   }
   s.encode(pairs[0].first, x.data());
   s.encode(pairs[0].second, y.data());
@@ -246,8 +257,9 @@ TEST(lp, dynamic_dimension_comes_from_the_constructor) {
   EXPECT_EQ(inf.distance(Eigen::Vector2d(0, 0), Eigen::Vector2d(-1, 2)), 2.0);
 }
 
-static_assert(cknn::space<cknn::l2<3>> && cknn::space<cknn::so3<float>> && cknn::space<cknn::se3<>> &&
-              cknn::space<cknn::l2<Eigen::Dynamic>> && cknn::space<cknn::se2<float>>);
+static_assert(cknn::space<cknn::l2<3>> && cknn::space<cknn::so3<float>> &&
+              cknn::space<cknn::se3<>> && cknn::space<cknn::l2<Eigen::Dynamic>> &&
+              cknn::space<cknn::se2<float>>);
 
 }  // namespace
 
@@ -281,7 +293,8 @@ TEST(torus, distance_is_that_of_the_nearest_image) {
       double best = std::numeric_limits<double>::infinity();
       for (int x = -5; x <= 5; ++x)
         for (int y = -12; y <= 12; ++y)
-          best = std::min(best, flat.distance(a, b + Eigen::Vector2d{x * periods[0], y * periods[1]}));
+          best =
+              std::min(best, flat.distance(a, b + Eigen::Vector2d{x * periods[0], y * periods[1]}));
       EXPECT_NEAR(s.distance(a, b), best, 1e-9) << "p " << p;
     }
   }

@@ -69,8 +69,13 @@ struct stress {
   /// sorted: the keys lie on a line and all threads together insert them in increasing order
   /// (the adversarial order that makes the tree rebuild subtrees while others insert and query).
   stress(Space s, std::size_t t, std::size_t total, std::uint64_t sd, bool sorted_line = false)
-      : space(std::move(s)), threads(t), per_thread(std::max<std::size_t>(1, total / t)), seed(sd),
-        sorted(sorted_line), started(t), done(t) {
+      : space(std::move(s)),
+        threads(t),
+        per_thread(std::max<std::size_t>(1, total / t)),
+        seed(sd),
+        sorted(sorted_line),
+        started(t),
+        done(t) {
     rng_t rng(seed);
     keys.reserve(threads * per_thread);
     for (std::size_t i = 0; i < threads * per_thread; ++i)
@@ -78,20 +83,25 @@ struct stress {
     if constexpr (std::is_same_v<key, Eigen::Vector3d>) {
       if (sorted_line)  // thread t's i-th key is the (i * threads + t)-th point along the line
         for (std::size_t i = 0; i < keys.size(); ++i) {
-          const double x = double((i % per_thread) * threads + i / per_thread) / double(keys.size());
+          const double x =
+              double((i % per_thread) * threads + i / per_thread) / double(keys.size());
           keys[i] = Eigen::Vector3d(x, 2 * x, -x);
         }
     }
     flats.resize(keys.size() * space.dimension());
-    for (std::size_t i = 0; i < keys.size(); ++i) space.encode(keys[i], flats.data() + i * space.dimension());
+    for (std::size_t i = 0; i < keys.size(); ++i)
+      space.encode(keys[i], flats.data() + i * space.dimension());
   }
 
   /// True distance from an encoded query to value id, computed as the structures compute it.
-  typename Space::scalar dist(const std::vector<typename Space::scalar>& q, std::uint32_t id) const {
-    return space.unreduce(space.rdistance(q.data(), flats.data() + std::size_t{id} * space.dimension()));
+  typename Space::scalar dist(const std::vector<typename Space::scalar>& q,
+                              std::uint32_t id) const {
+    return space.unreduce(
+        space.rdistance(q.data(), flats.data() + std::size_t{id} * space.dimension()));
   }
 
-  void worker(tree_t& tree, std::size_t t, std::latch& start, std::chrono::steady_clock::time_point deadline) {
+  void worker(tree_t& tree, std::size_t t, std::latch& start,
+              std::chrono::steady_clock::time_point deadline) {
     rng_t rng(seed * 1000 + t);
     std::vector<cknn::neighbor<item, typename Space::scalar>> out;
     std::vector<std::uint32_t> lower(threads), upper(threads);
@@ -124,7 +134,8 @@ struct stress {
       // Lemma 3: what this thread found once, it keeps finding.
       if (have_remembered && i % 4 == 0) {
         tree.within(keys[remembered], 0, out);
-        if (std::none_of(out.begin(), out.end(), [&](const auto& n) { return n.value.id == remembered; }))
+        if (std::none_of(out.begin(), out.end(),
+                         [&](const auto& n) { return n.value.id == remembered; }))
           fail("Lemma 3: id " + std::to_string(remembered) + " was found once, then lost");
       }
       // k-nearest of a fresh key: no phantoms, exact distances, and (sampled) exactness.
@@ -132,7 +143,8 @@ struct stress {
       const key q = gen<Space>::key(space, rng, shape::uniform);
       space.encode(q, qflat.data());
       tree.nearest(q, k, out);
-      for (std::size_t v = 0; v < threads; ++v) upper[v] = started[v].load(std::memory_order_relaxed);
+      for (std::size_t v = 0; v < threads; ++v)
+        upper[v] = started[v].load(std::memory_order_relaxed);
       for (const auto& n : out) {
         const std::size_t owner = n.value.id / per_thread, index = n.value.id % per_thread;
         if (owner >= threads || index >= upper[owner])
@@ -150,14 +162,17 @@ struct stress {
   /// (every such value, if fewer than k came back) must be among the results, and there are
   /// min(k, |before|) results at least.
   template <class Result>
-  void check_exact(const std::vector<typename Space::scalar>& q, std::size_t k, const Result& out, const std::vector<std::uint32_t>& lower) {
+  void check_exact(const std::vector<typename Space::scalar>& q, std::size_t k, const Result& out,
+                   const std::vector<std::uint32_t>& lower) {
     std::size_t before = 0;
     for (std::uint32_t c : lower) before += c;
     if (out.size() < std::min(k, before)) {
-      fail("only " + std::to_string(out.size()) + " results with " + std::to_string(before) + " values inserted");
+      fail("only " + std::to_string(out.size()) + " results with " + std::to_string(before) +
+           " values inserted");
       return;
     }
-    const auto worst = out.empty() ? std::numeric_limits<typename Space::scalar>::infinity() : out.back().distance;
+    const auto worst =
+        out.empty() ? std::numeric_limits<typename Space::scalar>::infinity() : out.back().distance;
     for (std::size_t v = 0; v < threads; ++v)
       for (std::uint32_t j = 0; j < lower[v]; ++j) {
         const auto id = static_cast<std::uint32_t>(v * per_thread + j);
@@ -171,11 +186,13 @@ struct stress {
     SCOPED_TRACE("seed " + std::to_string(seed) + ", " + std::to_string(threads) + " threads, " +
                  std::to_string(per_thread) + " inserts each");
     tree_t tree{space};
-    const auto deadline = std::chrono::steady_clock::now() +
-                          std::chrono::milliseconds(static_cast<long>(1000 * env_or("CKNN_STRESS_SECONDS", 60)));
+    const auto deadline =
+        std::chrono::steady_clock::now() +
+        std::chrono::milliseconds(static_cast<long>(1000 * env_or("CKNN_STRESS_SECONDS", 60)));
     std::latch start(static_cast<std::ptrdiff_t>(threads));
     std::vector<std::thread> pool;
-    for (std::size_t t = 0; t < threads; ++t) pool.emplace_back([&, t] { worker(tree, t, start, deadline); });
+    for (std::size_t t = 0; t < threads; ++t)
+      pool.emplace_back([&, t] { worker(tree, t, start, deadline); });
     for (auto& th : pool) th.join();
     EXPECT_EQ(failures.load(), 0u) << "first failure: " << first_failure;
 
@@ -184,7 +201,8 @@ struct stress {
     const std::size_t planned = threads * per_thread;
     std::printf("%zu of %zu planned inserts done%s\n", expected, planned,
                 expected < planned ? " (stopped by CKNN_STRESS_SECONDS)" : "");
-    EXPECT_GE(4 * expected, planned) << "the deadline stopped the case before a quarter of its inserts";
+    EXPECT_GE(4 * expected, planned)
+        << "the deadline stopped the case before a quarter of its inserts";
     ASSERT_EQ(tree.size(), expected);
     std::vector<std::uint32_t> ids;
     ids.reserve(expected);
@@ -192,24 +210,27 @@ struct stress {
     std::sort(ids.begin(), ids.end());
     std::vector<std::uint32_t> want;
     for (std::size_t t = 0; t < threads; ++t)
-      for (std::uint32_t i = 0; i < done[t].load(); ++i) want.push_back(static_cast<std::uint32_t>(t * per_thread + i));
+      for (std::uint32_t i = 0; i < done[t].load(); ++i)
+        want.push_back(static_cast<std::uint32_t>(t * per_thread + i));
     ASSERT_EQ(ids.size(), want.size()) << "lost or duplicated values";
     EXPECT_TRUE(ids == want) << "the stored ids differ from the inserted ones";
     EXPECT_NO_THROW(cknn::verify(tree));
     const cknn::tree_stats st = cknn::stats(tree);
-    std::printf("%zu threads: depth %zu, %zu rebuilds, %zu inserts waited for a leaf lock\n", threads,
-                st.depth, st.rebuilds, st.lock_waits);
+    std::printf("%zu threads: depth %zu, %zu rebuilds, %zu inserts waited for a leaf lock\n",
+                threads, st.depth, st.rebuilds, st.lock_waits);
     if (sorted) {
       EXPECT_GT(st.rebuilds, 0u) << "sorted input must have rebuilt subtrees concurrently";
     }
-    EXPECT_LE(st.depth, 2 * std::size_t(std::bit_width(expected / 8 + 1)) + 12) << "depth must stay logarithmic";
+    EXPECT_LE(st.depth, 2 * std::size_t(std::bit_width(expected / 8 + 1)) + 12)
+        << "depth must stay logarithmic";
   }
 };
 
 template <class Policy = cknn::concurrent, class Space>
 void run(Space s, std::size_t threads, double inserts, std::uint64_t seed, bool sorted = false) {
   const auto total = static_cast<std::size_t>(inserts * env_or("CKNN_STRESS_SCALE", 1.0));
-  stress<Space, Policy>(std::move(s), threads, std::max<std::size_t>(total, threads), seed, sorted).run();
+  stress<Space, Policy>(std::move(s), threads, std::max<std::size_t>(total, threads), seed, sorted)
+      .run();
 }
 
 // Concurrent: 1.3 million inserts in all at scale 1.
@@ -224,7 +245,9 @@ TEST(stress, se3_eight_threads) { run(paper_se3(), 8, 100'000, 7); }
 TEST(stress, se3_sixty_four_threads) { run(paper_se3(), 64, 100'000, 8); }
 // Locked: 200,000 inserts at scale 1; every insert excludes every query, so fewer.
 TEST(stress, locked_l2_eight_threads) { run<cknn::locked>(cknn::l2<3>{}, 8, 50'000, 10); }
-TEST(stress, locked_l2_sorted_line_eight_threads_rebuilds) { run<cknn::locked>(cknn::l2<3>{}, 8, 50'000, 11, true); }
+TEST(stress, locked_l2_sorted_line_eight_threads_rebuilds) {
+  run<cknn::locked>(cknn::l2<3>{}, 8, 50'000, 11, true);
+}
 TEST(stress, locked_so3_sixteen_threads) { run<cknn::locked>(cknn::so3<>{}, 16, 50'000, 12); }
 TEST(stress, locked_se3_sixty_four_threads) { run<cknn::locked>(paper_se3(), 64, 50'000, 13); }
 

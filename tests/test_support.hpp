@@ -2,8 +2,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Test support: random keys for every space in several adversarial shapes, a space factory, and
 // the comparison of a structure's answers with brute force.
-#include <cknn/cknn.hpp>
 #include <gtest/gtest.h>
+#include <cknn/cknn.hpp>
 
 #include "joint_space.hpp"  // a space from outside the library (examples/)
 
@@ -28,17 +28,23 @@ enum class shape {
 };
 inline const char* name(shape s) {
   switch (s) {
-    case shape::uniform: return "uniform";
-    case shape::clustered: return "clustered";
-    case shape::duplicates: return "duplicates";
-    case shape::grid: return "grid";
-    case shape::antipodal: return "antipodal";
-    case shape::border: return "border";
+    case shape::uniform:
+      return "uniform";
+    case shape::clustered:
+      return "clustered";
+    case shape::duplicates:
+      return "duplicates";
+    case shape::grid:
+      return "grid";
+    case shape::antipodal:
+      return "antipodal";
+    case shape::border:
+      return "border";
   }
   return "?";
 }
 inline constexpr shape all_shapes[] = {shape::uniform, shape::clustered, shape::duplicates,
-                                       shape::grid, shape::antipodal, shape::border};
+                                       shape::grid,    shape::antipodal, shape::border};
 
 using rng_t = std::mt19937_64;
 
@@ -84,8 +90,10 @@ struct gen<cknn::l1<N, S>> : minkowski_gen<void> {
 template <int N, class S>
 struct gen<cknn::l2<N, S>> : minkowski_gen<void> {
   static cknn::l2<N, S> make() {
-    if constexpr (N == Eigen::Dynamic) return cknn::l2<N, S>{6};
-    else return {};
+    if constexpr (N == Eigen::Dynamic)
+      return cknn::l2<N, S>{6};
+    else
+      return {};
   }
 };
 template <int N, class S>
@@ -106,10 +114,14 @@ struct gen<cknn::so2<S>> {
     std::normal_distribution<double> g(0, 0.01);
     std::uniform_int_distribution<int> pick(0, 3), grid(-8, 8);
     switch (sh) {
-      case shape::clustered: return S(pick(rng) % 2 ? pi + g(rng) : -pi + g(rng));  // across the cut
-      case shape::duplicates: return S(pick(rng) * 1.5 - 2);
-      case shape::grid: return S(grid(rng) * pi / 4);
-      default: return S(u(rng));
+      case shape::clustered:
+        return S(pick(rng) % 2 ? pi + g(rng) : -pi + g(rng));  // across the cut
+      case shape::duplicates:
+        return S(pick(rng) * 1.5 - 2);
+      case shape::grid:
+        return S(grid(rng) * pi / 4);
+      default:
+        return S(u(rng));
     }
   }
 };
@@ -133,7 +145,8 @@ struct gen<cknn::so3<S>> {
       case shape::clustered: {
         rng_t centre_rng(static_cast<std::uint64_t>(pick(rng)));
         const quat c = uniform(centre_rng);
-        return normalized(c.w() + small(rng), c.x() + small(rng), c.y() + small(rng), c.z() + small(rng));
+        return normalized(c.w() + small(rng), c.x() + small(rng), c.y() + small(rng),
+                          c.z() + small(rng));
       }
       case shape::duplicates: {
         rng_t centre_rng(static_cast<std::uint64_t>(100 + pick(rng)));
@@ -167,7 +180,8 @@ struct gen<cknn::so3<S>> {
         c[j] = sign(rng) ? a : -a;
         return normalized(c[3], c[0], c[1], c[2]);  // Eigen's (w, x, y, z)
       }
-      default: return uniform(rng);
+      default:
+        return uniform(rng);
     }
   }
 };
@@ -186,7 +200,8 @@ struct gen<cknn::cartesian<Spaces...>> {
       typename space::key_type k;
       ((std::get<I>(k) = gen<Spaces>::key(s.template component<I>(), rng, sh)), ...);
       return k;
-    }(std::index_sequence_for<Spaces...>{});
+    }
+    (std::index_sequence_for<Spaces...>{});
   }
 };
 
@@ -194,8 +209,10 @@ struct gen<cknn::cartesian<Spaces...>> {
 template <int N, class S>
 struct gen<cknn::lp_norm<N, S>> : minkowski_gen<void> {
   static cknn::lp_norm<N, S> make() {
-    if constexpr (N == Eigen::Dynamic) return cknn::lp_norm<N, S>{5, std::numeric_limits<S>::infinity()};
-    else return cknn::lp_norm<N, S>{S(2.5)};
+    if constexpr (N == Eigen::Dynamic)
+      return cknn::lp_norm<N, S>{5, std::numeric_limits<S>::infinity()};
+    else
+      return cknn::lp_norm<N, S>{S(2.5)};
   }
 };
 
@@ -210,7 +227,8 @@ struct gen<cknn::torus<N, S>> {
     for (Eigen::Index i = 0; i < n; ++i) periods[i] = S(i + 1);
     return cknn::torus<N, S>{periods, N == Eigen::Dynamic ? S(1) : S(2)};
   }
-  static typename cknn::torus<N, S>::key_type key(const cknn::torus<N, S>& s, rng_t& rng, shape sh) {
+  static typename cknn::torus<N, S>::key_type key(const cknn::torus<N, S>& s, rng_t& rng,
+                                                  shape sh) {
     const auto& l = s.periods();
     typename cknn::torus<N, S>::key_type k(l.size());
     std::uniform_real_distribution<double> u(-1, 2);
@@ -219,10 +237,17 @@ struct gen<cknn::torus<N, S>> {
     for (Eigen::Index i = 0; i < l.size(); ++i) {
       const double period = double(l[i]);
       switch (sh) {
-        case shape::clustered: k[i] = S(period * double(pick(rng) % 2) + g(rng)); break;
-        case shape::duplicates: k[i] = S(period * 0.25 * double(pick(rng))); break;
-        case shape::grid: k[i] = S(period * 0.25 * double(grid(rng))); break;
-        default: k[i] = S(period * u(rng));
+        case shape::clustered:
+          k[i] = S(period * double(pick(rng) % 2) + g(rng));
+          break;
+        case shape::duplicates:
+          k[i] = S(period * 0.25 * double(pick(rng)));
+          break;
+        case shape::grid:
+          k[i] = S(period * 0.25 * double(grid(rng)));
+          break;
+        default:
+          k[i] = S(period * u(rng));
       }
     }
     return k;
@@ -246,10 +271,17 @@ struct gen<arm::joint_space<N>> {
     std::array<double, N> k;
     for (double& x : k) {
       switch (sh) {
-        case shape::clustered: x = pick(rng) % 2 ? pi + g(rng) : -pi + g(rng); break;
-        case shape::duplicates: x = pick(rng) * 1.5 - 2; break;
-        case shape::grid: x = grid(rng) * pi / 4; break;
-        default: x = u(rng);
+        case shape::clustered:
+          x = pick(rng) % 2 ? pi + g(rng) : -pi + g(rng);
+          break;
+        case shape::duplicates:
+          x = pick(rng) * 1.5 - 2;
+          break;
+        case shape::grid:
+          x = grid(rng) * pi / 4;
+          break;
+        default:
+          x = u(rng);
       }
     }
     return k;
@@ -275,13 +307,15 @@ template <class Space, class N>
 ::testing::AssertionResult same_results(const Space& s, const typename Space::key_type& q,
                                         const std::vector<N>& got, const std::vector<N>& want) {
   if (got.size() != want.size())
-    return ::testing::AssertionFailure() << got.size() << " results, brute force has " << want.size();
+    return ::testing::AssertionFailure()
+           << got.size() << " results, brute force has " << want.size();
   for (std::size_t i = 0; i < got.size(); ++i) {
     if (got[i].distance != want[i].distance)
-      return ::testing::AssertionFailure()
-             << "rank " << i << ": distance " << got[i].distance << ", brute force " << want[i].distance;
+      return ::testing::AssertionFailure() << "rank " << i << ": distance " << got[i].distance
+                                           << ", brute force " << want[i].distance;
     if (stored_distance(s, q, got[i].value) != got[i].distance)
-      return ::testing::AssertionFailure() << "rank " << i << ": returned distance is not the value's";
+      return ::testing::AssertionFailure()
+             << "rank " << i << ": returned distance is not the value's";
   }
   return ::testing::AssertionSuccess();
 }

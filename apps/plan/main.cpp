@@ -67,11 +67,13 @@ int parse(int argc, char** argv, arguments& a) {
 #endif
   std::string structures;
   for (const auto& n : names) structures += (structures.empty() ? "" : ", ") + n;
-  CLI::App app{"cknn-plan: plans a rigid-body SE(3) motion with PRRT* and writes what it found.\n"
-               "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
-               "cknn-plan"};
+  CLI::App app{
+      "cknn-plan: plans a rigid-body SE(3) motion with PRRT* and writes what it found.\n"
+      "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
+      "cknn-plan"};
   // A later occurrence of an option wins, so scripts/demo.sh's defaults yield to the caller's.
-  app.option_defaults()->always_capture_default()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  app.option_defaults()->always_capture_default()->multi_option_policy(
+      CLI::MultiOptionPolicy::TakeLast);
   const CLI::Validator positive(
       [](std::string& text) {
         double v = 0;
@@ -85,7 +87,10 @@ int parse(int argc, char** argv, arguments& a) {
           double v = 0;
           if (!CLI::detail::lexical_cast(text, v)) return "expects a number, got '" + text + "'";
           const bool ok = (lo_open > 0 ? v > 0 : v >= 0) && v <= 1;
-          return ok ? std::string() : std::string(lo_open > 0 ? "must be in (0, 1], got " : "must be in [0, 1], got ") + text;
+          return ok ? std::string()
+                    : std::string(lo_open > 0 ? "must be in (0, 1], got "
+                                              : "must be in [0, 1], got ") +
+                          text;
         },
         lo_open > 0 ? "(0, 1]" : "[0, 1]");
   };
@@ -108,17 +113,17 @@ int parse(int argc, char** argv, arguments& a) {
       "robot mesh file (any format assimp reads: COLLADA, OBJ, STL, PLY, ...); with --env, "
       "--start and --goal instead of --scene");
   CLI::Option* environment = app.add_option("--env", a.environment, "environment mesh file");
-  CLI::Option* start = app.add_option(
-      "--start", a.start,
-      "start pose of the robot's reference point (its mean vertex): x,y,z,qw,qx,qy,qz")
-      ->check(pose_text);
-  CLI::Option* goal = app.add_option("--goal", a.goal, "goal pose, as --start")
-      ->check(pose_text);
-  CLI::Option* bounds = app.add_option(
-      "--bounds", a.bounds,
-      "position bounds xmin,ymin,zmin,xmax,ymax,zmax (default: the environment's bounding box "
-      "grown on every side by the robot's radius)")
-      ->check(bounds_text);
+  CLI::Option* start =
+      app.add_option(
+             "--start", a.start,
+             "start pose of the robot's reference point (its mean vertex): x,y,z,qw,qx,qy,qz")
+          ->check(pose_text);
+  CLI::Option* goal = app.add_option("--goal", a.goal, "goal pose, as --start")->check(pose_text);
+  CLI::Option* bounds = app.add_option("--bounds", a.bounds,
+                                       "position bounds xmin,ymin,zmin,xmax,ymax,zmax (default: "
+                                       "the environment's bounding box "
+                                       "grown on every side by the robot's radius)")
+                            ->check(bounds_text);
   for (CLI::Option* o : {robot, environment, start, goal, bounds}) o->excludes(scene_option);
   robot->needs(environment)->needs(start)->needs(goal);
   for (CLI::Option* o : {environment, start, goal, bounds}) o->needs(robot);
@@ -131,10 +136,10 @@ int parse(int argc, char** argv, arguments& a) {
                  "ompl::tools::Benchmark, for ompl_benchmark_statistics.py and Planner Arena)");
   app.add_option("--threads", a.options.threads, "planning threads (default: all cores)")
       ->check(CLI::Range(std::size_t{1}, std::size_t{1024}));
-  app.add_option("--time", a.options.time_limit, "seconds of planning")
-      ->check(positive);
+  app.add_option("--time", a.options.time_limit, "seconds of planning")->check(positive);
   app.add_option("--samples", a.options.max_samples,
-                 "stop after this many samples in all threads, or at --time, whichever comes first (0: no limit)");
+                 "stop after this many samples in all threads, or at --time, whichever comes first "
+                 "(0: no limit)");
   app.add_option("--seed", a.options.seed, "random seed");
   app.add_option("--nn", a.options.nn, "nearest-neighbour structure: " + structures)
       ->check(CLI::IsMember(names));
@@ -143,22 +148,26 @@ int parse(int argc, char** argv, arguments& a) {
                  "units across; for a smaller scene, about its size)")
       ->check(positive);
   app.add_option("--out", a.out, "output folder");
-  app.add_option("--range", a.options.range_fraction, "steering range, fraction of the metric's extent")
+  app.add_option("--range", a.options.range_fraction,
+                 "steering range, fraction of the metric's extent")
       ->check(fraction(1));
-  app.add_option("--resolution", a.options.resolution_fraction, "motion-check step, fraction of the extent")
+  app.add_option("--resolution", a.options.resolution_fraction,
+                 "motion-check step, fraction of the extent")
       ->check(fraction(1));
   app.add_option("--goal-bias", a.options.goal_bias, "probability of sampling the goal")
       ->check(fraction(0));
   app.add_flag("--quick-first", a.options.quick_first,
                "until the first solution, rewire among MPT's k_rrg ln n nearest instead of OMPL's "
                "larger k: a sooner first solution, slightly dearer paths after it");
-  app.add_flag("--r-nearest", a.options.r_nearest, "rewire within OMPL's shrinking ball instead of k-nearest");
+  app.add_flag("--r-nearest", a.options.r_nearest,
+               "rewire within OMPL's shrinking ball instead of k-nearest");
   app.add_flag("--no-certify", a.no_certify,
                "link edges that pass the sampled check only (OMPL's semantics)");
   app.add_flag("--stop-on-solution", a.options.stop_on_solution,
                "stop at the first solution instead of optimising until --time");
   app.add_flag("--simplify", a.simplify,
-               "also shortcut and smooth the path (every new motion checked, certified unless --no-certify)");
+               "also shortcut and smooth the path (every new motion checked, certified unless "
+               "--no-certify)");
   app.add_flag("--no-plot", a.no_plot, "do not draw the pictures");
   app.add_flag("--quiet", a.quiet, "no progress lines");
   if (const int status = apps::parse_command_line(app, argc, argv, "cknn-plan"); status >= 0)
@@ -174,8 +183,8 @@ int parse(int argc, char** argv, arguments& a) {
   }
   for (int i = 0; i < argc; ++i) {
     const std::string arg = argv[i];
-    a.command_line += (i ? " " : "") +
-                      (arg.find_first_of(" \t'\"") == std::string::npos ? arg : "'" + arg + "'");
+    a.command_line +=
+        (i ? " " : "") + (arg.find_first_of(" \t'\"") == std::string::npos ? arg : "'" + arg + "'");
   }
 #ifdef CKNN_PLAN_HAVE_LOCKFREE
   if (a.options.nn == "lockfree") a.options.make_nn = make_lockfree_index;
@@ -195,8 +204,8 @@ void write_path(const fs::path& file, const std::vector<pose>& states) {
   path << std::setprecision(12);
   for (const pose& p : states) {
     const auto& q = p.orientation.coeffs();  // Eigen stores (x, y, z, w)
-    path << p.position.x() << ' ' << p.position.y() << ' ' << p.position.z() << ' ' << q.x() << ' ' << q.y() << ' '
-         << q.z() << ' ' << q.w() << '\n';
+    path << p.position.x() << ' ' << p.position.y() << ' ' << p.position.z() << ' ' << q.x() << ' '
+         << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
   }
   write_or_fail(file, path.str());
 }
@@ -212,14 +221,17 @@ std::string triangles_csv(const mesh& m) {
   return out.str();
 }
 
-void write_outputs(const arguments& a, const scene& s, const prrt_star& planner, const prrt_result& r,
-                   const std::optional<std::vector<pose>>& simplified, double simplify_seconds) {
+void write_outputs(const arguments& a, const scene& s, const prrt_star& planner,
+                   const prrt_result& r, const std::optional<std::vector<pose>>& simplified,
+                   double simplify_seconds) {
   std::ostringstream csv;
   csv << "time,best_cost,tree_size,samples\n" << std::setprecision(10);
   for (const auto& row : r.convergence) {
     csv << row.time << ',';
-    if (std::isfinite(row.best_cost)) csv << row.best_cost;
-    else csv << "inf";
+    if (std::isfinite(row.best_cost))
+      csv << row.best_cost;
+    else
+      csv << "inf";
     csv << ',' << row.tree_size << ',' << row.samples << '\n';
   }
   write_or_fail(a.out / "convergence.csv", csv.str());
@@ -232,15 +244,17 @@ void write_outputs(const arguments& a, const scene& s, const prrt_star& planner,
   tree << "x0,y0,x1,y1\n" << std::setprecision(7);
   for (const node* n : planner.nodes())
     if (const node* p = n->parent())
-      tree << p->state.position.x() << ',' << p->state.position.y() << ',' << n->state.position.x() << ','
-           << n->state.position.y() << '\n';
+      tree << p->state.position.x() << ',' << p->state.position.y() << ',' << n->state.position.x()
+           << ',' << n->state.position.y() << '\n';
   write_or_fail(a.out / "tree.csv", tree.str());
   write_or_fail(a.out / "environment.csv", triangles_csv(s.environment));
   write_or_fail(a.out / "robot.csv", triangles_csv(s.robot));  // robot frame, for the 3D picture
 
   const time_split& sp = r.split;
   const double it = sp.iterations ? double(sp.iterations) : 1.0;
-  const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  const auto number = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
   nlohmann::json js = {
       {"scene", s.name},
       {"nn", a.options.nn},
@@ -254,8 +268,10 @@ void write_outputs(const arguments& a, const scene& s, const prrt_star& planner,
       {"motion_resolution", planner.checker().resolution()},
       {"neighbours", a.options.r_nearest ? "r-nearest" : "k-nearest"},
       {"solved", r.solved},
-      {"first_solution_s", r.first_solution_time < 0 ? nlohmann::json(nullptr) : nlohmann::json(r.first_solution_time)},
-      {"first_solution_samples", r.first_solution_samples ? nlohmann::json(r.first_solution_samples) : nlohmann::json(nullptr)},
+      {"first_solution_s",
+       r.first_solution_time < 0 ? nlohmann::json(nullptr) : nlohmann::json(r.first_solution_time)},
+      {"first_solution_samples", r.first_solution_samples ? nlohmann::json(r.first_solution_samples)
+                                                          : nlohmann::json(nullptr)},
       {"best_cost", number(r.best_cost)},
       {"path_states", r.path.size()},
       {"samples", r.samples},
@@ -290,11 +306,13 @@ void plot(const fs::path& out) {
     return;
   }
   if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0) {
-    std::cout << "cknn-plan: no pictures (python3-matplotlib is not installed for /usr/bin/python3)\n";
+    std::cout
+        << "cknn-plan: no pictures (python3-matplotlib is not installed for /usr/bin/python3)\n";
     return;
   }
   const std::string cmd = "/usr/bin/python3 '" + script.string() + "' '" + out.string() + "'";
-  if (std::system(cmd.c_str()) != 0) std::cout << "cknn-plan: the plot script failed (the data files are written)\n";
+  if (std::system(cmd.c_str()) != 0)
+    std::cout << "cknn-plan: the plot script failed (the data files are written)\n";
 }
 
 /// Why prrt_star rejected a mesh scene whose start and goal lie in its bounds: the option whose
@@ -302,8 +320,8 @@ void plot(const fs::path& out) {
 std::string collision_problem(const arguments& a, const scene& s) {
   const collision_checker checker{s, a.options.weights, a.options.resolution_fraction};
   auto ctx = checker.make_context();
-  for (const auto& [name, text, p] : {std::tuple{"--start", a.start, s.start},
-                                      std::tuple{"--goal", a.goal, s.goal}})
+  for (const auto& [name, text, p] :
+       {std::tuple{"--start", a.start, s.start}, std::tuple{"--goal", a.goal, s.goal}})
     if (!checker.valid(ctx, p))
       return std::string(name) + " " + text + ": the robot collides with the environment there";
   return {};
@@ -320,7 +338,7 @@ std::string setup_text(const arguments& a, const scene& s) {
   };
   out << "planner: PRRT* (cknn-plan, cknn " << CKNN_VERSION << ")\n"
       << "scene: " << s.name << ", "
-      << (!a.robot.empty() ? "robot " + a.robot + " in environment " + a.environment
+      << (!a.robot.empty()       ? "robot " + a.robot + " in environment " + a.environment
           : a.scene == "builtin" ? std::string("the built-in office")
                                  : "problem file " + a.scene)
       << "\nrobot triangles: " << s.robot.triangles.size()
@@ -370,7 +388,7 @@ int run(int argc, char** argv) {
   if (const int status = parse(argc, argv, a); status >= 0) return status;
   scene s;
   try {
-    s = !a.robot.empty()        ? make_scene(a.spec)
+    s = !a.robot.empty()       ? make_scene(a.spec)
         : a.scene == "builtin" ? builtin_scene()
                                : load_scene(a.scene);
   } catch (const scene_error& e) {
@@ -467,8 +485,8 @@ int run(int argc, char** argv) {
 
     const double it = r.split.iterations ? double(r.split.iterations) : 1.0;
     std::cout << std::setprecision(6) << "cknn-plan: " << run_name
-              << (r.solved ? "solved" : "no solution") << " after " << r.elapsed << " s: "
-              << r.samples << " samples, " << r.nodes << " nodes";
+              << (r.solved ? "solved" : "no solution") << " after " << r.elapsed
+              << " s: " << r.samples << " samples, " << r.nodes << " nodes";
     if (r.solved)
       std::cout << ", first solution at " << r.first_solution_time << " s, best cost "
                 << r.best_cost << " (" << r.path.size() << " states)";
@@ -477,8 +495,8 @@ int run(int argc, char** argv) {
                 << " s to cost " << *record.simplified_cost << " (" << simplified->size()
                 << " states)";
     std::cout << "\ncknn-plan: " << run_name << "per iteration "
-              << double(r.split.total_ns) / it * 1e-3
-              << " us: nn " << double(r.split.nn_ns) / it * 1e-3 << ", lock wait "
+              << double(r.split.total_ns) / it * 1e-3 << " us: nn "
+              << double(r.split.nn_ns) / it * 1e-3 << ", lock wait "
               << double(r.split.lock_wait_ns) / it * 1e-3 << ", collision "
               << double(r.split.collision_ns) / it * 1e-3 << "\n";
     record.result = r;

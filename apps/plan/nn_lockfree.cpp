@@ -10,7 +10,8 @@
 namespace cknn::planner {
 
 std::unique_ptr<nn_index> make_lockfree_index(metric_weights w) {
-  return std::make_unique<direct_index<cknn_baselines::lockfree_kd_tree<node*, space_t, node_key>>>(w);
+  return std::make_unique<direct_index<cknn_baselines::lockfree_kd_tree<node*, space_t, node_key>>>(
+      w);
 }
 
 }  // namespace cknn::planner

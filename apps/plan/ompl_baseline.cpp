@@ -4,14 +4,15 @@
 // comparison in docs/reports/planner-measurements-2026-12-21.md (scripts/compare_ompl.sh).
 //
 //   cknn-plan-ompl --scene Home.cfg --time 60 --seed 3 --out out/ompl_home_3
-//   cknn-plan-ompl --scene Easy.cfg --samples 20000 --time 600 --out out/ompl_easy   (equal samples)
+//   cknn-plan-ompl --scene Easy.cfg --samples 20000 --time 600 --out out/ompl_easy   (equal
+//   samples)
 //
 // Same problem as cknn-plan --no-certify: SE(3) with subspace weights (1, alpha), so OMPL's
 // distance, path-length cost, maximum extent, 1% motion resolution, 0.2-extent range and 0.05 goal
 // bias all equal cknn-plan's; states are checked by the same FCL checker (OMPL counts a motion's
 // check points per component, so its motion checks are finer in rotation than cknn-plan's; see
-// docs/reports/planner-measurements-2026-12-21.md). Writes DIR/convergence.csv (time, best cost and iterations at every
-// improvement) and DIR/stats.json. Exit status: 0 solved, 1 not, 2 bad
+// docs/reports/planner-measurements-2026-12-21.md). Writes DIR/convergence.csv (time, best cost and
+// iterations at every improvement) and DIR/stats.json. Exit status: 0 solved, 1 not, 2 bad
 // arguments or files.
 //
 // Two options take away the differences that remain, for a paired comparison:
@@ -21,14 +22,14 @@
 // (its step and order) instead of OMPL's DiscreteMotionValidator. With both, the two planners
 // grow the same nodes from the same samples, and their costs differ only by how RRT* connects
 // them.
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/PlannerData.h>
 #include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/StateSampler.h>
 #include <ompl/base/objectives/PathLengthOptimizationObjective.h>
 #include <ompl/base/spaces/SE3StateSpace.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
-#include <ompl/base/MotionValidator.h>
-#include <ompl/base/PlannerData.h>
-#include <ompl/base/StateSampler.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
@@ -78,15 +79,18 @@ void set_state(ob::SE3StateSpace::StateType* s, const pose& p) {
 // reads the one stream.
 class stream_sampler : public ob::StateSampler {
  public:
-  stream_sampler(const ob::StateSpace* space, sample_stream& stream) : ob::StateSampler(space), stream_(stream) {}
+  stream_sampler(const ob::StateSpace* space, sample_stream& stream)
+      : ob::StateSampler(space), stream_(stream) {}
   void sampleUniform(ob::State* state) override {
     set_state(state->as<ob::SE3StateSpace::StateType>(), stream_.next().state);
   }
   void sampleUniformNear(ob::State*, const ob::State*, double) override {
-    throw std::logic_error("cknn-plan-ompl --cknn-samples: only uniform samples come from cknn-plan's stream");
+    throw std::logic_error(
+        "cknn-plan-ompl --cknn-samples: only uniform samples come from cknn-plan's stream");
   }
   void sampleGaussian(ob::State*, const ob::State*, double) override {
-    throw std::logic_error("cknn-plan-ompl --cknn-samples: only uniform samples come from cknn-plan's stream");
+    throw std::logic_error(
+        "cknn-plan-ompl --cknn-samples: only uniform samples come from cknn-plan's stream");
   }
 
  private:
@@ -105,8 +109,10 @@ class checker_motion_validator : public ob::MotionValidator {
     ++(ok ? valid_ : invalid_);
     return ok;
   }
-  bool checkMotion(const ob::State*, const ob::State*, std::pair<ob::State*, double>&) const override {
-    throw std::logic_error("cknn-plan-ompl --cknn-motion-checks: RRT* asks only whether a motion is valid");
+  bool checkMotion(const ob::State*, const ob::State*,
+                   std::pair<ob::State*, double>&) const override {
+    throw std::logic_error(
+        "cknn-plan-ompl --cknn-motion-checks: RRT* asks only whether a motion is valid");
   }
 
  private:
@@ -128,21 +134,27 @@ int main(int argc, char** argv) {
   std::uint64_t samples = 0;
   fs::path out = "out/ompl";
   bool cknn_samples = false, cknn_motion_checks = false;
-  CLI::App app{"cknn-plan-ompl: OMPL's RRT* on cknn-plan's problem, metric and collision checker.\n"
-               "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
-               "cknn-plan-ompl"};
+  CLI::App app{
+      "cknn-plan-ompl: OMPL's RRT* on cknn-plan's problem, metric and collision checker.\n"
+      "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
+      "cknn-plan-ompl"};
   // A later occurrence of an option wins, so scripts/demo.sh's defaults yield to the caller's.
-  app.option_defaults()->always_capture_default()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  app.option_defaults()->always_capture_default()->multi_option_policy(
+      CLI::MultiOptionPolicy::TakeLast);
   app.add_option("--scene", scene_arg, "OMPL.app problem file (.cfg), or 'builtin'");
   app.add_option("--time", time_limit, "seconds of planning")->check(CLI::Range(1e-9, 1e9));
-  app.add_option("--samples", samples, "stop after this many iterations, or at --time (0: no limit)");
+  app.add_option("--samples", samples,
+                 "stop after this many iterations, or at --time (0: no limit)");
   app.add_option("--seed", seed, "OMPL's random seed");
-  app.add_option("--alpha", alpha, "rotation weight of the SE(3) metric")->check(CLI::Range(1e-9, 1e9));
+  app.add_option("--alpha", alpha, "rotation weight of the SE(3) metric")
+      ->check(CLI::Range(1e-9, 1e9));
   app.add_option("--out", out, "output folder");
-  app.add_flag("--cknn-samples", cknn_samples,
-               "draw cknn-plan's sample sequence for --seed (goal samples included, goal bias 0 in OMPL)");
+  app.add_flag(
+      "--cknn-samples", cknn_samples,
+      "draw cknn-plan's sample sequence for --seed (goal samples included, goal bias 0 in OMPL)");
   app.add_flag("--cknn-motion-checks", cknn_motion_checks,
-               "check motions as cknn-plan does (its step and order) instead of OMPL's DiscreteMotionValidator");
+               "check motions as cknn-plan does (its step and order) instead of OMPL's "
+               "DiscreteMotionValidator");
   if (const int status = apps::parse_command_line(app, argc, argv, "cknn-plan-ompl"); status >= 0)
     return status;
   scene s;
@@ -164,18 +176,20 @@ int main(int argc, char** argv) {
     bounds.setHigh(i, s.bounds.max()[i]);
   }
   space->setBounds(bounds);
-  space->setSubspaceWeight(1, alpha);  // d = |dp| + alpha acos|q1.q2|, as cknn-plan
+  space->setSubspaceWeight(1, alpha);                 // d = |dp| + alpha acos|q1.q2|, as cknn-plan
   const double goal_bias = prrt_options{}.goal_bias;  // 0.05, OMPL's default too
-  sample_stream stream{s, goal_bias, seed, 0};          // cknn-plan's single thread's stream
+  sample_stream stream{s, goal_bias, seed, 0};        // cknn-plan's single thread's stream
   if (cknn_samples)
-    space->setStateSamplerAllocator(
-        [&stream](const ob::StateSpace* sp) { return std::make_shared<stream_sampler>(sp, stream); });
+    space->setStateSamplerAllocator([&stream](const ob::StateSpace* sp) {
+      return std::make_shared<stream_sampler>(sp, stream);
+    });
 
   const collision_checker checker{s, {1.0, alpha}};
   auto ctx = checker.make_context();  // RRT* checks from this thread only
   og::SimpleSetup ss(space);
   ss.setStateValidityChecker([&](const ob::State* st) { return checker.valid(ctx, to_pose(st)); });
-  ss.getSpaceInformation()->setStateValidityCheckingResolution(0.01);  // OMPL's default, made explicit
+  ss.getSpaceInformation()->setStateValidityCheckingResolution(
+      0.01);  // OMPL's default, made explicit
   if (cknn_motion_checks)
     ss.getSpaceInformation()->setMotionValidator(
         std::make_shared<checker_motion_validator>(ss.getSpaceInformation(), checker, ctx));
@@ -183,9 +197,12 @@ int main(int argc, char** argv) {
   set_state(start.get(), s.start);
   set_state(goal.get(), s.goal);
   ss.setStartAndGoalStates(start, goal);
-  ss.setOptimizationObjective(std::make_shared<ob::PathLengthOptimizationObjective>(ss.getSpaceInformation()));
-  auto planner = std::make_shared<og::RRTstar>(ss.getSpaceInformation());  // range 0.2 extent, bias 0.05
-  planner->setGoalBias(cknn_samples ? 0.0 : goal_bias);  // with --cknn-samples the stream draws the goal
+  ss.setOptimizationObjective(
+      std::make_shared<ob::PathLengthOptimizationObjective>(ss.getSpaceInformation()));
+  auto planner =
+      std::make_shared<og::RRTstar>(ss.getSpaceInformation());  // range 0.2 extent, bias 0.05
+  planner->setGoalBias(cknn_samples ? 0.0
+                                    : goal_bias);  // with --cknn-samples the stream draws the goal
   ss.setPlanner(planner);
   ss.setup();
 
@@ -197,44 +214,53 @@ int main(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   ss.getProblemDefinition()->setIntermediateSolutionCallback(
       [&](const ob::Planner*, const std::vector<const ob::State*>&, const ob::Cost cost) {
-        record.push_back({std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), cost.value(),
-                          planner->numIterations()});
+        record.push_back(
+            {std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+             cost.value(), planner->numIterations()});
       });
-  const ob::PlannerStatus status =
-      samples ? ss.solve(ob::plannerOrTerminationCondition(
-                    ob::timedPlannerTerminationCondition(time_limit),
-                    ob::PlannerTerminationCondition([&] { return planner->numIterations() >= samples; })))
-              : ss.solve(time_limit);
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const ob::PlannerStatus status = samples ? ss.solve(ob::plannerOrTerminationCondition(
+                                                 ob::timedPlannerTerminationCondition(time_limit),
+                                                 ob::PlannerTerminationCondition([&] {
+                                                   return planner->numIterations() >= samples;
+                                                 })))
+                                           : ss.solve(time_limit);
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const bool solved = status == ob::PlannerStatus::EXACT_SOLUTION;
 
   ob::PlannerData data(ss.getSpaceInformation());
   planner->getPlannerData(data);
   std::ofstream csv(out / "convergence.csv");
-  csv << "time,best_cost,samples\n" << std::setprecision(10);  // as cknn-plan's, for paired comparisons
+  csv << "time,best_cost,samples\n"
+      << std::setprecision(10);  // as cknn-plan's, for paired comparisons
   for (const auto& r : record) csv << r.time << ',' << r.cost << ',' << r.samples << '\n';
-  nlohmann::json stats = {{"planner", "ompl::geometric::RRTstar"},
-                          {"scene", s.name},
-                          {"seed", seed},
-                          {"time_limit_s", time_limit},
-                          {"max_samples", samples},
-                          {"elapsed_s", elapsed},
-                          {"solved", solved},
-                          {"first_solution_s", record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.front().time)},
-                          {"first_solution_samples", record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.front().samples)},
-                          {"best_cost", record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.back().cost)},
-                          {"samples", planner->numIterations()},
-                          {"tree_nodes", data.numVertices()},
-                          {"range", planner->getRange()},
-                          {"cknn_samples", cknn_samples},
-                          {"cknn_motion_checks", cknn_motion_checks},
-                          {"extent", space->getMaximumExtent()}};
+  nlohmann::json stats = {
+      {"planner", "ompl::geometric::RRTstar"},
+      {"scene", s.name},
+      {"seed", seed},
+      {"time_limit_s", time_limit},
+      {"max_samples", samples},
+      {"elapsed_s", elapsed},
+      {"solved", solved},
+      {"first_solution_s",
+       record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.front().time)},
+      {"first_solution_samples",
+       record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.front().samples)},
+      {"best_cost", record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.back().cost)},
+      {"samples", planner->numIterations()},
+      {"tree_nodes", data.numVertices()},
+      {"range", planner->getRange()},
+      {"cknn_samples", cknn_samples},
+      {"cknn_motion_checks", cknn_motion_checks},
+      {"extent", space->getMaximumExtent()}};
   std::ofstream js(out / "stats.json");
   js << stats.dump(2) << "\n";
   if (!csv || !js) return fail(out.string() + ": cannot write the outputs");
-  std::cout << "cknn-plan-ompl: " << (solved ? "solved" : "no solution") << " in " << elapsed << " s"
-            << (record.empty() ? "" : ", first solution at " + std::to_string(record.front().time) +
-                                          " s, best cost " + std::to_string(record.back().cost))
+  std::cout << "cknn-plan-ompl: " << (solved ? "solved" : "no solution") << " in " << elapsed
+            << " s"
+            << (record.empty() ? ""
+                               : ", first solution at " + std::to_string(record.front().time) +
+                                     " s, best cost " + std::to_string(record.back().cost))
             << "\n";
   return solved ? 0 : 1;
 }

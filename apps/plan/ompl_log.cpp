@@ -16,9 +16,10 @@ namespace cknn::planner::apps {
 namespace {
 
 /// OMPL's ompl::base::PlannerStatus values in their enum order; a run's "status ENUM" indexes it.
-constexpr const char* status_names[] = {"Unknown status", "Invalid start", "Invalid goal",
-                                        "Unrecognized goal type", "Timeout", "Approximate solution",
-                                        "Exact solution", "Crash", "Abort"};
+constexpr const char* status_names[] = {
+    "Unknown status",         "Invalid start", "Invalid goal",
+    "Unrecognized goal type", "Timeout",       "Approximate solution",
+    "Exact solution",         "Crash",         "Abort"};
 constexpr int status_timeout = 4, status_exact = 6;
 
 /// The progress properties, sorted as OMPL sorts them; a row's values follow this order.
@@ -66,8 +67,10 @@ void write_ompl_log(std::ostream& out, const ompl_experiment& e) {
       << "0 experiment properties\n"
       << "Running on " << (e.host.empty() ? "UNKNOWN" : e.host) << '\n'
       << "Starting at " << e.start_time << '\n'
-      << "<<<|\n" << e.setup << "|>>>\n"
-      << "<<<|\n" << e.cpu << "|>>>\n"
+      << "<<<|\n"
+      << e.setup << "|>>>\n"
+      << "<<<|\n"
+      << e.cpu << "|>>>\n"
       << e.seed << " is the random seed\n"
       << log_number(e.time_limit) << " seconds per run\n"
       << "0 MB per run\n"  // no memory limit

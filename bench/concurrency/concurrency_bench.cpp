@@ -54,7 +54,8 @@ std::vector<pose> random_poses(std::size_t n, std::uint64_t seed) {
   std::uniform_real_distribution<double> u(-250, 250);
   std::vector<pose> v;
   v.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) v.emplace_back(Eigen::Vector3d(u(rng), u(rng), u(rng)), random_rotation(rng));
+  for (std::size_t i = 0; i < n; ++i)
+    v.emplace_back(Eigen::Vector3d(u(rng), u(rng), u(rng)), random_rotation(rng));
   return v;
 }
 
@@ -87,9 +88,11 @@ void memory(std::size_t n, int repeats) {
     single.push_back(double(cknn::stats(b).bytes) / double(n));
   }
   const double c = median(conc), si = median(single);
-  std::printf("\n## Memory: bytes per stored value, %zu SE(3) keys (node memory from stats())\n\n", n);
+  std::printf("\n## Memory: bytes per stored value, %zu SE(3) keys (node memory from stats())\n\n",
+              n);
   std::printf("| structure | bytes/value | ratio |\n|---|---|---|\n");
-  std::printf("| concurrent, 2 threads | %.1f | %.3f |\n| single_thread, 1 thread | %.1f | 1 |\n", c, c / si, si);
+  std::printf("| concurrent, 2 threads | %.1f | %.3f |\n| single_thread, 1 thread | %.1f | 1 |\n",
+              c, c / si, si);
 }
 
 void reclaim_cost(std::size_t n, int repeats) {
@@ -121,7 +124,9 @@ void lock_waits(std::size_t n) {
   for (auto& k : keys) k = {u(rng), u(rng), u(rng)};
   cknn::kd_tree<Eigen::Vector3d, cknn::l2<3>> tree;
   std::printf("\n## Lock waits: 2 threads inserting uniform R^3 keys (Lemma 4)\n\n");
-  std::printf("| tree size | inserts | waited | measured share | leaves L | Lemma 4: 1-((L-1)/L) |\n|---|---|---|---|---|---|\n");
+  std::printf(
+      "| tree size | inserts | waited | measured share | leaves L | Lemma 4: 1-((L-1)/L) "
+      "|\n|---|---|---|---|---|---|\n");
   std::size_t from = 0, waits_before = 0;
   for (std::size_t to = 1000; from < n; to = std::min(n, to * 10)) {
     const std::vector<Eigen::Vector3d> part(keys.begin() + long(from), keys.begin() + long(to));
@@ -139,8 +144,8 @@ void lock_waits(std::size_t n) {
 /// One row: median insert time of `keys` into a fresh tree (against `uniform_s`; 0 for the
 /// uniform row itself), shape, and exactness of 20 queries. Returns the median time.
 template <class Space, class Key>
-double degenerate_row(const char* name, const Space& s, const std::vector<Key>& keys, double uniform_s,
-                      int repeats) {
+double degenerate_row(const char* name, const Space& s, const std::vector<Key>& keys,
+                      double uniform_s, int repeats) {
   cknn::tree_stats st;
   const double secs = median_time(repeats, [&] {
     cknn::kd_tree<Key, Space> tree{s};
@@ -156,31 +161,36 @@ double degenerate_row(const char* name, const Space& s, const std::vector<Key>& 
         oracle.nearest(q, 16, b);
         for (std::size_t j = 0; j < a.size(); ++j)
           if (a.size() != b.size() || a[j].distance != b[j].distance) {
-            std::fprintf(stderr, "cknn-concurrency-bench: %s: query %zu differs from brute force\n", name, i);
+            std::fprintf(stderr, "cknn-concurrency-bench: %s: query %zu differs from brute force\n",
+                         name, i);
             std::exit(1);
           }
       }
     }
     return t;
   });
-  std::printf("| %s | %.3f | %.2f | %zu | %.1f | %zu |\n", name, secs, uniform_s > 0 ? secs / uniform_s : 1.0,
-              st.depth, double(st.bytes) / double(st.values), st.rebuilds);
+  std::printf("| %s | %.3f | %.2f | %zu | %.1f | %zu |\n", name, secs,
+              uniform_s > 0 ? secs / uniform_s : 1.0, st.depth,
+              double(st.bytes) / double(st.values), st.rebuilds);
   return secs;
 }
 
 void degenerate(std::size_t n, int repeats) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0, 1);
-  std::vector<Eigen::Vector3d> uniform(n), same(n, Eigen::Vector3d(1, 2, 3)), line(n), sorted, line_sorted;
+  std::vector<Eigen::Vector3d> uniform(n), same(n, Eigen::Vector3d(1, 2, 3)), line(n), sorted,
+      line_sorted;
   for (auto& k : uniform) k = {u(rng), u(rng), u(rng)};
   for (auto& k : line) {
     const double t = u(rng);
     k = {t, 2 * t, -t};
   }
   sorted = uniform;
-  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.x() < b.x(); });
+  std::sort(sorted.begin(), sorted.end(),
+            [](const auto& a, const auto& b) { return a.x() < b.x(); });
   line_sorted = line;
-  std::sort(line_sorted.begin(), line_sorted.end(), [](const auto& a, const auto& b) { return a.x() < b.x(); });
+  std::sort(line_sorted.begin(), line_sorted.end(),
+            [](const auto& a, const auto& b) { return a.x() < b.x(); });
   const Eigen::Quaterniond q = random_rotation(rng);
   Eigen::Quaterniond nq = q;
   nq.coeffs() = -q.coeffs();
@@ -188,7 +198,9 @@ void degenerate(std::size_t n, int repeats) {
   for (std::size_t i = 0; i < n; ++i) flips[i] = {Eigen::Vector3d(1, 1, 1), i % 2 ? q : nq};
 
   std::printf("\n## Degenerate data, %zu keys, 1 thread (limit: 3x the uniform time)\n\n", n);
-  std::printf("| data | insert s | x uniform | depth | bytes/value | rebuilds |\n|---|---|---|---|---|---|\n");
+  std::printf(
+      "| data | insert s | x uniform | depth | bytes/value | rebuilds "
+      "|\n|---|---|---|---|---|---|\n");
   const cknn::l2<3> r3;
   const cknn::se3<> se3{1.0, 100.0};
   const double base = degenerate_row("R^3 uniform", r3, uniform, 0, repeats);
@@ -216,16 +228,20 @@ int main(int argc, char** argv) {
   std::size_t n = 1'000'000;
   int repeats = 3;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--values") && i + 1 < argc) n = parse(argv[++i]);
-    else if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) repeats = int(parse(argv[++i]));
-    else if (!std::strcmp(argv[i], "--quick")) n = 20'000, repeats = 1;
+    if (!std::strcmp(argv[i], "--values") && i + 1 < argc)
+      n = parse(argv[++i]);
+    else if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc)
+      repeats = int(parse(argv[++i]));
+    else if (!std::strcmp(argv[i], "--quick"))
+      n = 20'000, repeats = 1;
     else {
       std::fprintf(stderr, "usage: cknn-concurrency-bench [--values N] [--repeats R] [--quick]\n");
       return 2;
     }
   }
-  std::printf("# cknn-concurrency-bench: %zu values, median of %d, %u hardware threads, compiler %s\n", n,
-              repeats, std::thread::hardware_concurrency(), __VERSION__);
+  std::printf(
+      "# cknn-concurrency-bench: %zu values, median of %d, %u hardware threads, compiler %s\n", n,
+      repeats, std::thread::hardware_concurrency(), __VERSION__);
   memory(n, repeats);
   reclaim_cost(n, repeats);
   lock_waits(n);

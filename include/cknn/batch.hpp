@@ -15,7 +15,8 @@
 // whose insert happened before the batch started.
 //
 //   std::vector<cknn::neighbor<Eigen::Vector3d, double>> out(queries.size() * 8);
-//   cknn::batch_nearest(tree, queries, 8, std::span(out), {{}, std::numeric_limits<double>::infinity()},
+//   cknn::batch_nearest(tree, queries, 8, std::span(out), {{},
+//   std::numeric_limits<double>::infinity()},
 //                       {.threads = 2});
 #include <algorithm>
 #include <concepts>
@@ -72,7 +73,7 @@ void check_queries(const Tree& tree, const Keys& queries) {
 /// Throws: std::invalid_argument (an invalid key, radius or eps) before sink is first called;
 /// std::bad_alloc; what sink throws (the batch stops handing out queries).
 template <class Tree, std::ranges::random_access_range Keys, class Sink>
-  requires std::invocable<Sink&, std::size_t, std::span<const typename Tree::neighbor_type>>
+requires std::invocable<Sink&, std::size_t, std::span<const typename Tree::neighbor_type>>
 void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, Sink&& sink,
                    const batch_options& options = {}) {
   using distance_type = typename Tree::distance_type;
@@ -83,17 +84,20 @@ void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, Sink&& 
   detail::check_eps(eps);
   detail::check_queries(tree, queries);
   if (k == 0) return;
-  detail::parallel_chunks(options.threads, m, detail::batch_grain, [&](std::size_t b, std::size_t e) {
-    std::vector<typename Tree::neighbor_type> row;
-    row.reserve(k);
-    for (std::size_t i = b; i < e; ++i) {
-      const auto& q = *(std::ranges::begin(queries) + static_cast<std::ptrdiff_t>(i));
-      // A structure without approximate search answers exactly, which meets any eps.
-      if constexpr (requires { tree.nearest(q, k, radius, row, eps); }) tree.nearest(q, k, radius, row, eps);
-      else tree.nearest(q, k, radius, row);
-      sink(i, std::span<const typename Tree::neighbor_type>(row));
-    }
-  });
+  detail::parallel_chunks(
+      options.threads, m, detail::batch_grain, [&](std::size_t b, std::size_t e) {
+        std::vector<typename Tree::neighbor_type> row;
+        row.reserve(k);
+        for (std::size_t i = b; i < e; ++i) {
+          const auto& q = *(std::ranges::begin(queries) + static_cast<std::ptrdiff_t>(i));
+          // A structure without approximate search answers exactly, which meets any eps.
+          if constexpr (requires { tree.nearest(q, k, radius, row, eps); })
+            tree.nearest(q, k, radius, row, eps);
+          else
+            tree.nearest(q, k, radius, row);
+          sink(i, std::span<const typename Tree::neighbor_type>(row));
+        }
+      });
 }
 
 /// For every key of `queries` (a random-access range of keys), its k nearest values (within
@@ -102,19 +106,21 @@ void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, Sink&& 
 /// Throws: std::invalid_argument (out.size() != queries.size() * k, an invalid key, radius or
 /// eps) before any output changes; std::bad_alloc.
 template <class Tree, std::ranges::random_access_range Keys>
-void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, std::span<typename Tree::neighbor_type> out,
+void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k,
+                   std::span<typename Tree::neighbor_type> out,
                    const typename Tree::neighbor_type& fill, const batch_options& options = {}) {
   const std::size_t m = static_cast<std::size_t>(std::ranges::size(queries));
   if (out.size() != m * k)
-    throw std::invalid_argument("cknn::batch_nearest: out holds " + std::to_string(out.size()) + " neighbours, " +
-                                std::to_string(m) + " queries x k = " + std::to_string(k) + " need " +
-                                std::to_string(m * k));
+    throw std::invalid_argument("cknn::batch_nearest: out holds " + std::to_string(out.size()) +
+                                " neighbours, " + std::to_string(m) + " queries x k = " +
+                                std::to_string(k) + " need " + std::to_string(m * k));
   batch_nearest(
       tree, queries, k,
       [&](std::size_t i, std::span<const typename Tree::neighbor_type> row) {
         const auto first = out.begin() + static_cast<std::ptrdiff_t>(i * k);
         std::copy(row.begin(), row.end(), first);
-        std::fill(first + static_cast<std::ptrdiff_t>(row.size()), first + static_cast<std::ptrdiff_t>(k), fill);
+        std::fill(first + static_cast<std::ptrdiff_t>(row.size()),
+                  first + static_cast<std::ptrdiff_t>(k), fill);
       },
       options);
 }
@@ -126,8 +132,8 @@ void batch_nearest(const Tree& tree, const Keys& queries, std::size_t k, std::sp
 /// std::bad_alloc.
 template <class Tree, std::ranges::random_access_range Keys>
 void batch_within(const Tree& tree, const Keys& queries, typename Tree::distance_type radius,
-                  std::vector<std::size_t>& offsets, std::vector<typename Tree::neighbor_type>& values,
-                  std::size_t threads = 1) {
+                  std::vector<std::size_t>& offsets,
+                  std::vector<typename Tree::neighbor_type>& values, std::size_t threads = 1) {
   using neighbor_type = typename Tree::neighbor_type;
   const std::size_t m = static_cast<std::size_t>(std::ranges::size(queries));
   detail::check_radius(radius);
@@ -145,12 +151,14 @@ void batch_within(const Tree& tree, const Keys& queries, typename Tree::distance
     const std::lock_guard guard(blocks_lock);
     blocks.emplace_back(b, std::move(found));
   });
-  std::sort(blocks.begin(), blocks.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::sort(blocks.begin(), blocks.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
   std::vector<std::size_t> new_offsets(m + 1);
   for (std::size_t i = 0; i < m; ++i) new_offsets[i + 1] = new_offsets[i] + counts[i];
   std::vector<neighbor_type> new_values;
   new_values.reserve(new_offsets[m]);
-  for (auto& [first, found] : blocks) new_values.insert(new_values.end(), found.begin(), found.end());
+  for (auto& [first, found] : blocks)
+    new_values.insert(new_values.end(), found.begin(), found.end());
   offsets = std::move(new_offsets);
   values = std::move(new_values);
 }

@@ -47,15 +47,18 @@ struct cartesian {
                                       feature::capped_distance | feature::capped_bound;
 
   /// Default components, all weights 1.
-  cartesian() requires(std::is_default_constructible_v<Spaces> && ...) : cartesian(std::tuple<Spaces...>{}) {}
+  cartesian() requires(std::is_default_constructible_v<Spaces>&&...)
+      : cartesian(std::tuple<Spaces...>{}) {}
 
   /// Default components with the given weights, e.g. `se3<> s{1.0, 100.0}`.
   /// Throws: std::invalid_argument if a weight is not positive and finite.
   template <class... W>
-    requires(sizeof...(W) == components && (std::is_arithmetic_v<W> && ...) &&
-             (std::is_default_constructible_v<Spaces> && ...))
-  cartesian(W... weights)  // NOLINT: implicit on purpose, so that `se3<> s{1.0, 100.0}` reads well
-      : cartesian(std::tuple<Spaces...>{}, std::array<scalar, components>{static_cast<scalar>(weights)...}) {}
+  requires(sizeof...(W) == components && (std::is_arithmetic_v<W> && ...) &&
+           (std::is_default_constructible_v<Spaces> && ...))
+      cartesian(
+          W... weights)  // NOLINT: implicit on purpose, so that `se3<> s{1.0, 100.0}` reads well
+      : cartesian(std::tuple<Spaces...>{},
+                  std::array<scalar, components>{static_cast<scalar>(weights)...}) {}
 
   /// Given components (e.g. `l2<Eigen::Dynamic>{7}`) and weights.
   /// Throws: std::invalid_argument if a weight is not positive and finite.
@@ -75,12 +78,15 @@ struct cartesian {
       c += detail::context_size_of<std::decay_t<decltype(s)>>();
     });
     flat_[components] = f, rp_[components] = r;
-    for_each_component([&](auto i, const auto& s) { box_ = std::max(box_, rp_[i] + detail::box_size_of(s)); });
+    for_each_component(
+        [&](auto i, const auto& s) { box_ = std::max(box_, rp_[i] + detail::box_size_of(s)); });
   }
 
   scalar weight(std::size_t i) const { return weights_.at(i); }
   template <std::size_t I>
-  const auto& component() const noexcept { return std::get<I>(spaces_); }
+  const auto& component() const noexcept {
+    return std::get<I>(spaces_);
+  }
 
   distance_type distance(const key_type& a, const key_type& b) const {
     scalar d = 0;
@@ -91,32 +97,20 @@ struct cartesian {
   }
 
   std::size_t dimension() const noexcept { return flat_[components]; }
-  static constexpr std::size_t region_point_size() noexcept
-    requires(fixed)
-  {
+  static constexpr std::size_t region_point_size() noexcept requires(fixed) {
     return (detail::fixed_region_point_size<Spaces>() + ...);
   }
-  std::size_t region_point_size() const noexcept
-    requires(!fixed)
-  {
-    return rp_[components];
-  }
+  std::size_t region_point_size() const noexcept requires(!fixed) { return rp_[components]; }
   /// Where a component has volumes: the box covers every coordinate up to the last one a
   /// component's box covers (labels inside it are bounded too, which is harmless).
-  static constexpr std::size_t box_size() noexcept
-    requires(fixed && context_size > 0)
-  {
+  static constexpr std::size_t box_size() noexcept requires(fixed&& context_size > 0) {
     std::size_t offset = 0, box = 0;
     ((box = std::max(box, offset + detail::fixed_box_size<Spaces>()),
       offset += detail::fixed_region_point_size<Spaces>()),
      ...);
     return box;
   }
-  std::size_t box_size() const noexcept
-    requires(!fixed && context_size > 0)
-  {
-    return box_;
-  }
+  std::size_t box_size() const noexcept requires(!fixed && context_size > 0) { return box_; }
 
   /// Throws: std::invalid_argument naming the component whose key is invalid.
   void encode(const key_type& k, scalar* out) const {
@@ -124,12 +118,14 @@ struct cartesian {
       try {
         s.encode(std::get<i>(k), out + flat_[i]);
       } catch (const std::invalid_argument& e) {
-        throw std::invalid_argument("cknn::cartesian component " + std::to_string(i) + ": " + e.what());
+        throw std::invalid_argument("cknn::cartesian component " + std::to_string(i) + ": " +
+                                    e.what());
       }
     });
   }
   void to_region_point(const scalar* p, scalar* out) const noexcept {
-    for_each_component([&](auto i, const auto& s) { s.to_region_point(p + flat_[i], out + rp_[i]); });
+    for_each_component(
+        [&](auto i, const auto& s) { s.to_region_point(p + flat_[i], out + rp_[i]); });
   }
 
   scalar rdistance(const scalar* a, const scalar* b) const noexcept {
@@ -208,16 +204,12 @@ struct cartesian {
   }
 
   // Volumes (feature::volumes, where a component has them): the component's own.
-  void clear_context(std::int8_t* ctx) const noexcept
-    requires(context_size > 0)
-  {
+  void clear_context(std::int8_t* ctx) const noexcept requires(context_size > 0) {
     for_each_component([&](auto i, const auto& s) {
       if constexpr (volume_space<std::decay_t<decltype(s)>>) s.clear_context(ctx + ctx_[i]);
     });
   }
-  bool is_volume_axis(std::size_t axis) const noexcept
-    requires(context_size > 0)
-  {
+  bool is_volume_axis(std::size_t axis) const noexcept requires(context_size > 0) {
     bool volume = false;
     with_axis(axis, [&](auto, const auto& s, std::size_t local) {
       if constexpr (volume_space<std::decay_t<decltype(s)>>) volume = s.is_volume_axis(local);
@@ -225,10 +217,10 @@ struct cartesian {
     return volume;
   }
   void enter_volume(std::int8_t* ctx, std::size_t axis, int v) const noexcept
-    requires(context_size > 0)
-  {
+      requires(context_size > 0) {
     with_axis(axis, [&](auto i, const auto& s, std::size_t local) {
-      if constexpr (volume_space<std::decay_t<decltype(s)>>) s.enter_volume(ctx + ctx_[i], local, v);
+      if constexpr (volume_space<std::decay_t<decltype(s)>>)
+        s.enter_volume(ctx + ctx_[i], local, v);
     });
   }
 
@@ -244,7 +236,8 @@ struct cartesian {
   void for_each_component(F&& f) const {
     [&]<std::size_t... I>(std::index_sequence<I...>) {
       (f(std::integral_constant<std::size_t, I>{}, std::get<I>(spaces_)), ...);
-    }(std::index_sequence_for<Spaces...>{});
+    }
+    (std::index_sequence_for<Spaces...>{});
   }
   /// Calls f(component index, component, local axis) for the component that owns `axis`.
   template <class F>
@@ -257,7 +250,8 @@ struct cartesian {
   std::tuple<Spaces...> spaces_;
   std::array<scalar, components> weights_;
   std::array<scalar, components> inverse_weights_{};  // 1 / weights_, for distance budgets
-  std::array<scalar, components> squared_weights_{};  // weights_^2, for the floor in rdistance_capped
+  std::array<scalar, components>
+      squared_weights_{};  // weights_^2, for the floor in rdistance_capped
   // Offsets of each component in the stored form, the region point (its axes) and the context;
   // the last entry of the first two is the total.
   std::array<std::size_t, components + 1> flat_{}, rp_{};

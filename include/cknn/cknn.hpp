@@ -20,5 +20,5 @@
 #include "policy.hpp"
 #include "so2.hpp"
 #include "so3.hpp"
-#include "torus.hpp"
 #include "space.hpp"
+#include "torus.hpp"

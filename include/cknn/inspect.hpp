@@ -49,7 +49,8 @@ template <class T, class Space, class KeyOf, class Policy, std::size_t LeafSize>
 tree_stats stats(const kd_tree<T, Space, KeyOf, Policy, LeafSize>& tree) {
   const auto& c = detail::kd::access::core_of(tree);
   tree_stats s;
-  detail::kd::collect_stats(c, c.root->child.load(std::memory_order_acquire), 1, s);  // [child.read]
+  detail::kd::collect_stats(c, c.root->child.load(std::memory_order_acquire), 1,
+                            s);  // [child.read]
   s.retired_leaves = c.reclaimer.pending();
   s.lock_waits = c.lock_waits.load(std::memory_order_relaxed);  // [stats.count]
   s.rebuilds = c.rebuilds.load(std::memory_order_relaxed);      // [stats.count]

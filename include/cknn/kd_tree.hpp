@@ -138,10 +138,8 @@ class kd_tree {
   /// unchanged); std::bad_alloc or std::system_error (a thread that could not start): the tree
   /// then holds some of the values (none if it was empty).
   template <std::ranges::input_range R>
-    requires std::ranges::sized_range<R> &&
-             std::convertible_to<std::ranges::range_reference_t<R>, const T&> &&
-             (!std::convertible_to<R, const T&>)
-  void insert(R&& items, std::size_t threads = 1) {
+  requires std::ranges::sized_range<R> && std::convertible_to < std::ranges::range_reference_t<R>,
+  const T& > &&(!std::convertible_to<R, const T&>)void insert(R&& items, std::size_t threads = 1) {
     const std::size_t n = static_cast<std::size_t>(std::ranges::size(items));
     if (n == 0) return;
     std::vector<T> copied;  // only when the range is not already an array of T
@@ -174,8 +172,10 @@ class kd_tree {
       for (std::size_t i = b; i < e; ++i)
         detail::kd::insert_one(core_, v[i], flat + i * dim, rps + i * rpn);
     };
-    if constexpr (std::is_same_v<Policy, concurrent>) detail::parallel_chunks(threads, n, 1024, one_by_one);
-    else one_by_one(0, n);  // locked: inserts exclude each other anyway; single_thread: one thread
+    if constexpr (std::is_same_v<Policy, concurrent>)
+      detail::parallel_chunks(threads, n, 1024, one_by_one);
+    else
+      one_by_one(0, n);  // locked: inserts exclude each other anyway; single_thread: one thread
   }
 
   /// Number of values whose insert has completed, less those whose erase has (never below 0).
@@ -265,10 +265,8 @@ class kd_tree {
   /// Throws: std::invalid_argument if any key is invalid (checked before any change: the tree is
   /// unchanged); std::bad_alloc before any change.
   template <std::ranges::input_range R>
-    requires std::ranges::sized_range<R> &&
-             std::convertible_to<std::ranges::range_reference_t<R>, const T&> &&
-             (!std::convertible_to<R, const T&>)
-  std::size_t erase(R&& items) {
+  requires std::ranges::sized_range<R> && std::convertible_to < std::ranges::range_reference_t<R>,
+  const T& > &&(!std::convertible_to<R, const T&>)std::size_t erase(R&& items) {
     const std::size_t n = static_cast<std::size_t>(std::ranges::size(items));
     if (n == 0) return 0;
     using reference = std::ranges::range_reference_t<R>;

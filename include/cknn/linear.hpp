@@ -45,7 +45,8 @@ namespace cknn {
 
 template <class T, class Space, class KeyOf = std::identity, class Policy = concurrent>
 class linear {
-  static_assert(metric_space<Space>, "cknn: Space does not satisfy cknn::metric_space (see cknn/space.hpp)");
+  static_assert(metric_space<Space>,
+                "cknn: Space does not satisfy cknn::metric_space (see cknn/space.hpp)");
   static_assert(detail::checked_features<Space>::ok);
   using traits = detail::policy_traits<Policy>;
   using scalar = typename Space::scalar;
@@ -65,14 +66,14 @@ class linear {
   linear& operator=(const linear&) = delete;
   /// Takes other's values; other is left empty (with its space and key function moved from).
   /// Never thread-safe: no operation may run on either structure.
-  linear(linear&& other) noexcept(std::is_nothrow_move_constructible_v<Space> &&
-                                  std::is_nothrow_move_constructible_v<KeyOf>)
+  linear(linear&& other) noexcept(
+      std::is_nothrow_move_constructible_v<Space>&& std::is_nothrow_move_constructible_v<KeyOf>)
       : space_(std::move(other.space_)), key_of_(std::move(other.key_of_)), dim_(other.dim_) {
     take(other);
   }
   /// Destroys this structure's values and takes other's; other is left empty. Never thread-safe.
-  linear& operator=(linear&& other) noexcept(std::is_nothrow_move_assignable_v<Space> &&
-                                             std::is_nothrow_move_assignable_v<KeyOf>) {
+  linear& operator=(linear&& other) noexcept(
+      std::is_nothrow_move_assignable_v<Space>&& std::is_nothrow_move_assignable_v<KeyOf>) {
     if (this == &other) return *this;
     space_ = std::move(other.space_);
     key_of_ = std::move(other.key_of_);
@@ -102,7 +103,8 @@ class linear {
     std::copy(flat.data(), flat.data() + dim_, ch->keys.get() + i * dim_);
     // [count.publish] release: entry n is complete; pairs with [count.read].
     count_.store(n + 1, std::memory_order_release);  // LINEARIZES insert
-    live_.store(live_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // [live.count]
+    live_.store(live_.load(std::memory_order_relaxed) + 1,
+                std::memory_order_relaxed);  // [live.count]
   }
 
   /// Removes one stored value equal to `value` -- the same stored key and, where T has an
@@ -126,7 +128,8 @@ class linear {
         // [erase.mark] relaxed: queries that happen after this erase returns see it by coherence;
         // the next erase sees it through the insert lock.
         mark.store(true, std::memory_order_relaxed);  // LINEARIZES erase
-        live_.store(live_.load(std::memory_order_relaxed) - 1, std::memory_order_relaxed);  // [live.count]
+        live_.store(live_.load(std::memory_order_relaxed) - 1,
+                    std::memory_order_relaxed);  // [live.count]
         return true;
       }
       from = i + 1;  // another erase took it
@@ -134,7 +137,9 @@ class linear {
   }
 
   /// Number of values whose insert has completed, minus those whose erase has.
-  std::size_t size() const noexcept { return live_.load(std::memory_order_relaxed); }  // [live.count]
+  std::size_t size() const noexcept {
+    return live_.load(std::memory_order_relaxed);
+  }  // [live.count]
   bool empty() const noexcept { return size() == 0; }
   const Space& space() const noexcept { return space_; }
 
@@ -190,8 +195,9 @@ class linear {
     chunk(std::size_t cap, std::size_t dim)
         : keys(std::make_unique<scalar[]>(cap * dim)),
           erased(std::make_unique<cell<bool>[]>(cap)),
-          storage(static_cast<std::byte*>(::operator new(cap * sizeof(T), std::align_val_t{alignof(T)}))) {}
-    ~chunk() { ::operator delete(storage, std::align_val_t{alignof(T)}); }
+          storage(static_cast<std::byte*>(
+              ::operator new (cap * sizeof(T), std::align_val_t{alignof(T)}))) {}
+    ~chunk() { ::operator delete (storage, std::align_val_t{alignof(T)}); }
     T* values() noexcept { return std::launder(reinterpret_cast<T*>(storage)); }
     std::unique_ptr<scalar[]> keys;
     // [erase.mark]/[erase.read]: erased[i] turns true once, under insert_lock_, and never back.
@@ -212,7 +218,8 @@ class linear {
       const auto [c, i] = chunks::locate(e);
       chunk* ch = chunks_[c].load(std::memory_order_relaxed);  // covered by [count.read]
       // [erase.read] relaxed, as in each.
-      if (!ch->erased[i].load(std::memory_order_relaxed) && std::equal(q, q + dim_, ch->keys.get() + i * dim_) &&
+      if (!ch->erased[i].load(std::memory_order_relaxed) &&
+          std::equal(q, q + dim_, ch->keys.get() + i * dim_) &&
           detail::same_value(ch->values()[i], value))
         return e;
     }
@@ -238,10 +245,13 @@ class linear {
   }
   template <class Set>
   void scan(const scalar* q, Set& set) const {
-    each([&](const scalar* k, const T& v) { set.offer(detail::reduced_distance(space_, q, k, set.cap()), v); });
+    each([&](const scalar* k, const T& v) {
+      set.offer(detail::reduced_distance(space_, q, k, set.cap()), v);
+    });
   }
   void release() noexcept {
-    const std::size_t n = count_.load(std::memory_order_relaxed);  // teardown or clear: not concurrent
+    const std::size_t n =
+        count_.load(std::memory_order_relaxed);  // teardown or clear: not concurrent
     for (std::size_t c = 0, done = 0; c < max_chunks; ++c) {
       chunk* ch = chunks_[c].load(std::memory_order_relaxed);  // teardown or clear: not concurrent
       if (!ch) continue;
@@ -270,11 +280,11 @@ class linear {
   [[no_unique_address]] KeyOf key_of_;
   std::size_t dim_;
   std::array<cell<chunk*>, max_chunks> chunks_{};  // written under insert_lock_, see insert
-  cell<std::size_t> count_{0};                     // [count.publish]/[count.read]: published entries
+  cell<std::size_t> count_{0};  // [count.publish]/[count.read]: published entries
   // [live.count] relaxed: entries minus erased ones, a statistic; written under insert_lock_, so
   // it never wraps below zero, and nothing is published through it.
   cell<std::size_t> live_{0};
-  typename traits::leaf_lock insert_lock_;         // serialises concurrent inserts
+  typename traits::leaf_lock insert_lock_;  // serialises concurrent inserts
   mutable typename traits::structure_lock structure_lock_;
 };
 

@@ -33,7 +33,8 @@ inline constexpr int p_infinity = 0;
 template <int N, int P, class Scalar>
 class minkowski {
   static_assert(std::is_floating_point_v<Scalar>, "cknn: Scalar must be float or double");
-  static_assert(N == Eigen::Dynamic || N >= 1, "cknn: the dimension must be >= 1 or Eigen::Dynamic");
+  static_assert(N == Eigen::Dynamic || N >= 1,
+                "cknn: the dimension must be >= 1 or Eigen::Dynamic");
   static_assert(P >= 0, "cknn: lp<N, P> needs an integer P >= 1");
 
  public:
@@ -56,16 +57,10 @@ class minkowski {
   }
 
   std::size_t dimension() const noexcept { return dim(); }
-  static constexpr std::size_t region_point_size() noexcept
-    requires(N != Eigen::Dynamic)
-  {
+  static constexpr std::size_t region_point_size() noexcept requires(N != Eigen::Dynamic) {
     return static_cast<std::size_t>(N);
   }
-  std::size_t region_point_size() const noexcept
-    requires(N == Eigen::Dynamic)
-  {
-    return dim_;
-  }
+  std::size_t region_point_size() const noexcept requires(N == Eigen::Dynamic) { return dim_; }
 
   /// Throws: std::invalid_argument for a key of the wrong size or with a NaN or infinite entry.
   void encode(const key_type& k, Scalar* out) const {
@@ -99,20 +94,24 @@ class minkowski {
   }
   /// For cartesian products: a lower bound on the squared distance from products and sums only,
   /// up to its rounding (L2: the squared distance itself).
-  Scalar distance_floor_sq(const Scalar* a, const Scalar* b) const noexcept
-    requires(P == 2)
-  {
+  Scalar distance_floor_sq(const Scalar* a, const Scalar* b) const noexcept requires(P == 2) {
     return rdistance(a, b);
   }
   static Scalar reduce(Scalar d) noexcept {
-    if constexpr (P == 1 || P == p_infinity) return d;
-    else if constexpr (P == 2) return d * d;
-    else return std::pow(d, Scalar(P));
+    if constexpr (P == 1 || P == p_infinity)
+      return d;
+    else if constexpr (P == 2)
+      return d * d;
+    else
+      return std::pow(d, Scalar(P));
   }
   static Scalar unreduce(Scalar r) noexcept {
-    if constexpr (P == 1 || P == p_infinity) return r;
-    else if constexpr (P == 2) return std::sqrt(r);
-    else return std::pow(r, Scalar(1) / Scalar(P));
+    if constexpr (P == 1 || P == p_infinity)
+      return r;
+    else if constexpr (P == 2)
+      return std::sqrt(r);
+    else
+      return std::pow(r, Scalar(1) / Scalar(P));
   }
 
   // Region: the box of the keys below a node ([lo(i), hi(i)] on coordinate i).
@@ -139,13 +138,18 @@ class minkowski {
 
  private:
   std::size_t dim() const noexcept {
-    if constexpr (N == Eigen::Dynamic) return dim_;
-    else return static_cast<std::size_t>(N);
+    if constexpr (N == Eigen::Dynamic)
+      return dim_;
+    else
+      return static_cast<std::size_t>(N);
   }
   static Scalar accumulate(Scalar acc, Scalar gap) noexcept {
-    if constexpr (P == 1) return acc + gap;
-    else if constexpr (P == 2) return acc + gap * gap;
-    else if constexpr (P == p_infinity) return std::max(acc, gap);
+    if constexpr (P == 1)
+      return acc + gap;
+    else if constexpr (P == 2)
+      return acc + gap * gap;
+    else if constexpr (P == p_infinity)
+      return std::max(acc, gap);
     else {
       Scalar power = gap;
       for (int i = 1; i < P; ++i) power *= gap;
@@ -153,7 +157,8 @@ class minkowski {
     }
   }
 
-  [[no_unique_address]] std::conditional_t<N == Eigen::Dynamic, std::size_t, std::integral_constant<std::size_t, 0>>
+  [[no_unique_address]] std::conditional_t<N == Eigen::Dynamic, std::size_t,
+                                           std::integral_constant<std::size_t, 0>>
       dim_{};
 };
 

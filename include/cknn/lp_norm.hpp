@@ -44,14 +44,10 @@ class lp_norm {
   }
 
   std::size_t dimension() const noexcept { return coordinates_.dimension(); }
-  static constexpr std::size_t region_point_size() noexcept
-    requires(N != Eigen::Dynamic)
-  {
+  static constexpr std::size_t region_point_size() noexcept requires(N != Eigen::Dynamic) {
     return static_cast<std::size_t>(N);
   }
-  std::size_t region_point_size() const noexcept
-    requires(N == Eigen::Dynamic)
-  {
+  std::size_t region_point_size() const noexcept requires(N == Eigen::Dynamic) {
     return coordinates_.region_point_size();
   }
   /// Throws: std::invalid_argument for a key of the wrong size or with a NaN or infinite entry.
@@ -62,7 +58,8 @@ class lp_norm {
 
   Scalar rdistance(const Scalar* a, const Scalar* b) const noexcept {
     Scalar acc = 0;
-    for (std::size_t i = 0; i < dimension(); ++i) acc = exponent_.accumulate(acc, std::abs(a[i] - b[i]));
+    for (std::size_t i = 0; i < dimension(); ++i)
+      acc = exponent_.accumulate(acc, std::abs(a[i] - b[i]));
     return acc;
   }
   Scalar reduce(Scalar d) const noexcept { return exponent_.reduce(d); }
@@ -78,7 +75,8 @@ class lp_norm {
   Scalar region_rbound(Region r, const Scalar* q) const noexcept {
     Scalar acc = 0;
     for (std::size_t i = 0; i < dimension(); ++i)
-      acc = exponent_.accumulate(acc, std::max(std::max(r.lo(i) - q[i], q[i] - r.hi(i)), Scalar(0)));
+      acc =
+          exponent_.accumulate(acc, std::max(std::max(r.lo(i) - q[i], q[i] - r.hi(i)), Scalar(0)));
     return acc;
   }
   template <region_view<Scalar> Region>

@@ -67,9 +67,9 @@ namespace cknn::ompl {
 /// `state` member convertible to `const ompl::base::State*`.
 template <class T>
 concept element = std::convertible_to<T, const ::ompl::base::State*> ||
-                  (std::is_pointer_v<T> && requires(const T& e) {
-                    { e->state } -> std::convertible_to<const ::ompl::base::State*>;
-                  });
+    (std::is_pointer_v<T>&& requires(const T& e) {
+      { e->state } -> std::convertible_to<const ::ompl::base::State*>;
+    });
 
 /// The state an element stands for. Throws: std::invalid_argument for a null element or state.
 template <element T>
@@ -81,7 +81,8 @@ const ::ompl::base::State* state_of(const T& e) {
     if (e == nullptr) throw std::invalid_argument("cknn::ompl: the element is a null pointer");
     s = e->state;
   }
-  if (s == nullptr) throw std::invalid_argument("cknn::ompl: the element's state is a null pointer");
+  if (s == nullptr)
+    throw std::invalid_argument("cknn::ompl: the element's state is a null pointer");
   return s;
 }
 
@@ -108,7 +109,8 @@ class se3_reader {
   using space_type = se3<>;
 
   /// Throws: std::invalid_argument unless both weights are positive and finite.
-  se3_reader(double position_weight, double rotation_weight) : space_(position_weight, rotation_weight) {}
+  se3_reader(double position_weight, double rotation_weight)
+      : space_(position_weight, rotation_weight) {}
 
   const space_type& space() const noexcept { return space_; }
   space_type::key_type key(const ::ompl::base::State* s) const {
@@ -128,14 +130,16 @@ class se3_reader {
 /// OMPL states do not carry their dimension: N must be the space's.
 template <int N>
 class real_vector_reader {
-  static_assert(N >= 1, "cknn::ompl: the dimension must be fixed and >= 1 (OMPL states do not carry it)");
+  static_assert(N >= 1,
+                "cknn::ompl: the dimension must be fixed and >= 1 (OMPL states do not carry it)");
 
  public:
   using space_type = l2<N>;
 
   const space_type& space() const noexcept { return space_; }
   typename space_type::key_type key(const ::ompl::base::State* s) const {
-    const double* values = static_cast<const ::ompl::base::RealVectorStateSpace::StateType*>(s)->values;
+    const double* values =
+        static_cast<const ::ompl::base::RealVectorStateSpace::StateType*>(s)->values;
     return Eigen::Map<const typename space_type::key_type>(values);
   }
   double ompl_slack() const { return 0.0; }
@@ -281,7 +285,8 @@ class se3_nearest_neighbors : public basic_nearest_neighbors<T, se3_reader> {
 template <element T, int N>
 class real_vector_nearest_neighbors : public basic_nearest_neighbors<T, real_vector_reader<N>> {
  public:
-  real_vector_nearest_neighbors() : basic_nearest_neighbors<T, real_vector_reader<N>>(real_vector_reader<N>{}) {}
+  real_vector_nearest_neighbors()
+      : basic_nearest_neighbors<T, real_vector_reader<N>>(real_vector_reader<N>{}) {}
 };
 
 /// `real_vector<N>::nearest_neighbors` is real_vector_nearest_neighbors with N fixed, for

@@ -6,8 +6,10 @@
 //   concurrent     any number of threads insert and query at once; queries are wait-free (no lock,
 //                  no retry loop), an insert waits while another writer or a rebuild holds its leaf
 //                  (kd_tree.hpp's thread contract lists every wait).
-//   locked         one std::shared_mutex per structure: insert takes it exclusively, queries take it
-//                  shared; inside, plain memory (no atomics). The paper's "locked" comparison point.
+//   locked         one std::shared_mutex per structure: insert takes it exclusively, queries take
+//   it
+//                  shared; inside, plain memory (no atomics). The paper's "locked" comparison
+//                  point.
 //   single_thread  no synchronisation at all; one thread at a time, or the caller's own lock.
 //
 //   cknn::kd_tree<Key, cknn::l2<3>, std::identity, cknn::locked> tree;

@@ -13,8 +13,8 @@
 // root per bound, no division). A key whose norm is off 1 by more than `norm_tolerance`
 // is rejected; one within it is normalised before it is stored.
 //
-// Partitioning (docs/design.md, "SO(3)"): the first split of an SO(3) axis is the *volume* split into
-// four children, volume v holding the rotations whose largest-magnitude component is v (first
+// Partitioning (docs/design.md, "SO(3)"): the first split of an SO(3) axis is the *volume* split
+// into four children, volume v holding the rotations whose largest-magnitude component is v (first
 // such on ties), represented with q_v > 0. Inside volume v, axis j != v has coordinate
 // t_j = q_j / q_v in [-1, 1] (monotone in the angle theta_j = atan(t_j) of the paper); a region
 // is {lo_j <= t_j <= hi_j}, the intersection of half-spaces p . a >= 0 with a in {n(lo_j),
@@ -50,7 +50,8 @@ struct so3 {
   static constexpr feature features = feature::volumes | feature::capped_distance |
                                       feature::distance_within | feature::distance_floor;
   /// Largest accepted | |q| - 1 |: 1e-6 for double, 1e-4 for float.
-  static constexpr Scalar norm_tolerance = std::is_same_v<Scalar, float> ? Scalar(1e-4) : Scalar(1e-6);
+  static constexpr Scalar norm_tolerance =
+      std::is_same_v<Scalar, float> ? Scalar(1e-4) : Scalar(1e-6);
 
   /// acos|a . b| in [0, pi/2]: from acos where that is well conditioned (|a . b| <= 7/8, angles
   /// above 0.5), else from the chord, 2 asin(|a - s b| / 2), which keeps full precision down to
@@ -181,8 +182,8 @@ struct so3 {
       if (!(lo <= hi)) return std::numeric_limits<Scalar>::infinity();  // empty
       // x . n(lo) and x . -n(hi), each scaled by a little less than its true norm factor, which
       // shrinks the positive (violated) ones, the only ones the maximum can take.
-      const Scalar a_lo = (x[j] - lo * x[v]) * inverse_norm_below(lo);   // x . n(lo)
-      const Scalar a_hi = (hi * x[v] - x[j]) * inverse_norm_below(hi);   // x . -n(hi)
+      const Scalar a_lo = (x[j] - lo * x[v]) * inverse_norm_below(lo);  // x . n(lo)
+      const Scalar a_hi = (hi * x[v] - x[j]) * inverse_norm_below(hi);  // x . -n(hi)
       sq = std::max(sq, std::max(-a_lo, -a_hi));
       snq = std::max(snq, std::max(a_lo, a_hi));
     }
@@ -197,7 +198,8 @@ struct so3 {
     const Scalar s = t * t;
     return Scalar(0.9999270397 - 8e-5) +
            s * (Scalar(-0.4960402995) +
-                s * (Scalar(0.3389851288) + s * (Scalar(-0.1866426739) + s * Scalar(0.0509307025))));
+                s * (Scalar(0.3389851288) +
+                     s * (Scalar(-0.1866426739) + s * Scalar(0.0509307025))));
   }
   /// A lower bound on asin s for s in [0, 1]: the handbook form pi/2 - sqrt(1 - s) P(s) (P of
   /// degree 7, Abramowitz & Stegun 4.4.46, |error| <= 2.2e-8 checked on a 10^-8 grid of [0, 1])
@@ -209,7 +211,8 @@ struct so3 {
              s * (Scalar(0.0889789874) +
                   s * (Scalar(-0.0501743046) +
                        s * (Scalar(0.0308918810) +
-                            s * (Scalar(-0.0170881256) + s * (Scalar(0.0066700901) + s * Scalar(-0.0012624911)))))));
+                            s * (Scalar(-0.0170881256) +
+                                 s * (Scalar(0.0066700901) + s * Scalar(-0.0012624911)))))));
     return std::max(Scalar(0), half_pi - std::sqrt(1 - s) * p - asin_margin);
   }
   static constexpr std::int8_t no_volume = -1;

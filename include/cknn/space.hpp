@@ -53,8 +53,10 @@ constexpr feature operator|(feature a, feature b) noexcept {
 /// The features S declares (none if it has no `features` member).
 template <class S>
 constexpr feature features_of() noexcept {
-  if constexpr (requires { S::features; }) return S::features;
-  else return feature::none;
+  if constexpr (requires { S::features; })
+    return S::features;
+  else
+    return feature::none;
 }
 /// Whether S declares feature f.
 template <class S>
@@ -78,8 +80,10 @@ namespace detail {
 /// Bytes of context per region: S::context_size for volume spaces, else 0.
 template <class S>
 constexpr std::size_t context_size_of() noexcept {
-  if constexpr (requires { S::context_size; }) return S::context_size;
-  else return 0;
+  if constexpr (requires { S::context_size; })
+    return S::context_size;
+  else
+    return 0;
 }
 
 /// S::region_point_size() where it is a constant expression without an object (a static
@@ -88,22 +92,27 @@ template <class S>
 constexpr std::size_t fixed_region_point_size() noexcept {
   if constexpr (requires { std::integral_constant<std::size_t, S::region_point_size()>{}; })
     return S::region_point_size();
-  else return 0;
+  else
+    return 0;
 }
 
 /// Region-point coordinates a region's box bounds: all of them, but for volume spaces' labels.
 template <class S>
 std::size_t box_size_of(const S& s) noexcept {
-  if constexpr (declares<S>(feature::volumes)) return s.box_size();
-  else return s.region_point_size();
+  if constexpr (declares<S>(feature::volumes))
+    return s.box_size();
+  else
+    return s.region_point_size();
 }
 /// box_size_of where it is fixed at compile time (static constexpr members), else 0.
 template <class S>
 constexpr std::size_t fixed_box_size() noexcept {
-  if constexpr (!declares<S>(feature::volumes)) return fixed_region_point_size<S>();
+  if constexpr (!declares<S>(feature::volumes))
+    return fixed_region_point_size<S>();
   else if constexpr (requires { std::integral_constant<std::size_t, S::box_size()>{}; })
     return S::box_size();
-  else return 0;
+  else
+    return 0;
 }
 
 /// A region_view over plain arrays, used to check the concepts below and by tests.
@@ -213,22 +222,25 @@ struct checked_features {
                 "scalar distance_floor_sq(const scalar*, const scalar*) const");
   static_assert(declares<S>(feature::volumes) || context_size_of<S>() == 0,
                 "cknn: the space has a context_size but does not declare feature::volumes");
-  static_assert(declares<S>(feature::capped_distance) ||
-                    !requires(const S& s, const typename S::scalar* p) {
-                      s.rdistance_capped(p, p, typename S::scalar{});
-                    },
-                "cknn: the space has rdistance_capped but does not declare "
-                "feature::capped_distance");
-  static_assert(declares<S>(feature::distance_within) ||
-                    !requires(const S& s, const typename S::scalar* p) {
-                      s.distance_within(p, p, typename S::scalar{});
-                    },
-                "cknn: the space has distance_within but does not declare "
-                "feature::distance_within");
-  static_assert(declares<S>(feature::distance_floor) ||
-                    !requires(const S& s, const typename S::scalar* p) { s.distance_floor_sq(p, p); },
-                "cknn: the space has distance_floor_sq but does not declare "
-                "feature::distance_floor");
+  static_assert(
+      declares<S>(feature::capped_distance) ||
+          !requires(const S& s, const typename S::scalar* p) {
+            s.rdistance_capped(p, p, typename S::scalar{});
+          },
+      "cknn: the space has rdistance_capped but does not declare "
+      "feature::capped_distance");
+  static_assert(
+      declares<S>(feature::distance_within) ||
+          !requires(const S& s, const typename S::scalar* p) {
+            s.distance_within(p, p, typename S::scalar{});
+          },
+      "cknn: the space has distance_within but does not declare "
+      "feature::distance_within");
+  static_assert(
+      declares<S>(feature::distance_floor) ||
+          !requires(const S& s, const typename S::scalar* p) { s.distance_floor_sq(p, p); },
+      "cknn: the space has distance_floor_sq but does not declare "
+      "feature::distance_floor");
   static constexpr bool ok = true;
 };
 
@@ -238,18 +250,21 @@ template <class Space>
 typename Space::scalar reduced_distance(const Space& s, const typename Space::scalar* a,
                                         const typename Space::scalar* b,
                                         typename Space::scalar cap) {
-  if constexpr (declares<Space>(feature::capped_distance)) return s.rdistance_capped(a, b, cap);
-  else return s.rdistance(a, b);
+  if constexpr (declares<Space>(feature::capped_distance))
+    return s.rdistance_capped(a, b, cap);
+  else
+    return s.rdistance(a, b);
 }
 
 /// The reduced lower bound from stored key q to region r or, where the space declares
 /// capped_bound, possibly any value above cap once the bound exceeds it.
 template <class Space, class Region>
 typename Space::scalar reduced_bound(const Space& s, const Region& r,
-                                     const typename Space::scalar* q,
-                                     typename Space::scalar cap) {
-  if constexpr (declares<Space>(feature::capped_bound)) return s.region_rbound_capped(r, q, cap);
-  else return s.region_rbound(r, q);
+                                     const typename Space::scalar* q, typename Space::scalar cap) {
+  if constexpr (declares<Space>(feature::capped_bound))
+    return s.region_rbound_capped(r, q, cap);
+  else
+    return s.region_rbound(r, q);
 }
 }  // namespace detail
 

@@ -29,7 +29,8 @@ namespace cknn {
 template <int N, class Scalar = double>
 class torus {
   static_assert(std::is_floating_point_v<Scalar>, "cknn: Scalar must be float or double");
-  static_assert(N == Eigen::Dynamic || N >= 1, "cknn: the dimension must be >= 1 or Eigen::Dynamic");
+  static_assert(N == Eigen::Dynamic || N >= 1,
+                "cknn: the dimension must be >= 1 or Eigen::Dynamic");
 
  public:
   using scalar = Scalar;
@@ -58,14 +59,10 @@ class torus {
   }
 
   std::size_t dimension() const noexcept { return static_cast<std::size_t>(periods_.size()); }
-  static constexpr std::size_t region_point_size() noexcept
-    requires(N != Eigen::Dynamic)
-  {
+  static constexpr std::size_t region_point_size() noexcept requires(N != Eigen::Dynamic) {
     return static_cast<std::size_t>(N);
   }
-  std::size_t region_point_size() const noexcept
-    requires(N == Eigen::Dynamic)
-  {
+  std::size_t region_point_size() const noexcept requires(N == Eigen::Dynamic) {
     return dimension();
   }
   /// Stores the key wrapped into [0, L_i). Throws: std::invalid_argument for a key of the wrong
@@ -107,8 +104,10 @@ class torus {
       Scalar gap = 0;
       // The gaps to the interval's ends, rounded exactly as rdistance rounds a key's gap: the
       // one a key inside the interval has is never smaller.
-      if (x > hi) gap = std::min(x - hi, l - (x - lo));
-      else if (x < lo) gap = std::min(lo - x, l - (hi - x));
+      if (x > hi)
+        gap = std::min(x - hi, l - (x - lo));
+      else if (x < lo)
+        gap = std::min(lo - x, l - (hi - x));
       acc = exponent_.accumulate(acc, std::max(gap, Scalar(0)));
     }
     return acc;

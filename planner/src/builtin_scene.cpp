@@ -13,12 +13,12 @@ scene builtin_scene() {
   s.bounds = Eigen::AlignedBox3d(v3{0, 0, 0}, v3{120, 40, 20});
   constexpr double lo_z = -10, hi_z = 30, t = 2;  // wall extent in z, wall thickness
   mesh& env = s.environment;
-  add_box(env, {-t, -t, lo_z}, {0, 40 + t, hi_z});      // west
+  add_box(env, {-t, -t, lo_z}, {0, 40 + t, hi_z});         // west
   add_box(env, {120, -t, lo_z}, {120 + t, 40 + t, hi_z});  // east
-  add_box(env, {0, -t, lo_z}, {120, 0, hi_z});            // south
-  add_box(env, {0, 40, lo_z}, {120, 40 + t, hi_z});       // north
-  add_box(env, {0, 0, lo_z}, {120, 40, 0});               // floor
-  add_box(env, {0, 0, 20}, {120, 40, hi_z});              // ceiling
+  add_box(env, {0, -t, lo_z}, {120, 0, hi_z});             // south
+  add_box(env, {0, 40, lo_z}, {120, 40 + t, hi_z});        // north
+  add_box(env, {0, 0, lo_z}, {120, 40, 0});                // floor
+  add_box(env, {0, 0, 20}, {120, 40, hi_z});               // ceiling
   // Inner wall at x = 40 with a 10 x 16 doorway at y in [15, 25]; at x = 80 one at y in [26, 36].
   auto wall_with_door = [&](double x, double door_lo, double door_hi) {
     add_box(env, {x - t / 2, 0, 0}, {x + t / 2, door_lo, 20});

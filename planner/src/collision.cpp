@@ -79,7 +79,8 @@ collision_checker::collision_checker(const scene& s, metric_weights w, double re
   min_clearance_ = 1e-3 * s.bounds.diagonal().norm();
   auto ctx = make_context();
   for (const pose& end : {s.start, s.goal})
-    if (const double c = clearance(ctx, end); c > 0) min_clearance_ = std::min(min_clearance_, c / 2);
+    if (const double c = clearance(ctx, end); c > 0)
+      min_clearance_ = std::min(min_clearance_, c / 2);
 }
 
 bool collision_checker::valid(context& ctx, const pose& p) const {
@@ -110,13 +111,15 @@ double collision_checker::sweep(const pose& a, const pose& b) const {
   // slerp, and the reference point |p_b - p_a| under the lerp.
   const Eigen::Vector4d qa = a.orientation.coeffs(), qb = b.orientation.coeffs();
   const double s = qa.dot(qb) < 0 ? -1.0 : 1.0;
-  const double angle = 4 * std::asin(std::min(1.0, (qa - s * qb).norm() / 2));  // full rotation angle
+  const double angle =
+      4 * std::asin(std::min(1.0, (qa - s * qb).norm() / 2));  // full rotation angle
   return (b.position - a.position).norm() + robot_radius_ * angle;
 }
 
-bool collision_checker::motion_certified(context& ctx, const pose& a, const pose& b, double clearance_a,
-                                         double clearance_b) const {
-  if (!bounds_.contains(a.position) || !bounds_.contains(b.position)) return false;  // convex: the rest is in
+bool collision_checker::motion_certified(context& ctx, const pose& a, const pose& b,
+                                         double clearance_a, double clearance_b) const {
+  if (!bounds_.contains(a.position) || !bounds_.contains(b.position))
+    return false;  // convex: the rest is in
   if (clearance_a < min_clearance_ || clearance_b < min_clearance_) return false;
   const double sweep = this->sweep(a, b);
   struct piece {
@@ -138,22 +141,27 @@ bool collision_checker::motion_certified(context& ctx, const pose& a, const pose
   return true;
 }
 
-bool collision_checker::motion_valid(context& ctx, const pose& a, const pose& b, double step) const {
-  if (!(step > 0)) throw std::invalid_argument("cknn::planner::motion_valid: step must be positive");
+bool collision_checker::motion_valid(context& ctx, const pose& a, const pose& b,
+                                     double step) const {
+  if (!(step > 0))
+    throw std::invalid_argument("cknn::planner::motion_valid: step must be positive");
   return valid(ctx, b) && interior_valid(ctx, a, b, step);
 }
 
-bool collision_checker::motion_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a) const {
+bool collision_checker::motion_valid_cleared(context& ctx, const pose& a, const pose& b,
+                                             double clearance_a) const {
   return valid(ctx, b) && interior_valid_cleared(ctx, a, b, clearance_a, 0.0);
 }
 
-bool collision_checker::interior_valid(context& ctx, const pose& a, const pose& b, double step) const {
-  if (!(step > 0)) throw std::invalid_argument("cknn::planner::interior_valid: step must be positive");
+bool collision_checker::interior_valid(context& ctx, const pose& a, const pose& b,
+                                       double step) const {
+  if (!(step > 0))
+    throw std::invalid_argument("cknn::planner::interior_valid: step must be positive");
   return interior_valid_except(ctx, a, b, step, [](double) { return false; });
 }
 
-bool collision_checker::interior_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a,
-                                       double clearance_b) const {
+bool collision_checker::interior_valid_cleared(context& ctx, const pose& a, const pose& b,
+                                               double clearance_a, double clearance_b) const {
   // Without a positive clearance no pose can be cleared: the plain check, without the sweep.
   if (!(clearance_a > 0) && !(clearance_b > 0)) return interior_valid(ctx, a, b, resolution_);
   const double s = sweep(a, b);
@@ -167,8 +175,8 @@ bool collision_checker::interior_valid_cleared(context& ctx, const pose& a, cons
 }
 
 template <class Skip>
-bool collision_checker::interior_valid_except(context& ctx, const pose& a, const pose& b, double step,
-                                              Skip skip) const {
+bool collision_checker::interior_valid_except(context& ctx, const pose& a, const pose& b,
+                                              double step, Skip skip) const {
   const double d = distance(weights_, a, b);
   const auto segments = static_cast<long>(std::ceil(d / step));
   // Index i = stride x odd, for the strides 2^j from the largest below segments down to 1: every

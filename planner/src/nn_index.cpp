@@ -15,9 +15,7 @@
 #include <stdexcept>
 #include <type_traits>
 
-
 namespace cknn::planner {
-
 
 namespace {
 
@@ -51,11 +49,13 @@ class rw_locked_index final : public nn_index {
     tree_.within(key, radius, out);
   }
   /// Lock-free, so that reading n for k does not queue behind inserts.
-  std::size_t size() const override { return size_.load(std::memory_order_relaxed); }  // [size.count]
+  std::size_t size() const override {
+    return size_.load(std::memory_order_relaxed);
+  }  // [size.count]
 
  private:
   mutable std::shared_mutex mutex_;
-  Tree tree_;  // guarded by mutex_
+  Tree tree_;                         // guarded by mutex_
   std::atomic<std::size_t> size_{0};  // [size.count] completed inserts
 };
 
@@ -89,10 +89,14 @@ class gnat_tree {
   std::size_t size() const { return gnat_.size(); }
 
  private:
-  static node query_node(const se3_key& key) { return node(pose{std::get<0>(key), std::get<1>(key)}, false); }
-  void fill(const se3_key& key, const std::vector<node*>& found, std::vector<nn_neighbor>& out) const {
+  static node query_node(const se3_key& key) {
+    return node(pose{std::get<0>(key), std::get<1>(key)}, false);
+  }
+  void fill(const se3_key& key, const std::vector<node*>& found,
+            std::vector<nn_neighbor>& out) const {
     out.clear();
-    for (node* n : found) out.push_back({n, space_.distance(key, node_key{}(n))});  // GNAT sorts them
+    for (node* n : found)
+      out.push_back({n, space_.distance(key, node_key{}(n))});  // GNAT sorts them
   }
   space_t space_;
   ompl::NearestNeighborsGNAT<node*> gnat_;
@@ -100,20 +104,21 @@ class gnat_tree {
 
 }  // namespace
 
-std::vector<std::string> nn_index_names() {
-  return {"cknn", "cknn-locked", "linear", "gnat"};
-}
+std::vector<std::string> nn_index_names() { return {"cknn", "cknn-locked", "linear", "gnat"}; }
 
 std::unique_ptr<nn_index> make_nn_index(const std::string& name, metric_weights w) {
-  if (name == "cknn") return std::make_unique<direct_index<cknn::kd_tree<node*, space_t, node_key>>>(w);
+  if (name == "cknn")
+    return std::make_unique<direct_index<cknn::kd_tree<node*, space_t, node_key>>>(w);
   if (name == "cknn-locked")
     return std::make_unique<
         rw_locked_index<cknn::kd_tree<node*, space_t, node_key, cknn::single_thread>>>(w);
-  if (name == "linear") return std::make_unique<direct_index<cknn::linear<node*, space_t, node_key>>>(w);
+  if (name == "linear")
+    return std::make_unique<direct_index<cknn::linear<node*, space_t, node_key>>>(w);
   if (name == "gnat") return std::make_unique<rw_locked_index<gnat_tree, false>>(w);
   std::string list;
   for (const auto& n : nn_index_names()) list += (list.empty() ? "" : ", ") + n;
-  throw std::invalid_argument("unknown nearest-neighbour structure '" + name + "' (choose one of " + list + ")");
+  throw std::invalid_argument("unknown nearest-neighbour structure '" + name + "' (choose one of " +
+                              list + ")");
 }
 
 }  // namespace cknn::planner

@@ -95,7 +95,8 @@ struct prrt_star::worker {
   // [samples.count] relaxed: written by this worker only, read by the monitor for progress; it
   // publishes nothing.
   alignas(64) std::atomic<std::uint64_t> samples{0};
-  std::atomic<bool> done{false};  // [worker.done] relaxed: the monitor stops waiting early; join syncs
+  std::atomic<bool> done{
+      false};  // [worker.done] relaxed: the monitor stops waiting early; join syncs
 };
 
 prrt_star::prrt_star(const scene& s, prrt_options options)
@@ -105,16 +106,20 @@ prrt_star::prrt_star(const scene& s, prrt_options options)
       space_(options_.weights.position, options_.weights.rotation) {
   if (options_.threads == 0) options_.threads = std::max(1u, std::thread::hardware_concurrency());
   if (!(options_.time_limit > 0) || !std::isfinite(options_.time_limit))
-    throw std::invalid_argument("time limit must be positive and finite, got " + std::to_string(options_.time_limit));
+    throw std::invalid_argument("time limit must be positive and finite, got " +
+                                std::to_string(options_.time_limit));
   if (!(options_.range_fraction > 0 && options_.range_fraction <= 1))
-    throw std::invalid_argument("range fraction must be in (0, 1], got " + std::to_string(options_.range_fraction));
+    throw std::invalid_argument("range fraction must be in (0, 1], got " +
+                                std::to_string(options_.range_fraction));
   if (!(options_.goal_bias >= 0 && options_.goal_bias <= 1))
-    throw std::invalid_argument("goal bias must be in [0, 1], got " + std::to_string(options_.goal_bias));
+    throw std::invalid_argument("goal bias must be in [0, 1], got " +
+                                std::to_string(options_.goal_bias));
   if (!(options_.rewire_factor > 0) || !std::isfinite(options_.rewire_factor))
-    throw std::invalid_argument("rewire factor must be positive, got " + std::to_string(options_.rewire_factor));
-  if (!(options_.report_period > 0))
-    throw std::invalid_argument("report period must be positive");
-  nn_ = options_.make_nn ? options_.make_nn(options_.weights) : make_nn_index(options_.nn, options_.weights);
+    throw std::invalid_argument("rewire factor must be positive, got " +
+                                std::to_string(options_.rewire_factor));
+  if (!(options_.report_period > 0)) throw std::invalid_argument("report period must be positive");
+  nn_ = options_.make_nn ? options_.make_nn(options_.weights)
+                         : make_nn_index(options_.nn, options_.weights);
   range_ = options_.range_fraction * checker_.extent();
   min_edge_ = 1e-9 * checker_.extent();
   // OMPL 1.5's RRT* constants: k_rrt = f 2^(d+1) e (1 + 1/d); r_rrt = f (2 (1 + 1/d))^(1/d)
@@ -124,18 +129,21 @@ prrt_star::prrt_star(const scene& s, prrt_options options)
   k_rrt_ = options_.rewire_factor * std::pow(2.0, d + 1) * std::numbers::e * (1 + 1 / d);
   k_rrg_ = options_.rewire_factor * std::numbers::e * (1 + 1 / d);
   const Eigen::Vector3d side = scene_.bounds.sizes();
-  const double mu = side.prod() * std::pow(options_.weights.position, 3) * std::numbers::pi * std::numbers::pi *
-                    std::pow(options_.weights.rotation, 3);
+  const double mu = side.prod() * std::pow(options_.weights.position, 3) * std::numbers::pi *
+                    std::numbers::pi * std::pow(options_.weights.rotation, 3);
   const double zeta = std::pow(std::numbers::pi, 3) / 6;
   r_rrt_ = options_.rewire_factor * std::pow(2 * (1 + 1 / d), 1 / d) * std::pow(mu / zeta, 1 / d);
 
   auto ctx = checker_.make_context();
   if (!checker_.valid(ctx, scene_.start))
-    throw std::invalid_argument("the start state of scene '" + scene_.name + "' is in collision or out of bounds");
+    throw std::invalid_argument("the start state of scene '" + scene_.name +
+                                "' is in collision or out of bounds");
   if (!checker_.valid(ctx, scene_.goal))
-    throw std::invalid_argument("the goal state of scene '" + scene_.name + "' is in collision or out of bounds");
+    throw std::invalid_argument("the goal state of scene '" + scene_.name +
+                                "' is in collision or out of bounds");
   root_ = &root_arena_.emplace_back(scene_.start, false, checker_.clearance(ctx, scene_.start));
-  root_->current.store(&root_links_.emplace_back(link{nullptr, 0.0}), std::memory_order_relaxed);  // not shared yet
+  root_->current.store(&root_links_.emplace_back(link{nullptr, 0.0}),
+                       std::memory_order_relaxed);  // not shared yet
   std::int64_t wait = 0;
   nn_->insert(root_, wait);  // publishes the root (the structure's insert releases)
 }
@@ -159,7 +167,8 @@ void prrt_star::push_child(worker& w, node* parent, node* child) {
   child_entry* e = &w.entries.emplace_back(child_entry{child, nullptr});
   child_entry* head = parent->children.load(std::memory_order_seq_cst);  // [children.sc]
   do e->next = head;  // e is unpublished until the CAS succeeds
-  while (!parent->children.compare_exchange_weak(head, e, std::memory_order_seq_cst,  // [children.sc]
+  while (!parent->children.compare_exchange_weak(head, e,
+                                                 std::memory_order_seq_cst,  // [children.sc]
                                                  std::memory_order_seq_cst));
 }
 
@@ -167,7 +176,7 @@ bool prrt_star::relax_child(worker& w, const node* p, node* c) {
   const double d = edge_length(p, c);
   for (;;) {
     const link* lc = c->current.load(std::memory_order_seq_cst);  // [link.sc]
-    if (lc->parent != p) return false;  // a stale child entry
+    if (lc->parent != p) return false;                            // a stale child entry
     const double pc = p->cost();
     const double nc = pc + d;
     if (!(nc < lc->cost) || !(nc > pc)) return false;  // nothing to gain (or COST would break)
@@ -200,7 +209,8 @@ bool prrt_star::try_rewire(worker& w, node* c, node* p, double d) {
     const double nc = pc + d;
     if (!(nc < lc->cost) || !(nc > pc)) return false;
     const link* nl = new_link(w, p, nc);
-    if (c->current.compare_exchange_strong(lc, nl, std::memory_order_seq_cst)) {  // [link.sc] LINEARIZES rewire
+    if (c->current.compare_exchange_strong(
+            lc, nl, std::memory_order_seq_cst)) {  // [link.sc] LINEARIZES rewire
       if (lc->parent != p) push_child(w, p, c);
       // p's cost may have fallen between our read of it and the push, by a thread whose walk of
       // p's children missed c: read it again now that c is in the list (docs/planner.md, Dekker).
@@ -223,7 +233,8 @@ void prrt_star::neighbours(worker& w, const pose& x) {
   if (options_.quick_first && goals_.load(std::memory_order_relaxed) == nullptr) {
     nn_->nearest_k(key_of(x), k_far, w.near, wait);
   } else if (options_.r_nearest) {
-    const double r = std::min(range_, r_rrt_ * std::pow(std::log(double(n + 1)) / double(n + 1), 1 / se3_dimension));
+    const double r = std::min(
+        range_, r_rrt_ * std::pow(std::log(double(n + 1)) / double(n + 1), 1 / se3_dimension));
     nn_->nearest_r(key_of(x), r, w.near, wait);
   } else {
     const auto k = static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(double(n + 1))));
@@ -268,7 +279,9 @@ bool prrt_star::reparent(worker& w, node* c) {
       if (ok && options_.certify_edges)
         ok = checker_.motion_certified(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
     }
-    if (ok && try_rewire(w, c, p.n, edge_length(p.n, c))) {  // COST rules out p below c: p would cost more than c
+    if (ok &&
+        try_rewire(w, c, p.n,
+                   edge_length(p.n, c))) {  // COST rules out p below c: p would cost more than c
       ++w.rewires;
       return true;
     }
@@ -276,7 +289,8 @@ bool prrt_star::reparent(worker& w, node* c) {
   return false;
 }
 
-sample_stream::sample_stream(const scene& s, double goal_bias, std::uint64_t seed, std::size_t thread)
+sample_stream::sample_stream(const scene& s, double goal_bias, std::uint64_t seed,
+                             std::size_t thread)
     : rng_(seed * 0x9E3779B97F4A7C15ull + thread),
       lo_(s.bounds.min()),
       side_(s.bounds.sizes()),
@@ -291,9 +305,11 @@ sample_stream::sample sample_stream::next() {
   const double pz = unit_(rng_), py = unit_(rng_), px = unit_(rng_);
   x.state.position = lo_ + Eigen::Vector3d(px, py, pz).cwiseProduct(side_);
   // Uniform rotation (Shoemake): coefficients in Eigen's stored order (x, y, z, w).
-  const double u1 = unit_(rng_), u2 = 2 * std::numbers::pi * unit_(rng_), u3 = 2 * std::numbers::pi * unit_(rng_);
+  const double u1 = unit_(rng_), u2 = 2 * std::numbers::pi * unit_(rng_),
+               u3 = 2 * std::numbers::pi * unit_(rng_);
   const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
-  x.state.orientation.coeffs() << a * std::sin(u2), a * std::cos(u2), b * std::sin(u3), b * std::cos(u3);
+  x.state.orientation.coeffs() << a * std::sin(u2), a * std::cos(u2), b * std::sin(u3),
+      b * std::cos(u3);
   x.state.orientation.normalize();
   return x;
 }
@@ -301,7 +317,7 @@ sample_stream::sample sample_stream::next() {
 void prrt_star::run_worker(worker& w) {
   const std::uint64_t quota =
       options_.max_samples ? (options_.max_samples + options_.threads - 1) / options_.threads : 0;
-  while (!stop_.load(std::memory_order_relaxed)) {  // [stop.flag]
+  while (!stop_.load(std::memory_order_relaxed)) {                                 // [stop.flag]
     const std::uint64_t done_samples = w.samples.load(std::memory_order_relaxed);  // own counter
     if (quota && done_samples >= quota) break;
     w.samples.store(done_samples + 1, std::memory_order_relaxed);  // [samples.count]
@@ -429,15 +445,15 @@ void prrt_star::record_goal(worker& w, node* x) {
   child_entry* e = &w.entries.emplace_back(child_entry{x, nullptr});
   child_entry* head = goals_.load(std::memory_order_acquire);  // [goals.push]
   do e->next = head;
-  while (!goals_.compare_exchange_weak(head, e, std::memory_order_acq_rel,
-                                       std::memory_order_acquire));
+  while (
+      !goals_.compare_exchange_weak(head, e, std::memory_order_acq_rel, std::memory_order_acquire));
   std::int64_t first = first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
   const std::int64_t now = ns_since(start_time_);
   if (first < 0 &&
       first_solution_ns_.compare_exchange_strong(first, now, std::memory_order_relaxed)) {
     std::uint64_t drawn = 0;
     for (const auto& other : workers_)
-      drawn += other->samples.load(std::memory_order_relaxed);  // [samples.count]
+      drawn += other->samples.load(std::memory_order_relaxed);        // [samples.count]
     first_solution_samples_.store(drawn, std::memory_order_relaxed);  // [first.samples]
   }
 }
@@ -468,14 +484,16 @@ void prrt_star::rewire_neighbours(worker& w, node* x, const node* parent) {
 
 double prrt_star::best_goal_cost() const {
   double best = std::numeric_limits<double>::infinity();
-  for (const child_entry* e = goals_.load(std::memory_order_acquire); e; e = e->next)  // [goals.push]
+  for (const child_entry* e = goals_.load(std::memory_order_acquire); e;
+       e = e->next)  // [goals.push]
     best = std::min(best, e->child->cost());
   return best;
 }
 
 std::vector<pose> prrt_star::best_path() const {
   const node* best = nullptr;
-  for (const child_entry* e = goals_.load(std::memory_order_acquire); e; e = e->next)  // [goals.push]
+  for (const child_entry* e = goals_.load(std::memory_order_acquire); e;
+       e = e->next)  // [goals.push]
     if (!best || e->child->cost() < best->cost()) best = e->child;
   std::vector<pose> path;
   const std::size_t limit = nodes().size();
@@ -487,14 +505,15 @@ std::vector<pose> prrt_star::best_path() const {
 prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_progress) {
   if (!workers_.empty()) throw std::logic_error("cknn::planner::prrt_star::solve: called twice");
   for (std::size_t i = 0; i < options_.threads; ++i)
-    workers_.push_back(std::make_unique<worker>(i, sample_stream{scene_, options_.goal_bias, options_.seed, i},
-                                                checker_.make_context()));
+    workers_.push_back(std::make_unique<worker>(
+        i, sample_stream{scene_, options_.goal_bias, options_.seed, i}, checker_.make_context()));
 
   prrt_result result;
   result.threads = options_.threads;
   auto row = [&](double elapsed) {
     std::uint64_t samples = 0;
-    for (const auto& w : workers_) samples += w->samples.load(std::memory_order_relaxed);  // [samples.count]
+    for (const auto& w : workers_)
+      samples += w->samples.load(std::memory_order_relaxed);  // [samples.count]
     return convergence_row{elapsed, best_goal_cost(), nn_->size(), samples};
   };
 
@@ -514,8 +533,10 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const double elapsed = double(ns_since(start_time_)) * 1e-9;
     bool all_done = true;
-    for (const auto& w : workers_) all_done = all_done && w->done.load(std::memory_order_relaxed);  // [worker.done]
-    const bool solved = first_solution_ns_.load(std::memory_order_relaxed) >= 0;  // [first.solution]
+    for (const auto& w : workers_)
+      all_done = all_done && w->done.load(std::memory_order_relaxed);  // [worker.done]
+    const bool solved =
+        first_solution_ns_.load(std::memory_order_relaxed) >= 0;  // [first.solution]
     if (elapsed >= options_.time_limit || all_done || (options_.stop_on_solution && solved)) break;
     if (elapsed >= next_row) {
       result.convergence.push_back(row(elapsed));
@@ -550,9 +571,11 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
   result.nodes += 1;  // the root
   result.best_cost = best_goal_cost();
   result.solved = std::isfinite(result.best_cost);
-  const std::int64_t first = first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
+  const std::int64_t first =
+      first_solution_ns_.load(std::memory_order_relaxed);  // [first.solution]
   result.first_solution_time = first < 0 ? -1.0 : double(first) * 1e-9;
-  result.first_solution_samples = first_solution_samples_.load(std::memory_order_relaxed);  // [first.samples]
+  result.first_solution_samples =
+      first_solution_samples_.load(std::memory_order_relaxed);  // [first.samples]
   if (result.solved) result.path = best_path();
   return result;
 }
@@ -575,8 +598,8 @@ std::string prrt_star::check_tree() const {
       if (!l->parent) return "a node other than the root has no parent";
       const double expected = l->parent->cost() + edge_length(l->parent, n);
       if (l->cost != expected)
-        return "a node's cost " + std::to_string(l->cost) + " differs from its parent's cost + edge " +
-               std::to_string(expected);
+        return "a node's cost " + std::to_string(l->cost) +
+               " differs from its parent's cost + edge " + std::to_string(expected);
     } else if (l->parent || l->cost != 0) {
       return "the root has a parent or a non-zero cost";
     }
@@ -595,8 +618,8 @@ std::string prrt_star::check_tree() const {
       chain[*it] = c;
     }
     if (chain[n] != n->cost())
-      return "a node's cost " + std::to_string(n->cost()) + " differs from the cost along its chain " +
-             std::to_string(chain[n]);
+      return "a node's cost " + std::to_string(n->cost()) +
+             " differs from the cost along its chain " + std::to_string(chain[n]);
   }
   return {};
 }

@@ -45,16 +45,16 @@ std::map<std::string, std::string> read_ini_section(const std::filesystem::path&
     if (line.empty() || line[0] == '#' || line[0] == ';') continue;
     if (line.front() == '[') {
       if (line.back() != ']')
-        throw scene_error(file.string() + ":" + std::to_string(number) + ": malformed section header '" +
-                          line + "'");
+        throw scene_error(file.string() + ":" + std::to_string(number) +
+                          ": malformed section header '" + line + "'");
       section = trim(line.substr(1, line.size() - 2));
       seen = seen || section == wanted;
       continue;
     }
     const auto eq = line.find('=');
     if (eq == std::string::npos)
-      throw scene_error(file.string() + ":" + std::to_string(number) + ": expected 'key = value', got '" +
-                        line + "'");
+      throw scene_error(file.string() + ":" + std::to_string(number) +
+                        ": expected 'key = value', got '" + line + "'");
     if (section == wanted) out[trim(line.substr(0, eq))] = trim(line.substr(eq + 1));
   }
   if (!seen) throw scene_error(file.string() + ": no [" + wanted + "] section");
@@ -78,7 +78,8 @@ class ini_reader {
     errno = 0;
     const double v = std::strtod(s.c_str(), &end);
     if (end == s.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
-      throw scene_error(file_.string() + ": [problem] " + key + " = '" + s + "' is not a finite number");
+      throw scene_error(file_.string() + ": [problem] " + key + " = '" + s +
+                        "' is not a finite number");
     return v;
   }
   /// A pose from <prefix>.x/y/z and <prefix>.theta, <prefix>.axis.x/y/z (radians).
@@ -90,7 +91,8 @@ class ini_reader {
                                number(prefix + ".axis.z")};
     if (theta != 0.0) {
       if (!(axis.norm() > 0))
-        throw scene_error(file_.string() + ": [problem] " + prefix + ".axis is zero but theta is not");
+        throw scene_error(file_.string() + ": [problem] " + prefix +
+                          ".axis is zero but theta is not");
       p.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(theta, axis.normalized()));
     }
     return p;
@@ -116,7 +118,8 @@ void flatten(const aiScene* s, const aiNode* node, const aiMatrix4x4& parent, me
         ++out.dropped_primitives;
         continue;
       }
-      out.triangles.push_back({base + static_cast<int>(face.mIndices[0]), base + static_cast<int>(face.mIndices[1]),
+      out.triangles.push_back({base + static_cast<int>(face.mIndices[0]),
+                               base + static_cast<int>(face.mIndices[1]),
                                base + static_cast<int>(face.mIndices[2])});
     }
   }
@@ -140,11 +143,13 @@ mesh load_mesh(const std::filesystem::path& file) {
     throw scene_error(file.string() + ": mesh file does not exist (or is not a regular file)");
   Assimp::Importer importer;
   // The post-processing OMPL.app applies; the default COLLADA up-axis handling stays on.
-  const aiScene* s = importer.ReadFile(file.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                                                          aiProcess_SortByPType | aiProcess_OptimizeGraph |
-                                                          aiProcess_OptimizeMeshes);
+  const aiScene* s =
+      importer.ReadFile(file.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                           aiProcess_SortByPType | aiProcess_OptimizeGraph |
+                                           aiProcess_OptimizeMeshes);
   if (!s || !s->mRootNode)
-    throw scene_error(file.string() + ": assimp cannot read the mesh: " + importer.GetErrorString());
+    throw scene_error(file.string() +
+                      ": assimp cannot read the mesh: " + importer.GetErrorString());
   mesh out;
   flatten(s, s->mRootNode, aiMatrix4x4(), out);
   if (out.triangles.empty()) throw scene_error(file.string() + ": the mesh holds no triangle");
@@ -207,7 +212,8 @@ scene load_scene(const std::filesystem::path& cfg) {
 void add_box(mesh& m, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   const int base = static_cast<int>(m.vertices.size());
   for (int i = 0; i < 8; ++i)
-    m.vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+    m.vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(),
+                            i & 4 ? hi.z() : lo.z());
   // Two triangles per face; corner i has bit 0 = x, bit 1 = y, bit 2 = z.
   static constexpr int faces[6][4] = {{0, 2, 6, 4}, {1, 5, 7, 3}, {0, 4, 5, 1},
                                       {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 6, 7, 5}};

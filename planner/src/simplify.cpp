@@ -39,7 +39,8 @@ class simplifier {
       double stretch = 0;
       for (std::size_t k = i + 1; k <= j; ++k) stretch += d(path[k - 1], path[k]);
       if (!(d(path[i], path[j]) < stretch) || !motion_ok(path[i], path[j])) continue;
-      path.erase(path.begin() + static_cast<std::ptrdiff_t>(i + 1), path.begin() + static_cast<std::ptrdiff_t>(j));
+      path.erase(path.begin() + static_cast<std::ptrdiff_t>(i + 1),
+                 path.begin() + static_cast<std::ptrdiff_t>(j));
     }
   }
 
@@ -55,7 +56,8 @@ class simplifier {
       // Segment index of each point: at[i] <= s < at[i + 1].
       const auto seg = [&](double s) {
         const auto it = std::upper_bound(at.begin(), at.end(), s);
-        return std::min<std::size_t>(static_cast<std::size_t>(it - at.begin()) - 1, path.size() - 2);
+        return std::min<std::size_t>(static_cast<std::size_t>(it - at.begin()) - 1,
+                                     path.size() - 2);
       };
       const std::size_t i1 = seg(s1), i2 = seg(s2);
       if (i1 == i2) continue;  // one segment is straight already
@@ -80,7 +82,8 @@ class simplifier {
     std::vector<pose> out{path.front()};
     for (std::size_t k = 1; k < path.size(); ++k) {
       const pose mid = interpolate(path[k - 1], path[k], 0.5);
-      if (d(path[k - 1], path[k]) > options_.max_segment && motion_ok(path[k - 1], mid) && motion_ok(mid, path[k]))
+      if (d(path[k - 1], path[k]) > options_.max_segment && motion_ok(path[k - 1], mid) &&
+          motion_ok(mid, path[k]))
         out.push_back(mid);
       out.push_back(path[k]);
     }
@@ -95,7 +98,8 @@ class simplifier {
       const pose moved = interpolate(path[i], target, 0.5);
       const double before = d(path[i - 1], path[i]) + d(path[i], path[i + 1]);
       const double after = d(path[i - 1], moved) + d(moved, path[i + 1]);
-      if (after < before * (1 - 1e-9) && motion_ok(path[i - 1], moved) && motion_ok(moved, path[i + 1]))
+      if (after < before * (1 - 1e-9) && motion_ok(path[i - 1], moved) &&
+          motion_ok(moved, path[i + 1]))
         path[i] = moved;
     }
   }
@@ -113,8 +117,9 @@ std::vector<pose> simplify_path(const collision_checker& checker, std::vector<po
                                 const simplify_options& options) {
   if (path.size() < 3) return path;
   simplifier s(checker, options);
-  const std::size_t attempts =
-      options.shortcut_attempts ? options.shortcut_attempts : std::max<std::size_t>(100, 20 * path.size());
+  const std::size_t attempts = options.shortcut_attempts
+                                   ? options.shortcut_attempts
+                                   : std::max<std::size_t>(100, 20 * path.size());
   s.shortcut_states(path, attempts);
   s.shortcut_points(path, attempts);
   for (std::size_t pass = 0; pass < options.smooth_passes; ++pass) {

@@ -38,8 +38,8 @@ std::vector<pose> random_poses(const Eigen::AlignedBox3d& box, std::size_t n, st
 
 /// Motions between consecutive random poses of the box, cut to `fraction` of their length
 /// (short motions: some free, some blocked).
-std::vector<std::pair<pose, pose>> short_motions(const Eigen::AlignedBox3d& box, std::size_t n, std::uint64_t seed,
-                                                 double fraction) {
+std::vector<std::pair<pose, pose>> short_motions(const Eigen::AlignedBox3d& box, std::size_t n,
+                                                 std::uint64_t seed, double fraction) {
   std::srand(static_cast<unsigned>(seed));
   const auto poses = random_poses(box, n, seed);
   std::vector<std::pair<pose, pose>> out;
@@ -79,12 +79,14 @@ TEST(metric, matches_cknn_se3_and_interpolation_is_linear_in_it) {
   const metric_weights w{1.0, 100.0};
   const cknn::se3<> space{1.0, 100.0};
   std::srand(3);
-  const auto poses = random_poses(Eigen::AlignedBox3d(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones() * 10), 50, 5);
+  const auto poses = random_poses(
+      Eigen::AlignedBox3d(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones() * 10), 50, 5);
   for (std::size_t i = 1; i < poses.size(); ++i) {
     const pose& a = poses[i - 1];
     const pose& b = poses[i];
     const double d = distance(w, a, b);
-    EXPECT_NEAR(d, space.distance({a.position, a.orientation}, {b.position, b.orientation}), 1e-9 * (1 + d));
+    EXPECT_NEAR(d, space.distance({a.position, a.orientation}, {b.position, b.orientation}),
+                1e-9 * (1 + d));
     EXPECT_NEAR(distance(w, a, interpolate(a, b, 0.0)), 0.0, 1e-6);
     EXPECT_NEAR(distance(w, b, interpolate(a, b, 1.0)), 0.0, 1e-6);
     EXPECT_NEAR(distance(w, a, interpolate(a, b, 0.3)), 0.3 * d, 1e-6 * (1 + d));
@@ -111,10 +113,12 @@ TEST(collision_checker, motions_through_walls_fail_and_through_free_space_pass) 
   const scene s = builtin_scene();
   const collision_checker checker{s, {1.0, 100.0}};
   auto ctx = checker.make_context();
-  EXPECT_TRUE(checker.motion_valid(ctx, at(12, 8, 6), at(30, 30, 6)));    // inside room 1
-  EXPECT_FALSE(checker.motion_valid(ctx, at(30, 8, 6), at(50, 8, 6)));    // through the wall at x = 40
-  pose before = at(30, 20, 6), after = at(50, 20, 6);  // through the doorway, leg turned up
-  before.orientation = after.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()));
+  EXPECT_TRUE(checker.motion_valid(ctx, at(12, 8, 6), at(30, 30, 6)));  // inside room 1
+  EXPECT_FALSE(
+      checker.motion_valid(ctx, at(30, 8, 6), at(50, 8, 6)));  // through the wall at x = 40
+  pose before = at(30, 20, 6), after = at(50, 20, 6);          // through the doorway, leg turned up
+  before.orientation = after.orientation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()));
   EXPECT_TRUE(checker.motion_valid(ctx, before, after));
   EXPECT_FALSE(checker.motion_valid(ctx, at(30, 20, 6), at(50, 20, 6)));  // leg flat: 11 > 10 wide
   EXPECT_GT(ctx.state_checks(), 4u);
@@ -124,7 +128,8 @@ TEST(collision_checker, a_coarse_step_can_miss_a_thin_wall_that_a_fine_step_sees
   // A 0.5-thick wall between two free states: steps of 20 jump over it, steps of 0.25 do not.
   const collision_checker checker{thin_wall(), {1.0, 100.0}};
   auto ctx = checker.make_context();
-  EXPECT_TRUE(checker.motion_valid(ctx, at(-10, 0, 0), at(10, 0, 0), 20.0 / 3));  // samples at +-3.3
+  EXPECT_TRUE(
+      checker.motion_valid(ctx, at(-10, 0, 0), at(10, 0, 0), 20.0 / 3));  // samples at +-3.3
   EXPECT_FALSE(checker.motion_valid(ctx, at(-10, 0, 0), at(10, 0, 0), 0.25));
 }
 
@@ -205,7 +210,9 @@ TEST(collision_checker, the_cleared_interior_check_answers_as_the_full_one) {
     ++i;
     if (!checker.valid(ctx, a) || !checker.valid(ctx, b)) continue;
     const bool full = checker.interior_valid(ctx, a, b);
-    EXPECT_EQ(checker.interior_valid_cleared(ctx, a, b, checker.clearance(ctx, a), checker.clearance(ctx, b)), full)
+    EXPECT_EQ(checker.interior_valid_cleared(ctx, a, b, checker.clearance(ctx, a),
+                                             checker.clearance(ctx, b)),
+              full)
         << "motion " << i;
     ++(full ? valid : invalid);
   }
@@ -219,6 +226,7 @@ TEST(collision_checker, the_cleared_interior_check_answers_as_the_full_one) {
   auto fctx = fine.make_context();
   const pose a = at(-10, 0, 0), b = at(10, 0, 0);
   ASSERT_FALSE(fine.interior_valid(fctx, a, b));
-  EXPECT_FALSE(fine.interior_valid_cleared(fctx, a, b, fine.clearance(fctx, a), fine.clearance(fctx, b)));
+  EXPECT_FALSE(
+      fine.interior_valid_cleared(fctx, a, b, fine.clearance(fctx, a), fine.clearance(fctx, b)));
   EXPECT_GT(fctx.cleared_poses(), 5u);  // those it met before the contact
 }

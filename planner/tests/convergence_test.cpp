@@ -30,7 +30,8 @@ scene empty_scene() {
   add_box(s.environment, {1000, 1000, 1000}, {1001, 1001, 1001});
   s.start.position = {10, 10, 10};
   s.goal.position = {90, 90, 90};
-  s.goal.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()));
+  s.goal.orientation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ()));
   return s;
 }
 
@@ -75,7 +76,8 @@ double median_excess(const prrt_star& planner, const scene& s, const metric_weig
 TEST(prrt_star_convergence, empty_scene_excess_falls_at_the_rrt_star_rate) {
   const scene s = empty_scene();
   const std::uint64_t n1 = 1000, n2 = 4000;
-  const double bound = std::pow((std::log(double(n2)) / double(n2)) / (std::log(double(n1)) / double(n1)), 1.0 / 6);
+  const double bound =
+      std::pow((std::log(double(n2)) / double(n2)) / (std::log(double(n1)) / double(n1)), 1.0 / 6);
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     double excess[2] = {0, 0}, goal[2] = {0, 0};
     for (const int i : {0, 1}) {
@@ -86,21 +88,24 @@ TEST(prrt_star_convergence, empty_scene_excess_falls_at_the_rrt_star_rate) {
       ASSERT_TRUE(r.solved) << "seed " << seed;
       EXPECT_EQ(planner.check_tree(), "");
       const double optimum = distance(o.weights, s.start, s.goal);
-      EXPECT_GE(r.best_cost, optimum * (1 - 1e-12)) << "seed " << seed << ": below the straight line";
+      EXPECT_GE(r.best_cost, optimum * (1 - 1e-12))
+          << "seed " << seed << ": below the straight line";
       excess[i] = median_excess(planner, s, o.weights);
       goal[i] = r.best_cost;
     }
     EXPECT_LE(goal[1], goal[0]) << "seed " << seed;
     EXPECT_GT(excess[0], 0) << "seed " << seed;
-    EXPECT_LE(excess[1], bound * excess[0]) << "seed " << seed << ": median excess " << excess[0] << " at " << n1
-                                            << " samples, " << excess[1] << " at " << n2;
+    EXPECT_LE(excess[1], bound * excess[0])
+        << "seed " << seed << ": median excess " << excess[0] << " at " << n1 << " samples, "
+        << excess[1] << " at " << n2;
   }
 }
 
 // Easy (OMPL.app), 20000 samples, one thread, --no-certify: the per-sample comparison with OMPL's
-// RRT* in docs/reports/planner-measurements-2026-12-21.md. Recorded: 242.3 (seed 1; seed 2 gives 353.5, left out to keep the test
-// short); before the neighbourhood matched OMPL's these were 314.2 and 386.8. Tolerance 3% for floating-point differences between
-// compilers and libraries. Skipped when the scene files are absent.
+// RRT* in docs/reports/planner-measurements-2026-12-21.md. Recorded: 242.3 (seed 1; seed 2 gives
+// 353.5, left out to keep the test short); before the neighbourhood matched OMPL's these were 314.2
+// and 386.8. Tolerance 3% for floating-point differences between compilers and libraries. Skipped
+// when the scene files are absent.
 TEST(prrt_star_convergence, easy_cost_at_20000_samples_is_no_worse_than_recorded) {
   const std::filesystem::path cfg = std::filesystem::path(CKNN_OMPLAPP_DIR) / "Easy.cfg";
   if (!std::filesystem::exists(cfg)) GTEST_SKIP() << "no " << cfg.string();

@@ -46,7 +46,8 @@ prrt_options quick(const std::string& nn, std::size_t threads, double seconds, s
 
 TEST(prrt_star, solves_the_builtin_office_with_a_path_that_reverifies) {
   const scene s = builtin_scene();
-  prrt_options o = quick("cknn", 2, 90, 1);  // a generous cap for sanitizer builds; typically < 10 s
+  prrt_options o =
+      quick("cknn", 2, 90, 1);  // a generous cap for sanitizer builds; typically < 10 s
   o.stop_on_solution = true;
   prrt_star planner{s, o};
   const prrt_result r = planner.solve();

@@ -16,7 +16,7 @@ namespace {
 
 const fs::path omplapp_dir = CKNN_OMPLAPP_DIR;
 
-#define SKIP_WITHOUT_OMPLAPP()                                                           \
+#define SKIP_WITHOUT_OMPLAPP() \
   if (!fs::exists(omplapp_dir / "Home.cfg")) GTEST_SKIP() << "no " << omplapp_dir.string()
 
 Eigen::Vector3d mean_vertex(const mesh& m) {
@@ -25,8 +25,8 @@ Eigen::Vector3d mean_vertex(const mesh& m) {
   return sum / double(m.vertices.size());
 }
 
-void expect_near_box(const Eigen::AlignedBox3d& box, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
-                     double tol) {
+void expect_near_box(const Eigen::AlignedBox3d& box, const Eigen::Vector3d& lo,
+                     const Eigen::Vector3d& hi, double tol) {
   for (int i = 0; i < 3; ++i) {
     EXPECT_NEAR(box.min()[i], lo[i], tol) << "axis " << i;
     EXPECT_NEAR(box.max()[i], hi[i], tol) << "axis " << i;
@@ -49,9 +49,11 @@ fs::path write_cfg(const std::string& name, const std::string& body) {
 
 std::string valid_body(const std::string& robot, const std::string& world) {
   return "[problem]\nrobot = " + robot + "\nworld = " + world +
-         "\nstart.x = 0\nstart.y = 0\nstart.z = 0\nstart.theta = 0\nstart.axis.x = 1\nstart.axis.y = 0\n"
+         "\nstart.x = 0\nstart.y = 0\nstart.z = 0\nstart.theta = 0\nstart.axis.x = 1\nstart.axis.y "
+         "= 0\n"
          "start.axis.z = 0\ngoal.x = 1\ngoal.y = 1\ngoal.z = 1\ngoal.theta = 1.5\ngoal.axis.x = 0\n"
-         "goal.axis.y = 0\ngoal.axis.z = 1\nvolume.min.x = -5\nvolume.min.y = -5\nvolume.min.z = -5\n"
+         "goal.axis.y = 0\ngoal.axis.z = 1\nvolume.min.x = -5\nvolume.min.y = -5\nvolume.min.z = "
+         "-5\n"
          "volume.max.x = 5\nvolume.max.y = 5\nvolume.max.z = 5\n";
 }
 
@@ -84,17 +86,20 @@ TEST(builtin_scene, walls_and_the_doorway_width_constrain_the_robot) {
   in_wall.position = {40, 5, 6};  // inside the wall at x = 40, away from its doorway
   EXPECT_FALSE(state_valid(s, in_wall));
   // In the robot frame the bar spans x [-8.25, 3.75] and the leg y [-1.25, 6.75]: the L is 11
-  // wide, more than the 10-wide doorway, so it passes only with the leg turned up (rotation about x).
+  // wide, more than the 10-wide doorway, so it passes only with the leg turned up (rotation about
+  // x).
   pose through_door;
   through_door.position = {40, 20, 6};
-  through_door.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()));
+  through_door.orientation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()));
   EXPECT_TRUE(state_valid(s, through_door));
   pose upright = through_door;
   upright.orientation = Eigen::Quaterniond::Identity();
   EXPECT_FALSE(state_valid(s, upright));
   pose across_door;  // the 12-long bar along y, across the doorway
   across_door.position = {38, 20, 6};
-  across_door.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));
+  across_door.orientation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));
   EXPECT_FALSE(state_valid(s, across_door));
 }
 
@@ -132,8 +137,9 @@ TEST(omplapp_scene, cubicles_matches_the_measured_facts) {
 
 TEST(omplapp_scene, axis_angle_poses_become_quaternions) {
   SKIP_WITHOUT_OMPLAPP();
-  const fs::path cfg = write_cfg("axis_angle", valid_body((omplapp_dir / "cubicles_robot.dae").string(),
-                                                          (omplapp_dir / "cubicles_env.dae").string()));
+  const fs::path cfg =
+      write_cfg("axis_angle", valid_body((omplapp_dir / "cubicles_robot.dae").string(),
+                                         (omplapp_dir / "cubicles_env.dae").string()));
   const scene s = load_scene(cfg);
   const Eigen::Quaterniond expected(Eigen::AngleAxisd(1.5, Eigen::Vector3d::UnitZ()));
   EXPECT_NEAR(std::abs(s.goal.orientation.coeffs().dot(expected.coeffs())), 1.0, 1e-12);
@@ -178,7 +184,8 @@ TEST(scene_errors, an_unreadable_mesh_is_named) {
 }
 
 TEST(scene_errors, a_malformed_line_is_named_with_its_number) {
-  const fs::path cfg = write_cfg("bad_line", "[problem]\nrobot = r.dae\nthis line has no equals sign\n");
+  const fs::path cfg =
+      write_cfg("bad_line", "[problem]\nrobot = r.dae\nthis line has no equals sign\n");
   const std::string msg = load_error(cfg);
   EXPECT_NE(msg.find(cfg.string() + ":3"), std::string::npos) << msg;
 }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Path simplification: the result joins the same start and goal, is shorter, and every motion of it
-// passes the planner's checks (sampled at the planning step; certified, and so valid at a quarter of
-// the step, when certification is on).
+// passes the planner's checks (sampled at the planning step; certified, and so valid at a quarter
+// of the step, when certification is on).
 #include <gtest/gtest.h>
 
 #include <cknn/planner/prrt_star.hpp>
@@ -27,7 +27,8 @@ void expect_valid(const collision_checker& checker, const std::vector<pose>& pat
 }  // namespace
 
 TEST(simplify, shortens_a_path_round_a_wall_and_keeps_every_motion_valid) {
-  // A 100^3 room split by a wall at x in [45, 55] that leaves a gap at y > 70; a 4 x 2 x 1 box robot.
+  // A 100^3 room split by a wall at x in [45, 55] that leaves a gap at y > 70; a 4 x 2 x 1 box
+  // robot.
   scene s;
   s.name = "wall";
   s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(100, 100, 100));

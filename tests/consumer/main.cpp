@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Built against an installed cknn through find_package(cknn): nearest of (1, 1, 1) among three points.
+// Built against an installed cknn through find_package(cknn): nearest of (1, 1, 1) among three
+// points.
 #include <cknn/cknn.hpp>
 
 int main() {

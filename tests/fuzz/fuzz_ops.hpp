@@ -35,9 +35,9 @@ namespace cknn_fuzz {
   std::fflush(stderr);
   std::abort();
 }
-#define FUZZ_CHECK(cond, msg)                                                             \
-  do {                                                                                    \
-    if (!(cond)) ::cknn_fuzz::fail(std::string(#cond " -- ") + (msg));                    \
+#define FUZZ_CHECK(cond, msg)                                          \
+  do {                                                                 \
+    if (!(cond)) ::cknn_fuzz::fail(std::string(#cond " -- ") + (msg)); \
   } while (0)
 
 /// The input bytes, read front to back; reads past the end give 0.
@@ -57,9 +57,12 @@ inline double grid_coordinate(reader& r) { return grid5[r.byte() % 5]; }
 /// A scalar that is not finite: NaN, +inf or -inf.
 inline double bad_scalar(reader& r) {
   switch (r.byte() % 3) {
-    case 0: return std::numeric_limits<double>::quiet_NaN();
-    case 1: return std::numeric_limits<double>::infinity();
-    default: return -std::numeric_limits<double>::infinity();
+    case 0:
+      return std::numeric_limits<double>::quiet_NaN();
+    case 1:
+      return std::numeric_limits<double>::infinity();
+    default:
+      return -std::numeric_limits<double>::infinity();
   }
 }
 
@@ -68,11 +71,16 @@ template <class Space>
 struct keys;
 
 template <class Space>
-  requires requires { typename Space::key_type::Scalar; Space::key_type::RowsAtCompileTime; }
+requires requires {
+  typename Space::key_type::Scalar;
+  Space::key_type::RowsAtCompileTime;
+}
 struct keys<Space> {
   static Space make() {
-    if constexpr (Space::key_type::RowsAtCompileTime == Eigen::Dynamic) return Space{4};
-    else return Space{};
+    if constexpr (Space::key_type::RowsAtCompileTime == Eigen::Dynamic)
+      return Space{4};
+    else
+      return Space{};
   }
   static typename Space::key_type key(const Space& s, reader& r) {
     typename Space::key_type k(static_cast<Eigen::Index>(s.dimension()));
@@ -111,8 +119,10 @@ struct keys<cknn::so3<>> {
   /// A non-unit quaternion, or one with a non-finite component.
   static Eigen::Quaterniond invalid(const cknn::so3<>& s, reader& r) {
     Eigen::Quaterniond q = key(s, r);
-    if (r.byte() % 2) q.coeffs()[r.byte() % 4] = bad_scalar(r);
-    else q.coeffs() *= 1.5;
+    if (r.byte() % 2)
+      q.coeffs()[r.byte() % 4] = bad_scalar(r);
+    else
+      q.coeffs() *= 1.5;
     return q;
   }
 };
@@ -130,7 +140,8 @@ struct keys<cknn::cartesian<Spaces...>> {
       typename space::key_type k;
       ((std::get<I>(k) = keys<Spaces>::key(s.template component<I>(), r)), ...);
       return k;
-    }(std::index_sequence_for<Spaces...>{});
+    }
+    (std::index_sequence_for<Spaces...>{});
   }
   static typename space::key_type invalid(const space& s, reader& r) {
     auto k = key(s, r);
@@ -139,7 +150,8 @@ struct keys<cknn::cartesian<Spaces...>> {
       ((I == which ? void(std::get<I>(k) = keys<Spaces>::invalid(s.template component<I>(), r))
                    : void()),
        ...);
-    }(std::index_sequence_for<Spaces...>{});
+    }
+    (std::index_sequence_for<Spaces...>{});
     return k;
   }
 };
@@ -168,7 +180,9 @@ class harness {
   using neighbor = typename tree_type::neighbor_type;
 
   explicit harness(reader r)
-      : r_(r), space_(keys<Space>::make()), tree_(std::make_unique<tree_type>(space_)),
+      : r_(r),
+        space_(keys<Space>::make()),
+        tree_(std::make_unique<tree_type>(space_)),
         oracle_(space_) {}
 
   void run() {
@@ -205,14 +219,17 @@ class harness {
   double radius() {
     const std::uint8_t b = r_.byte();
     switch (b % 8) {
-      case 0: return 0;
-      case 1: return std::numeric_limits<double>::infinity();
+      case 0:
+        return 0;
+      case 1:
+        return std::numeric_limits<double>::infinity();
       case 2:
       case 3: {  // exactly a distance between grid keys: values on the sphere are common
         const key_type a = key(), c = key();
         return space_.distance(a, c);
       }
-      default: return 0.25 * double(b / 8 % 12);
+      default:
+        return 0.25 * double(b / 8 % 12);
     }
   }
   std::size_t k() {
@@ -238,8 +255,8 @@ class harness {
 
   void check_state(const char* op) {
     FUZZ_CHECK(tree_->size() == oracle_.size(), where(op) + ": size " +
-                                                     std::to_string(tree_->size()) + ", oracle " +
-                                                     std::to_string(oracle_.size()));
+                                                    std::to_string(tree_->size()) + ", oracle " +
+                                                    std::to_string(oracle_.size()));
     try {
       cknn::verify(*tree_);
     } catch (const std::logic_error& e) {
@@ -397,8 +414,8 @@ class harness {
       case 10: {  // approximate k nearest (optionally within a radius)
         const key_type q = key();
         const std::size_t kk = k();
-        static constexpr double epss[] = {0.01, 0.1, 0.5, 1, 3,
-                                          std::numeric_limits<double>::infinity()};
+        static constexpr double epss[] = {0.01, 0.1, 0.5,
+                                          1,    3,   std::numeric_limits<double>::infinity()};
         const double eps = epss[r_.byte() % 6];
         const double rad = r_.byte() % 2 ? radius() : std::numeric_limits<double>::infinity();
         tree_->nearest(q, kk, rad, got, eps);
@@ -453,7 +470,9 @@ class harness {
         const key_type bad = keys<Space>::invalid(space_, r_);
         const value v{bad, next_id_++};
         switch (r_.byte() % 6) {
-          case 0: expect_invalid("invalid insert", [&] { tree_->insert(v); }); break;
+          case 0:
+            expect_invalid("invalid insert", [&] { tree_->insert(v); });
+            break;
           case 1: {
             std::vector<value> vs(1 + r_.byte() % 8);
             for (value& x : vs) x = pick();
@@ -462,7 +481,9 @@ class harness {
             expect_invalid("invalid bulk insert", [&] { tree_->insert(vs, threads); });
             break;
           }
-          case 2: expect_invalid("invalid erase", [&] { tree_->erase(v); }); break;
+          case 2:
+            expect_invalid("invalid erase", [&] { tree_->erase(v); });
+            break;
           case 3: {
             std::vector<value> vs(1 + r_.byte() % 8);
             for (value& x : vs) x = pick();
@@ -470,7 +491,9 @@ class harness {
             expect_invalid("invalid range erase", [&] { tree_->erase(vs); });
             break;
           }
-          case 4: expect_invalid("invalid nearest", [&] { (void)tree_->nearest(bad); }); break;
+          case 4:
+            expect_invalid("invalid nearest", [&] { (void)tree_->nearest(bad); });
+            break;
           default:
             expect_invalid("invalid within", [&] { tree_->within(bad, 1.0, got); });
             expect_invalid("invalid k-nearest", [&] { tree_->nearest(bad, 3, got); });
@@ -481,7 +504,9 @@ class harness {
         const key_type q = key();
         const double bad = r_.byte() % 2 ? -0.5 : std::numeric_limits<double>::quiet_NaN();
         switch (r_.byte() % 4) {
-          case 0: expect_invalid("bad radius within", [&] { tree_->within(q, bad, got); }); break;
+          case 0:
+            expect_invalid("bad radius within", [&] { tree_->within(q, bad, got); });
+            break;
           case 1:
             expect_invalid("bad radius k-nearest", [&] { tree_->nearest(q, 3, bad, got); });
             break;

@@ -3,8 +3,8 @@
 // in distance element by element, list and size through adds and removals, a random pattern of
 // adds, queries and removals whose removed states are freed at once (run it under ASan), and the
 // metric against OMPL's own distance.
-#include <cknn/ompl.hpp>
 #include <gtest/gtest.h>
+#include <cknn/ompl.hpp>
 
 #include <ompl/base/StateSpace.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
@@ -33,10 +33,13 @@ constexpr unsigned seed = 20261212;
 class seed_ompl : public ::testing::Environment {
   void SetUp() override { ompl::RNG::setSeed(seed); }
 };
-[[maybe_unused]] ::testing::Environment* const seeded = ::testing::AddGlobalTestEnvironment(new seed_ompl);
+[[maybe_unused]] ::testing::Environment* const seeded =
+    ::testing::AddGlobalTestEnvironment(new seed_ompl);
 
 /// Equal distances: the true metric, up to rounding.
-bool same_distance(double a, double b) { return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(a)); }
+bool same_distance(double a, double b) {
+  return std::abs(a - b) <= 1e-9 * std::max(1.0, std::abs(a));
+}
 
 struct se3_case {
   using adapter = cknn::ompl::se3_nearest_neighbors<state>;
@@ -63,7 +66,9 @@ template <class Case>
 class ompl_adapter : public ::testing::Test {
  protected:
   ompl_adapter() : space_(Case::make_space()), sampler_(space_->allocStateSampler()) {
-    const auto distance = [s = space_.get()](const state& a, const state& b) { return s->distance(a, b); };
+    const auto distance = [s = space_.get()](const state& a, const state& b) {
+      return s->distance(a, b);
+    };
     cknn_.setDistanceFunction(distance);
     linear_.setDistanceFunction(distance);
   }
@@ -85,7 +90,8 @@ class ompl_adapter : public ::testing::Test {
     ASSERT_EQ(a.size(), b.size());
     for (std::size_t i = 0; i < a.size(); ++i)
       EXPECT_TRUE(same_distance(space_->distance(q, a[i]), space_->distance(q, b[i])))
-          << "result " << i << ": " << space_->distance(q, a[i]) << " vs " << space_->distance(q, b[i]);
+          << "result " << i << ": " << space_->distance(q, a[i]) << " vs "
+          << space_->distance(q, b[i]);
   }
   /// Expects list() of both structures to give the same elements.
   void expect_same_list() {
@@ -232,7 +238,8 @@ TYPED_TEST(ompl_adapter, random_adds_queries_and_removals_never_touch_removed_st
 TYPED_TEST(ompl_adapter, remove_takes_the_element_itself_among_states_at_the_same_place) {
   const state a = this->owned_state(), b = this->owned_state();
   this->space_->copyState(b, a);
-  for (int i = 0; i < 20; ++i) this->cknn_.add(this->owned_state());  // enough for the tree to split
+  for (int i = 0; i < 20; ++i)
+    this->cknn_.add(this->owned_state());  // enough for the tree to split
   this->cknn_.add(a);
   this->cknn_.add(b);
   this->cknn_.add(a);  // twice
@@ -264,8 +271,9 @@ TYPED_TEST(ompl_adapter, negative_or_nan_radius_finds_nothing) {
 TYPED_TEST(ompl_adapter, metric_check_rejects_a_distance_function_unlike_the_adapter) {
   const state a = this->owned_state(), b = this->owned_state();
   this->cknn_.add(a);
-  this->cknn_.setDistanceFunction(
-      [s = this->space_.get()](const state& x, const state& y) { return 2 * s->distance(x, y) + 1; });
+  this->cknn_.setDistanceFunction([s = this->space_.get()](const state& x, const state& y) {
+    return 2 * s->distance(x, y) + 1;
+  });
   EXPECT_THROW(this->cknn_.nearest(b), ompl::Exception);
 }
 
@@ -304,7 +312,9 @@ TEST(ompl_adapter_elements, pointers_to_a_state_member_are_read_through_it) {
   }
   cknn::ompl::se3_nearest_neighbors<const motion*> nn;
   ompl::NearestNeighborsLinear<const motion*> linear;
-  const auto distance = [&](const motion* a, const motion* b) { return space.distance(a->state, b->state); };
+  const auto distance = [&](const motion* a, const motion* b) {
+    return space.distance(a->state, b->state);
+  };
   nn.setDistanceFunction(distance);
   linear.setDistanceFunction(distance);
   for (const motion& m : motions) nn.add(&m), linear.add(&m);
@@ -374,8 +384,9 @@ TEST(ompl_adapter_se3, weights_given_to_the_adapter_match_the_subspace_weights) 
 TEST(ompl_adapter_se3, weights_must_be_positive_and_finite) {
   EXPECT_THROW(cknn::ompl::se3_nearest_neighbors<state>(0.0, 1.0), std::invalid_argument);
   EXPECT_THROW(cknn::ompl::se3_nearest_neighbors<state>(1.0, -1.0), std::invalid_argument);
-  EXPECT_THROW(cknn::ompl::se3_nearest_neighbors<state>(1.0, std::numeric_limits<double>::infinity()),
-               std::invalid_argument);
+  EXPECT_THROW(
+      cknn::ompl::se3_nearest_neighbors<state>(1.0, std::numeric_limits<double>::infinity()),
+      std::invalid_argument);
 }
 
 // Rotations at exact angles from the identity -- 0 (q and -q), pi/4, pi/2 (orthogonal
@@ -389,7 +400,8 @@ TEST(ompl_adapter_se3, radius_queries_include_rotations_at_exactly_the_radius) {
   nn.setDistanceFunction(distance);
   linear.setDistanceFunction(distance);
   const double h = std::sqrt(0.5);
-  const std::vector<std::array<double, 4>> rotations{{0, 0, 0, 1}, {0, 0, 0, -1}, {h, 0, 0, h}, {1, 0, 0, 0}};
+  const std::vector<std::array<double, 4>> rotations{
+      {0, 0, 0, 1}, {0, 0, 0, -1}, {h, 0, 0, h}, {1, 0, 0, 0}};
   std::vector<state> states;
   for (const auto& q : rotations) {  // (x, y, z, w), all at the origin
     state s = space.allocState();
@@ -410,7 +422,8 @@ TEST(ompl_adapter_se3, radius_queries_include_rotations_at_exactly_the_radius) {
     nn.nearestR(states[0], radius, got);
     linear.nearestR(states[0], radius, want);
     EXPECT_EQ(got.size(), want.size()) << "radius " << radius;
-    EXPECT_NE(std::find(got.begin(), got.end(), p), got.end()) << "the state at exactly radius " << radius;
+    EXPECT_NE(std::find(got.begin(), got.end(), p), got.end())
+        << "the state at exactly radius " << radius;
   }
   for (state s : states) space.freeState(s);
 }
@@ -424,8 +437,10 @@ TEST(ompl_adapter_se3, ompl_rounds_rotations_closer_than_its_threshold_to_zero) 
   for (state s : {a, b}) s->as<ob::SE3StateSpace::StateType>()->setXYZ(0.5, -0.25, 1.0);
   a->as<ob::SE3StateSpace::StateType>()->rotation().setAxisAngle(1, 2, 3, 0.7);
   auto& rb = b->as<ob::SE3StateSpace::StateType>()->rotation();
-  const double below = 0.9 * cknn::ompl::ompl_so3_zero_radius, above = 1.1 * cknn::ompl::ompl_so3_zero_radius;
-  rb.setAxisAngle(1, 2, 3, 0.7 + 2 * below);  // relative rotation of angle 2 * below: distance below
+  const double below = 0.9 * cknn::ompl::ompl_so3_zero_radius,
+               above = 1.1 * cknn::ompl::ompl_so3_zero_radius;
+  rb.setAxisAngle(1, 2, 3,
+                  0.7 + 2 * below);  // relative rotation of angle 2 * below: distance below
   EXPECT_EQ(space.distance(a, b), 0.0);
   EXPECT_NEAR(nn.distance(a, b), below, 1e-12);
   rb.setAxisAngle(1, 2, 3, 0.7 + 2 * above);

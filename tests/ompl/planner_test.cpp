@@ -3,8 +3,8 @@
 // setNearestNeighbors<NN>() on SE3StateSpace and RealVectorStateSpace and solve with them, other
 // weights included. (Weights unlike the space's make nearest() throw: adapter_test.cpp checks that
 // without a planner, because RRT*'s solve leaks the motion it was building when anything throws.)
-#include <cknn/ompl.hpp>
 #include <gtest/gtest.h>
+#include <cknn/ompl.hpp>
 
 #include <ompl/base/PlannerStatus.h>
 #include <ompl/base/ProblemDefinition.h>
@@ -109,7 +109,9 @@ class quiet_ompl : public ::testing::Test {
 };
 using ompl_planners = quiet_ompl;
 
-TEST_F(ompl_planners, rrt_solves_on_se3) { expect_solves<og::RRT, cknn::ompl::se3_nearest_neighbors>(se3_problem()); }
+TEST_F(ompl_planners, rrt_solves_on_se3) {
+  expect_solves<og::RRT, cknn::ompl::se3_nearest_neighbors>(se3_problem());
+}
 TEST_F(ompl_planners, rrt_connect_solves_on_se3) {
   expect_solves<og::RRTConnect, cknn::ompl::se3_nearest_neighbors>(se3_problem());
 }
@@ -120,7 +122,8 @@ TEST_F(ompl_planners, rrt_solves_on_real_vector) {
   expect_solves<og::RRT, cknn::ompl::real_vector<3>::nearest_neighbors>(real_vector_problem());
 }
 TEST_F(ompl_planners, rrt_connect_solves_on_real_vector) {
-  expect_solves<og::RRTConnect, cknn::ompl::real_vector<3>::nearest_neighbors>(real_vector_problem());
+  expect_solves<og::RRTConnect, cknn::ompl::real_vector<3>::nearest_neighbors>(
+      real_vector_problem());
 }
 TEST_F(ompl_planners, rrt_star_solves_on_real_vector) {
   expect_solves<og::RRTstar, cknn::ompl::real_vector<3>::nearest_neighbors>(real_vector_problem());

@@ -27,17 +27,24 @@ class exponent {
     if (!(p >= 1))
       throw std::invalid_argument("cknn: the exponent p is " + std::to_string(p) +
                                   " (must be >= 1, or +inf)");
-    kind_ = p == 1 ? kind::one : p == 2 ? kind::two : std::isinf(p) ? kind::infinity : kind::general;
+    kind_ = p == 1          ? kind::one
+            : p == 2        ? kind::two
+            : std::isinf(p) ? kind::infinity
+                            : kind::general;
     inverse_ = kind_ == kind::infinity ? Scalar(0) : 1 / p;
   }
   Scalar p() const noexcept { return p_; }
   /// The reduced form after adding a coordinate whose gap is g >= 0.
   Scalar accumulate(Scalar acc, Scalar g) const noexcept {
     switch (kind_) {
-      case kind::one: return acc + g;
-      case kind::two: return acc + g * g;
-      case kind::infinity: return std::max(acc, g);
-      case kind::general: break;
+      case kind::one:
+        return acc + g;
+      case kind::two:
+        return acc + g * g;
+      case kind::infinity:
+        return std::max(acc, g);
+      case kind::general:
+        break;
     }
     return acc + std::pow(g, p_);
   }
@@ -45,9 +52,12 @@ class exponent {
   Scalar reduce(Scalar d) const noexcept {
     switch (kind_) {
       case kind::one:
-      case kind::infinity: return d;
-      case kind::two: return d * d;
-      case kind::general: break;
+      case kind::infinity:
+        return d;
+      case kind::two:
+        return d * d;
+      case kind::general:
+        break;
     }
     return std::pow(d, p_);
   }
@@ -55,9 +65,12 @@ class exponent {
   Scalar unreduce(Scalar r) const noexcept {
     switch (kind_) {
       case kind::one:
-      case kind::infinity: return r;
-      case kind::two: return std::sqrt(r);
-      case kind::general: break;
+      case kind::infinity:
+        return r;
+      case kind::two:
+        return std::sqrt(r);
+      case kind::general:
+        break;
     }
     return std::pow(r, inverse_);
   }

@@ -34,7 +34,8 @@ inline std::size_t thread_count(std::size_t threads) noexcept {
 /// Throws: the first exception f threw.
 template <class F>
 void parallel_chunks(std::size_t threads, std::size_t n, std::size_t grain, F&& f) {
-  threads = std::min(thread_count(threads), std::max<std::size_t>(1, n / std::max<std::size_t>(1, grain)));
+  threads = std::min(thread_count(threads),
+                     std::max<std::size_t>(1, n / std::max<std::size_t>(1, grain)));
   if (threads <= 1) {
     if (n) f(std::size_t{0}, n);
     return;

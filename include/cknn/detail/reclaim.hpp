@@ -50,7 +50,8 @@ class reclaimer {
   /// free_fn(p, context) frees a retired object p. Default-constructed, a reclaimer only
   /// counts readers (retire must not be called).
   reclaimer() = default;
-  reclaimer(free_function free_fn, const void* context) noexcept : free_fn_(free_fn), context_(context) {}
+  reclaimer(free_function free_fn, const void* context) noexcept
+      : free_fn_(free_fn), context_(context) {}
   reclaimer(const reclaimer&) = delete;
   reclaimer& operator=(const reclaimer&) = delete;
 
@@ -174,8 +175,8 @@ class reclaimer {
   free_function free_fn_ = nullptr;
   const void* context_ = nullptr;
   mutable spin_lock retired_lock_;
-  std::size_t since_attempt_ = 0;  // guarded by retired_lock_
-  retired_link* current_ = nullptr;  // guarded by retired_lock_: retired since the last flip
+  std::size_t since_attempt_ = 0;     // guarded by retired_lock_
+  retired_link* current_ = nullptr;   // guarded by retired_lock_: retired since the last flip
   retired_link* previous_ = nullptr;  // guarded by retired_lock_: retired before the last flip
   std::size_t current_count_ = 0, previous_count_ = 0;  // guarded by retired_lock_
 };

@@ -44,7 +44,8 @@ void check_radius(Scalar radius) {
 template <class Scalar>
 void check_eps(Scalar eps) {
   if (!(eps >= 0))
-    throw std::invalid_argument("cknn: eps " + std::to_string(eps) + " is invalid (must be >= 0 and not NaN)");
+    throw std::invalid_argument("cknn: eps " + std::to_string(eps) +
+                                " is invalid (must be >= 0 and not NaN)");
 }
 
 /// The reduced threshold for a true radius: large enough that no key within the radius is
@@ -88,8 +89,9 @@ class nearest_one {
 /// never below the current k-th distance (it is the k-th of a subset of what is held), so
 /// pruning stays exact; it is only looser between selections. With eps > 0, once k candidates
 /// are held a subtree is pruned when (1 + eps) times its true lower bound cannot beat the k-th
-/// distance (the threshold `kth_prune_` is the reduced form of kth / (1 + eps)); then the i-th value
-/// found is within (1 + eps) of the true i-th distance. With eps = 0 the threshold is the k-th.
+/// distance (the threshold `kth_prune_` is the reduced form of kth / (1 + eps)); then the i-th
+/// value found is within (1 + eps) of the true i-th distance. With eps = 0 the threshold is the
+/// k-th.
 template <class Space, class T>
 class k_nearest {
   using scalar = typename Space::scalar;
@@ -100,7 +102,12 @@ class k_nearest {
   static constexpr std::size_t heap_limit = 256;
 
   k_nearest(const Space& s, std::size_t k, scalar radius, std::vector<entry>& out, scalar eps = 0)
-      : space_(s), k_(k), radius_(radius), limit_(reduced_limit(s, radius)), eps_(eps), buffered_(k > heap_limit),
+      : space_(s),
+        k_(k),
+        radius_(radius),
+        limit_(reduced_limit(s, radius)),
+        eps_(eps),
+        buffered_(k > heap_limit),
         out_(out) {
     out_.clear();
   }
@@ -137,12 +144,15 @@ class k_nearest {
  private:
   // A function object, not a function pointer, so that the heap algorithms inline it.
   struct by_distance {
-    bool operator()(const entry& a, const entry& b) const noexcept { return a.distance < b.distance; }
+    bool operator()(const entry& a, const entry& b) const noexcept {
+      return a.distance < b.distance;
+    }
   };
   /// Keeps the k nearest of the buffer (which holds more than k); their largest distance is the
   /// new cut-off.
   void select() {
-    std::nth_element(out_.begin(), out_.begin() + static_cast<std::ptrdiff_t>(k_ - 1), out_.end(), by_distance{});
+    std::nth_element(out_.begin(), out_.begin() + static_cast<std::ptrdiff_t>(k_ - 1), out_.end(),
+                     by_distance{});
     out_.resize(k_);
     cut_at(out_[k_ - 1].distance);
   }

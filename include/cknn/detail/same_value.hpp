@@ -25,8 +25,10 @@ struct has_equality<std::tuple<E...>> : std::bool_constant<(has_equality<E>::val
 /// Whether stored value a is the one erase(b) asks for, once their keys are equal.
 template <class T>
 bool same_value(const T& a, const T& b) {
-  if constexpr (has_equality<T>::value) return a == b;
-  else return true;
+  if constexpr (has_equality<T>::value)
+    return a == b;
+  else
+    return true;
 }
 
 }  // namespace cknn::detail

@@ -69,15 +69,15 @@ class cell<T, true> {
   /// v_ = min(v_, v); relaxed (see class comment).
   void lower(T v) noexcept {
     T cur = v_.load(std::memory_order_relaxed);
-    while (v < cur &&
-           !v_.compare_exchange_weak(cur, v, std::memory_order_relaxed, std::memory_order_relaxed)) {
+    while (v < cur && !v_.compare_exchange_weak(cur, v, std::memory_order_relaxed,
+                                                std::memory_order_relaxed)) {
     }
   }
   /// v_ = max(v_, v); relaxed (see class comment).
   void raise(T v) noexcept {
     T cur = v_.load(std::memory_order_relaxed);
-    while (cur < v &&
-           !v_.compare_exchange_weak(cur, v, std::memory_order_relaxed, std::memory_order_relaxed)) {
+    while (cur < v && !v_.compare_exchange_weak(cur, v, std::memory_order_relaxed,
+                                                std::memory_order_relaxed)) {
     }
   }
   /// Atomic exchange; the caller names the order.
@@ -138,7 +138,8 @@ class spin_lock {
   bool try_lock() noexcept {
     // [lock.acquire] acquire: the holder sees every write of the previous holder, which released
     // in unlock(); pairs with [lock.release].
-    return !locked_.load(std::memory_order_relaxed) &&  // relaxed: only a hint, the exchange decides
+    return !locked_.load(
+               std::memory_order_relaxed) &&  // relaxed: only a hint, the exchange decides
            !locked_.exchange(true, std::memory_order_acquire);
   }
   void lock() noexcept {

@@ -42,7 +42,9 @@ struct stored_input {
   const std::vector<std::uint32_t>& index;
   const std::vector<typename C::scalar>& rps;  // entry e's region point at e * rp
   const typename C::scalar* region_points() const noexcept { return rps.data(); }
-  void append_to(const C& c, node* to, std::uint32_t e) const { append(c, to, nullptr, leaf[e], index[e]); }
+  void append_to(const C& c, node* to, std::uint32_t e) const {
+    append(c, to, nullptr, leaf[e], index[e]);
+  }
 };
 /// Entries of a bulk insert: entry e is value[e] with stored key key + e * dim.
 template <class C>
@@ -63,8 +65,8 @@ inline constexpr std::size_t parallel_build_min = std::size_t{1} << 14;
 template <class C>
 struct build_buffers {
   using scalar = typename C::scalar;
-  std::unique_ptr<std::uint32_t[]> id[2];  // the input entry at each position
-  std::unique_ptr<scalar[]> rps[2];        // its region point, at position * rp
+  std::unique_ptr<std::uint32_t[]> id[2];                     // the input entry at each position
+  std::unique_ptr<scalar[]> rps[2];                           // its region point, at position * rp
   std::unique_ptr<std::pair<scalar, std::uint32_t>[]> keyed;  // a split's (coordinate, position)
 };
 /// One generation: entry id[p] of the input (p itself where id is null) at position p.
@@ -93,7 +95,8 @@ node* build(const C& c, const Input& in, build_buffers<C>& buf, generation<typen
   for (std::size_t p = lo; p < hi; ++p) lay.grow_box(cells.get(), rp(p));
   if (into)  // unshared until published: plain copies of the cells
     for (std::size_t i = 0; i < lay.region_cells(); ++i)
-      lay.region(into)[i].store(cells[i].load(std::memory_order_relaxed), std::memory_order_relaxed);
+      lay.region(into)[i].store(cells[i].load(std::memory_order_relaxed),
+                                std::memory_order_relaxed);
   if (m <= fill) {
     node* leaf = make_leaf(c);
     try {
@@ -107,7 +110,8 @@ node* build(const C& c, const Input& in, build_buffers<C>& buf, generation<typen
   std::uint32_t* const to_id = buf.id[next].get();
   scalar* const to_rps = buf.rps[next].get();
   const generation<scalar> to{to_id, to_rps};  // what the children read, once written
-  auto move_to = [&](std::size_t p, std::size_t q) {  // the entry at position p of `from` to q of `to`
+  auto move_to = [&](std::size_t p,
+                     std::size_t q) {  // the entry at position p of `from` to q of `to`
     to_id[q] = entry(p);
     std::copy(rp(p), rp(p) + lay.rp(), to_rps + q * lay.rp());
   };
@@ -119,7 +123,8 @@ node* build(const C& c, const Input& in, build_buffers<C>& buf, generation<typen
   node* n = nullptr;
   try {
     if (is_volume_axis(c.space, axis)) {
-      std::array<std::size_t, 5> start{};  // volume v's positions: [lo + start[v], lo + start[v + 1])
+      std::array<std::size_t, 5>
+          start{};  // volume v's positions: [lo + start[v], lo + start[v + 1])
       for (std::size_t p = lo; p < hi; ++p) ++start[volume_of(axis, rp(p)) + 1];
       for (std::size_t v = 1; v < 5; ++v) start[v] += start[v - 1];
       std::array<std::size_t, 4> at{start[0], start[1], start[2], start[3]};
@@ -127,7 +132,8 @@ node* build(const C& c, const Input& in, build_buffers<C>& buf, generation<typen
       n = make_volume(c, axis, ctx);
       for (std::size_t v = 0; v < 4; ++v) {
         auto* l = lay.link_of(n, v);  // unshared
-        l->child.store(child(lo + start[v], lo + start[v + 1], l, threads), std::memory_order_relaxed);
+        l->child.store(child(lo + start[v], lo + start[v + 1], l, threads),
+                       std::memory_order_relaxed);
       }
       return n;
     }
@@ -136,7 +142,8 @@ node* build(const C& c, const Input& in, build_buffers<C>& buf, generation<typen
     const std::size_t leaves = (m + fill - 1) / fill;
     const std::size_t half = fill * ((leaves + 1) / 2);
     std::pair<scalar, std::uint32_t>* const keyed = buf.keyed.get() + lo;
-    for (std::size_t p = lo; p < hi; ++p) keyed[p - lo] = {rp(p)[axis], static_cast<std::uint32_t>(p)};
+    for (std::size_t p = lo; p < hi; ++p)
+      keyed[p - lo] = {rp(p)[axis], static_cast<std::uint32_t>(p)};
     std::nth_element(keyed, keyed + half, keyed + m,
                      [](const auto& x, const auto& y) { return x.first < y.first; });
     const scalar high = keyed[half].first;

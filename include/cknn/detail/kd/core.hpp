@@ -81,12 +81,13 @@ struct core {
     swap_cell(erased_since_survey, o.erased_since_survey);  // [survey.count]
   }
 
-  Space space;          // immutable while the tree is shared
-  layout_type layout;   // immutable while the tree is shared
+  Space space;         // immutable while the tree is shared
+  layout_type layout;  // immutable while the tree is shared
   // Frees replaced nodes once no reader can hold them (concurrent only; a no-op otherwise).
   mutable reclaimer_type reclaimer;
   link* root = nullptr;  // the root link (owned); written only while the tree is not shared
-  // [size.count] relaxed: completed inserts minus completed erases; nothing is published through it.
+  // [size.count] relaxed: completed inserts minus completed erases; nothing is published through
+  // it.
   alignas(cache_line) cell<std::size_t> size{0};
   // Exclusive for writers and shared for queries under locked; no lock otherwise.
   mutable typename traits::structure_lock structure_lock;

@@ -21,7 +21,8 @@ namespace cknn::detail::kd {
 
 /// A pseudo-random bit from a per-thread xorshift64 generator.
 inline std::size_t tie_bit() noexcept {
-  thread_local std::uint64_t state = 0x9e3779b97f4a7c15ull ^ reinterpret_cast<std::uintptr_t>(&state);
+  thread_local std::uint64_t state =
+      0x9e3779b97f4a7c15ull ^ reinterpret_cast<std::uintptr_t>(&state);
   state ^= state << 13, state ^= state >> 7, state ^= state << 17;
   return static_cast<std::size_t>(state >> 63);
 }
@@ -40,7 +41,8 @@ std::size_t insert_child(const C& c, const node* n, const typename C::scalar* rp
 /// The child of branch or volume node n that a stored key with region point rp lies below, into
 /// `child`; false for a tie (rp's coordinate equals n's split), where it may lie below either.
 template <class C>
-bool stored_child(const C& c, const node* n, const typename C::scalar* rp, std::size_t& child) noexcept {
+bool stored_child(const C& c, const node* n, const typename C::scalar* rp,
+                  std::size_t& child) noexcept {
   if (n->kind == node_kind::volume) {
     child = volume_of(c.layout.volume(n).axis, rp);
     return true;

@@ -47,9 +47,9 @@ erase_result erase_in_leaf(C& c, typename C::link& at, node* n, const typename C
   if (i == m) return erase_result::absent;
   // Lock the leaf so that no split copies it while a slot is marked. A replaced leaf stays
   // locked forever; the link then no longer holds it, and the caller descends again.
-  while (!leaf.lock.try_lock()) {                           // [lock.acquire]
-    if (at.child.load(std::memory_order_acquire) != n ||    // [child.read]: split
-        leaf.replaced.load(std::memory_order_acquire))      // [leaf.replaced]: rebuilt
+  while (!leaf.lock.try_lock()) {                         // [lock.acquire]
+    if (at.child.load(std::memory_order_acquire) != n ||  // [child.read]: split
+        leaf.replaced.load(std::memory_order_acquire))    // [leaf.replaced]: rebuilt
       return erase_result::retry;
     cpu_relax();
   }
@@ -168,7 +168,8 @@ void erase_matching(C& c, typename C::link& l, Pred& pred, std::size_t& removed)
   for (;;) {
     node* n = l.child.load(std::memory_order_acquire);  // [child.read]
     if (n->kind != node_kind::leaf) {
-      for (std::size_t i = 0; i < arity(n); ++i) erase_matching(c, *lay.link_of(n, i), pred, removed);
+      for (std::size_t i = 0; i < arity(n); ++i)
+        erase_matching(c, *lay.link_of(n, i), pred, removed);
       return;
     }
     auto& leaf = lay.leaf(n);
@@ -224,8 +225,9 @@ std::size_t erase_values(C& c, const std::vector<const typename C::value_type*>&
     bool surveyed = false;
     {
       const typename C::read_guard reading(c.reclaimer);
-      const std::size_t r = erase_interleaved(c, v.data() + b, flat + b * c.layout.dim,
-                                              rps + b * c.layout.rp(), std::min(erase_batch, n - b));
+      const std::size_t r =
+          erase_interleaved(c, v.data() + b, flat + b * c.layout.dim, rps + b * c.layout.rp(),
+                            std::min(erase_batch, n - b));
       c.size.fetch_sub(r, std::memory_order_relaxed);  // [size.count]
       surveyed = r != 0 && note_erased(c, r, c.live());
       removed += r;

@@ -98,8 +98,8 @@ void insert_encoded(C& c, const typename C::value_type& value, const typename C:
 /// Inserts value (encoded as flat, with region point rp), counts it, and rebalances if it landed
 /// too deep (sorted or adversarial input).
 template <class C>
-CKNN_ALWAYS_INLINE void insert_one(C& c, const typename C::value_type& value, const typename C::scalar* flat,
-                const typename C::scalar* rp) {
+CKNN_ALWAYS_INLINE void insert_one(C& c, const typename C::value_type& value,
+                                   const typename C::scalar* flat, const typename C::scalar* rp) {
   thread_local std::vector<typename C::link*> path;  // reused: no allocation per insert
   std::lock_guard guard(c.structure_lock);
   const typename C::read_guard reading(c.reclaimer);  // the insert reads nodes a split may replace

@@ -5,10 +5,11 @@
 // Nodes are variable-sized blocks whose shape depends on the space's run-time dimensions, so
 // their offsets are computed once per tree (`layout`) and nodes are reached through typed
 // accessors. A *link* is where a subtree hangs: its child pointer, the immutable context of its
-// region and the region's box, 2 * box cells (every lower bound, then every upper bound). The root link is a block of its own; a branch holds two links and a volume node four,
-// in one allocation with the node: header | body | links. A leaf is header | body | keys | values.
-// Thread contract: the accessors are safe from any thread; the callers spell the memory orders of
-// the cells they reach (the tags are listed in docs/concurrency.md).
+// region and the region's box, 2 * box cells (every lower bound, then every upper bound). The root
+// link is a block of its own; a branch holds two links and a volume node four, in one allocation
+// with the node: header | body | links. A leaf is header | body | keys | values. Thread contract:
+// the accessors are safe from any thread; the callers spell the memory orders of the cells they
+// reach (the tags are listed in docs/concurrency.md).
 //
 //   kd::layout<T, Space, Policy, 32> lay{space};
 //   auto& leaf = lay.leaf(n);                     // n->kind == node_kind::leaf
@@ -49,15 +50,19 @@ class cell_region {
  public:
   cell_region(const Cell* lo, const std::int8_t* context, std::size_t rp) noexcept
       : lo_(lo), context_(context) {
-    if constexpr (Rp == 0) rp_ = rp;
-    else (void)rp;
+    if constexpr (Rp == 0)
+      rp_ = rp;
+    else
+      (void)rp;
   }
   // [region.read] relaxed: a region grows, and shrinks only at [region.tighten] to a superset of
   // its live keys; every growth that a value's insert made is ordered before that value's
   // [leaf.publish]. So for every live value a query has synchronised with, the region it reads
   // contains that value (docs/concurrency.md, section 3).
   Scalar lo(std::size_t i) const noexcept { return lo_[i].load(std::memory_order_relaxed); }
-  Scalar hi(std::size_t i) const noexcept { return lo_[stride() + i].load(std::memory_order_relaxed); }
+  Scalar hi(std::size_t i) const noexcept {
+    return lo_[stride() + i].load(std::memory_order_relaxed);
+  }
   const std::int8_t* context() const noexcept { return context_; }
   cell_region offset(std::size_t coordinate, std::size_t byte) const noexcept {
     return {lo_ + coordinate, context_ + byte, stride()};
@@ -65,8 +70,10 @@ class cell_region {
 
  private:
   std::size_t stride() const noexcept {
-    if constexpr (Rp == 0) return rp_;
-    else return Rp;
+    if constexpr (Rp == 0)
+      return rp_;
+    else
+      return Rp;
   }
   struct none {};
   const Cell* lo_;
@@ -87,7 +94,8 @@ class layout {
   using context_t = std::array<std::int8_t, context_bytes>;
   using region_type = cell_region<scalar, cell<scalar>, fixed_box_size<Space>()>;
   /// The same view over plain cells (a build's unshared box).
-  using plain_region_type = cell_region<scalar, detail::cell<scalar, false>, fixed_box_size<Space>()>;
+  using plain_region_type =
+      cell_region<scalar, detail::cell<scalar, false>, fixed_box_size<Space>()>;
 
   struct link {
     // [child.read]/[branch.publish]: replaced (leaf -> branch, or subtree -> rebuilt subtree) by
@@ -142,8 +150,10 @@ class layout {
   static constexpr std::size_t fixed_box = fixed_box_size<Space>();
   /// Region-point coordinates a box bounds (the leading ones): a constant for fixed-size spaces.
   std::size_t box() const noexcept {
-    if constexpr (fixed_box != 0) return fixed_box;
-    else return box_;
+    if constexpr (fixed_box != 0)
+      return fixed_box;
+    else
+      return box_;
   }
   /// The empty box in cells (see kd/region.hpp).
   template <class Cell>
@@ -196,7 +206,9 @@ class layout {
 
  private:
   std::size_t rp_, box_;
-  static constexpr std::size_t align_up(std::size_t n, std::size_t a) { return (n + a - 1) / a * a; }
+  static constexpr std::size_t align_up(std::size_t n, std::size_t a) {
+    return (n + a - 1) / a * a;
+  }
   template <class X>
   static X* at(const void* p, std::size_t off) noexcept {
     return std::launder(reinterpret_cast<X*>(static_cast<char*>(const_cast<void*>(p)) + off));

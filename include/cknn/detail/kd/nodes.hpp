@@ -25,12 +25,12 @@ namespace cknn::detail::kd {
 
 template <class Layout>
 void* allocate(std::size_t bytes) {
-  return ::operator new(bytes, std::align_val_t{Layout::align});
+  return ::operator new (bytes, std::align_val_t{Layout::align});
 }
 // Unsized: clang does not declare sized deallocation unless -fsized-deallocation is given.
 template <class Layout>
 void deallocate(void* p) noexcept {
-  ::operator delete(p, std::align_val_t{Layout::align});
+  ::operator delete (p, std::align_val_t{Layout::align});
 }
 
 /// Frees node n (destroying a leaf's values). n must be unreachable by every other thread.
@@ -60,13 +60,16 @@ void free_retired(retired_link* p, const void* lay) noexcept {
 /// Frees n once no reader can hold it (at once where no reader runs concurrently).
 template <class C>
 void retire(C& c, node* n) noexcept {
-  if constexpr (C::concurrent_readers) c.reclaimer.retire(n);
-  else free_node(c.layout, n);
+  if constexpr (C::concurrent_readers)
+    c.reclaimer.retire(n);
+  else
+    free_node(c.layout, n);
 }
 
 /// Constructs an unshared link at mem: child, context, empty box.
 template <class C>
-typename C::link* make_link(const C& c, void* mem, const typename C::context_t& ctx, node* child) noexcept {
+typename C::link* make_link(const C& c, void* mem, const typename C::context_t& ctx,
+                            node* child) noexcept {
   using link = typename C::link;
   using cell = typename C::template cell<typename C::scalar>;
   link* l = ::new (mem) link{};
@@ -109,7 +112,8 @@ void free_root_link(typename C::link* l) noexcept {
 template <class C>
 node* make_branch(const C& c, std::size_t axis, typename C::scalar split,
                   const typename C::context_t& ctx) {
-  node* n = ::new (allocate<typename C::layout_type>(c.layout.branch_bytes)) node{node_kind::branch};
+  node* n =
+      ::new (allocate<typename C::layout_type>(c.layout.branch_bytes)) node{node_kind::branch};
   ::new (&c.layout.branch(n)) typename C::branch_body{split, static_cast<std::uint32_t>(axis)};
   for (std::size_t i = 0; i < 2; ++i) make_link(c, c.layout.link_memory(n, i), ctx, nullptr);
   return n;
@@ -118,7 +122,8 @@ node* make_branch(const C& c, std::size_t axis, typename C::scalar split,
 /// A volume node splitting axis `axis`; link v lies in ctx with volume v entered.
 template <class C>
 node* make_volume(const C& c, std::size_t axis, const typename C::context_t& ctx) {
-  node* n = ::new (allocate<typename C::layout_type>(c.layout.volume_bytes)) node{node_kind::volume};
+  node* n =
+      ::new (allocate<typename C::layout_type>(c.layout.volume_bytes)) node{node_kind::volume};
   ::new (&c.layout.volume(n)) typename C::volume_body{static_cast<std::uint32_t>(axis)};
   for (std::size_t v = 0; v < 4; ++v) {
     typename C::context_t inner = ctx;
@@ -131,12 +136,13 @@ node* make_volume(const C& c, std::size_t axis, const typename C::context_t& ctx
 /// Appends value i of leaf `from` to the unshared leaf `to`, growing the unshared link `into`
 /// (if any) with region point rp.
 template <class C>
-CKNN_ALWAYS_INLINE void append(const C& c, node* to, typename C::link* into, const node* from, std::size_t i,
-            const typename C::scalar* rp = nullptr) {
+CKNN_ALWAYS_INLINE void append(const C& c, node* to, typename C::link* into, const node* from,
+                               std::size_t i, const typename C::scalar* rp = nullptr) {
   auto& leaf = c.layout.leaf(to);
   const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // `to` is not shared yet
   ::new (c.layout.values(to) + m) typename C::value_type(c.layout.values(from)[i]);
-  std::copy(c.layout.key_at(from, i), c.layout.key_at(from, i) + c.layout.dim, c.layout.key_at(to, m));
+  std::copy(c.layout.key_at(from, i), c.layout.key_at(from, i) + c.layout.dim,
+            c.layout.key_at(to, m));
   if (into) c.layout.grow_box(c.layout.region(into), rp);
   leaf.size.store(m + 1, std::memory_order_relaxed);  // published by [branch.publish]
 }

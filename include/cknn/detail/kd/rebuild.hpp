@@ -33,7 +33,9 @@
 
 namespace cknn::detail::kd {
 
-inline std::size_t log2_ceil(std::size_t x) noexcept { return static_cast<std::size_t>(std::bit_width(x)); }
+inline std::size_t log2_ceil(std::size_t x) noexcept {
+  return static_cast<std::size_t>(std::bit_width(x));
+}
 /// Depth (links from the root) an insert may reach before it triggers a rebuild.
 template <std::size_t LeafSize>
 std::size_t depth_limit(std::size_t n) noexcept {
@@ -53,12 +55,14 @@ std::size_t count_below(const C& c, const node* n) noexcept {
 /// Locks every leaf below link l, following splits that publish while it walks; records the
 /// locked leaves and the branches passed.
 template <class C>
-void lock_leaves(C& c, typename C::link& l, std::vector<node*>& leaves, std::vector<node*>& branches) {
+void lock_leaves(C& c, typename C::link& l, std::vector<node*>& leaves,
+                 std::vector<node*>& branches) {
   for (;;) {
     node* n = l.child.load(std::memory_order_acquire);  // [child.read]
     if (n->kind != node_kind::leaf) {
       branches.push_back(n);
-      for (std::size_t i = 0; i < arity(n); ++i) lock_leaves(c, *c.layout.link_of(n, i), leaves, branches);
+      for (std::size_t i = 0; i < arity(n); ++i)
+        lock_leaves(c, *c.layout.link_of(n, i), leaves, branches);
       return;
     }
     auto& lock = c.layout.leaf(n).lock;
@@ -89,7 +93,8 @@ void rebuild(C& c, typename C::link& l) noexcept {
     lock_leaves(c, l, old_leaves, old_branches);
     // Every leaf is locked: no insert or erase can change the values below l now.
     for (node* leaf : old_leaves) {
-      const std::uint32_t m = lay.leaf(leaf).size.load(std::memory_order_relaxed);  // guarded by its lock
+      const std::uint32_t m =
+          lay.leaf(leaf).size.load(std::memory_order_relaxed);  // guarded by its lock
       for (std::uint32_t i = 0; i < m; ++i)
         if (!lay.erased(leaf, i)) from.push_back(leaf), index.push_back(i);
     }
@@ -134,7 +139,8 @@ std::size_t rebalance_locked(C& c, const std::vector<typename C::link*>& path, s
     nodes[i] = path[i]->child.load(std::memory_order_acquire);  // [child.read]
     if (i + 1 < path.size()) {
       bool linked = false;
-      for (std::size_t j = 0; j < arity(nodes[i]); ++j) linked = linked || lay.link_of(nodes[i], j) == path[i + 1];
+      for (std::size_t j = 0; j < arity(nodes[i]); ++j)
+        linked = linked || lay.link_of(nodes[i], j) == path[i + 1];
       if (!linked) return none_rebuilt;
     }
   }
@@ -258,7 +264,8 @@ template <class C>
 bool note_erased(C& c, std::size_t count, std::size_t live) noexcept {
   // [survey.count] relaxed: a heuristic trigger; nothing is published through it, and an
   // increment lost to the reset below only delays the next survey.
-  const std::size_t since = c.erased_since_survey.fetch_add(count, std::memory_order_relaxed) + count;
+  const std::size_t since =
+      c.erased_since_survey.fetch_add(count, std::memory_order_relaxed) + count;
   if (since < std::max(live / survey_period, 4 * C::leaf_size)) return false;
   std::unique_lock one_rebuild(c.rebuild_lock, std::try_to_lock);
   if (!one_rebuild.owns_lock()) return false;

@@ -59,22 +59,28 @@ bool box_contains(const Region& r, std::size_t rp, const Scalar* p) noexcept {
 /// The context of the whole space (the root's): the space's own for volume spaces.
 template <class Space>
 void clear_context(const Space& s, std::int8_t* ctx) noexcept {
-  if constexpr (declares<Space>(feature::volumes)) s.clear_context(ctx);
-  else ctx[0] = 0;
+  if constexpr (declares<Space>(feature::volumes))
+    s.clear_context(ctx);
+  else
+    ctx[0] = 0;
 }
 
 /// Whether a split on axis makes four volume children.
 template <class Space>
 bool is_volume_axis(const Space& s, std::size_t axis) noexcept {
-  if constexpr (declares<Space>(feature::volumes)) return s.is_volume_axis(axis);
-  else return (void)s, (void)axis, false;
+  if constexpr (declares<Space>(feature::volumes))
+    return s.is_volume_axis(axis);
+  else
+    return (void)s, (void)axis, false;
 }
 
 /// A child's context: ctx inside volume v of axis (volume spaces only; a no-op elsewhere).
 template <class Space>
 void enter_volume(const Space& s, std::int8_t* ctx, std::size_t axis, int v) noexcept {
-  if constexpr (declares<Space>(feature::volumes)) s.enter_volume(ctx, axis, v);
-  else (void)s, (void)ctx, (void)axis, (void)v;
+  if constexpr (declares<Space>(feature::volumes))
+    s.enter_volume(ctx, axis, v);
+  else
+    (void)s, (void)ctx, (void)axis, (void)v;
 }
 
 /// The child of a volume split on axis that region point p lies below.

@@ -55,18 +55,23 @@ void visit(const C& c, const node* n, const typename C::scalar* q, Set& set) {
       const scalar cap = set.prune_cap();  // bounds only: distances stay capped by set.cap()
       scalar b0 = bound(c, *l0, q, cap), b1 = bound(c, *l1, q, cap);
       if (b1 < b0) std::swap(l0, l1), std::swap(b0, b1);  // nearer child first
-      if (set.admits(b0)) visit(c, l0->child.load(std::memory_order_acquire), q, set);  // [child.read]
+      if (set.admits(b0))
+        visit(c, l0->child.load(std::memory_order_acquire), q, set);  // [child.read]
       // re-checked: the first child may have tightened the results
-      if (set.admits(b1)) visit(c, l1->child.load(std::memory_order_acquire), q, set);  // [child.read]
+      if (set.admits(b1))
+        visit(c, l1->child.load(std::memory_order_acquire), q, set);  // [child.read]
       return;
     }
     case node_kind::volume: {
       std::array<std::pair<scalar, const typename C::link*>, 4> kids;
       const scalar cap = set.prune_cap();
-      for (std::size_t v = 0; v < 4; ++v) kids[v] = {bound(c, *lay.link_of(n, v), q, cap), lay.link_of(n, v)};
-      std::sort(kids.begin(), kids.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      for (std::size_t v = 0; v < 4; ++v)
+        kids[v] = {bound(c, *lay.link_of(n, v), q, cap), lay.link_of(n, v)};
+      std::sort(kids.begin(), kids.end(),
+                [](const auto& a, const auto& b) { return a.first < b.first; });
       for (const auto& [b, l] : kids)
-        if (set.admits(b)) visit(c, l->child.load(std::memory_order_acquire), q, set);  // [child.read]
+        if (set.admits(b))
+          visit(c, l->child.load(std::memory_order_acquire), q, set);  // [child.read]
       return;
     }
   }

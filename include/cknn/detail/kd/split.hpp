@@ -149,7 +149,8 @@ constexpr bool compaction_due(std::size_t dead, std::size_t live) noexcept {
 /// throws: without memory for the new leaf it leaves n as it is, and the marks keep erases exact.
 template <class C>
 bool compact_if_due(C& c, node* n, typename C::link& at) noexcept {
-  const std::uint32_t m = c.layout.leaf(n).size.load(std::memory_order_relaxed);  // guarded by the lock
+  const std::uint32_t m =
+      c.layout.leaf(n).size.load(std::memory_order_relaxed);  // guarded by the lock
   const std::size_t live = c.layout.live_count(n);
   if (!compaction_due<C::leaf_size>(m - live, live)) return false;
   node* fresh;

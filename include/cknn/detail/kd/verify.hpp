@@ -56,7 +56,8 @@ void verify_below(const C& c, const typename C::link* l, std::vector<const typen
   const node* n = l->child.load(std::memory_order_acquire);  // [child.read]
   if (n->kind == node_kind::leaf) {
     const std::uint32_t m = lay.leaf(n).size.load(std::memory_order_acquire);  // [leaf.read]
-    if (m > C::leaf_size) verify_failed("leaf holds " + std::to_string(m) + " values, more than LeafSize");
+    if (m > C::leaf_size)
+      verify_failed("leaf holds " + std::to_string(m) + " values, more than LeafSize");
     scratch<typename C::scalar> rp(lay.rp());
     for (std::uint32_t i = 0; i < m; ++i) {
       if (lay.erased(n, i)) continue;
@@ -64,7 +65,8 @@ void verify_below(const C& c, const typename C::link* l, std::vector<const typen
       for (std::size_t d = 0; d < path.size(); ++d) {
         const auto* a = path[d];
         if (!box_contains(lay.view(*a), lay.box(), rp.data()))
-          verify_failed("a key lies outside the region of its ancestor at depth " + std::to_string(d));
+          verify_failed("a key lies outside the region of its ancestor at depth " +
+                        std::to_string(d));
         if (d + 1 == path.size()) break;
         const node* above = a->child.load(std::memory_order_acquire);  // [child.read]
         const bool first = lay.link_of(above, 0) == path[d + 1];
@@ -72,8 +74,10 @@ void verify_below(const C& c, const typename C::link* l, std::vector<const typen
           const auto& b = lay.branch(above);
           const auto x = rp.data()[b.axis];
           if (first ? !(x <= b.split) : !(x >= b.split))
-            verify_failed("a key lies on the wrong side of the split at depth " + std::to_string(d));
-        } else if (lay.link_of(above, volume_of(lay.volume(above).axis, rp.data())) != path[d + 1]) {
+            verify_failed("a key lies on the wrong side of the split at depth " +
+                          std::to_string(d));
+        } else if (lay.link_of(above, volume_of(lay.volume(above).axis, rp.data())) !=
+                   path[d + 1]) {
           verify_failed("a key lies below the wrong volume at depth " + std::to_string(d));
         }
       }

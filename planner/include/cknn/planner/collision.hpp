@@ -87,7 +87,8 @@ class collision_checker {
   /// over the first t of the motion (S as in motion_certified), so a pose at t with t S <
   /// clearance_a, or (1 - t) S < clearance_b, keeps the robot off the environment and is not
   /// checked. The answer is interior_valid's; only fewer poses are checked.
-  bool interior_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a, double clearance_b) const;
+  bool interior_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a,
+                              double clearance_b) const;
   /// motion_valid from an end a whose clearance is known: b is checked first, then the interior
   /// poses that clearance_a does not clear. The answer is motion_valid's.
   bool motion_valid_cleared(context& ctx, const pose& a, const pose& b, double clearance_a) const;
@@ -107,7 +108,8 @@ class collision_checker {
   /// The same with the clearances of a and b already known. It bisects: the piece [t0, t1] is
   /// certified when c(t0) + c(t1) >= (t1 - t0) S, else its midpoint is measured (and must keep
   /// min_clearance) and both halves are tried.
-  bool motion_certified(context& ctx, const pose& a, const pose& b, double clearance_a, double clearance_b) const;
+  bool motion_certified(context& ctx, const pose& a, const pose& b, double clearance_a,
+                        double clearance_b) const;
   /// Motions closer than this to the environment are rejected by motion_certified: 1e-3 of the
   /// bounds' diagonal, or half the clearance of the scene's start or goal where that is less (so
   /// that a start or goal close to the environment can still be left or reached).
@@ -132,7 +134,8 @@ class collision_checker {
   double sweep(const pose& a, const pose& b) const;
   /// The interior poses of the motion at step, coarse to fine, except those skip(t) clears.
   template <class Skip>
-  bool interior_valid_except(context& ctx, const pose& a, const pose& b, double step, Skip skip) const;
+  bool interior_valid_except(context& ctx, const pose& a, const pose& b, double step,
+                             Skip skip) const;
 };
 
 }  // namespace cknn::planner

@@ -6,7 +6,8 @@
 // is how a structure from outside the planner library plugs in (prrt_options::make_nn).
 //
 //   opt.make_nn = [](cknn::planner::metric_weights w) {
-//     return std::make_unique<cknn::planner::direct_index<my_tree<node*, space_t, node_key>>>(w); };
+//     return std::make_unique<cknn::planner::direct_index<my_tree<node*, space_t, node_key>>>(w);
+//     };
 #include <cknn/cartesian.hpp>
 
 #include "cknn/planner/nn_index.hpp"
@@ -22,7 +23,9 @@ class direct_index final : public nn_index {
  public:
   explicit direct_index(metric_weights w) : tree_(make_space(w), node_key{}) {}
   void insert(node* n, std::int64_t&) override { tree_.insert(n); }
-  nn_neighbor nearest(const se3_key& key, std::int64_t&) const override { return *tree_.nearest(key); }
+  nn_neighbor nearest(const se3_key& key, std::int64_t&) const override {
+    return *tree_.nearest(key);
+  }
   void nearest_k(const se3_key& key, std::size_t k, std::vector<nn_neighbor>& out,
                  std::int64_t&) const override {
     tree_.nearest(key, k, out);

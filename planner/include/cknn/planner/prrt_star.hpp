@@ -45,33 +45,33 @@
 namespace cknn::planner {
 
 struct prrt_options {
-  std::size_t threads = 0;           ///< 0: all hardware threads
-  double time_limit = 10;            ///< seconds of planning
-  std::uint64_t max_samples = 0;     ///< stop after this many samples in all (0: no limit)
+  std::size_t threads = 0;        ///< 0: all hardware threads
+  double time_limit = 10;         ///< seconds of planning
+  std::uint64_t max_samples = 0;  ///< stop after this many samples in all (0: no limit)
   std::uint64_t seed = 1;
-  std::string nn = "cknn";           ///< see nn_index_names(); only a label when make_nn is set
+  std::string nn = "cknn";  ///< see nn_index_names(); only a label when make_nn is set
   /// Makes the nearest-neighbour structure instead of make_nn_index(nn) when set (a structure
   /// from outside the library, e.g. through direct_index in nn_direct.hpp).
   std::function<std::unique_ptr<nn_index>(metric_weights)> make_nn;
   metric_weights weights{1.0, 100.0};
-  double range_fraction = 0.2;       ///< steering range as a fraction of the metric's extent
-  double resolution_fraction = 0.01; ///< motion-check step as a fraction of the metric's extent
+  double range_fraction = 0.2;        ///< steering range as a fraction of the metric's extent
+  double resolution_fraction = 0.01;  ///< motion-check step as a fraction of the metric's extent
   double goal_bias = 0.05;
-  double rewire_factor = 1.1;        ///< OMPL's default
-  bool r_nearest = false;            ///< r-nearest ball instead of k-nearest
+  double rewire_factor = 1.1;  ///< OMPL's default
+  bool r_nearest = false;      ///< r-nearest ball instead of k-nearest
   /// Until the goal is in the tree, choose parents and rewire among the k_rrg ln(n + 1) nearest
   /// (Karaman and Frazzoli's count, as in MPT's PRRT*) instead of OMPL's k_rrt ln(n + 1) within
   /// the range. The tree gets the same nodes (at one thread, sample for sample: a node's state
   /// depends only on its nearest node), each costs less before the first solution, so that
-  /// solution comes sooner in time; the costs after it are a little higher (docs/reports/planner-measurements-2026-12-21.md).
-  /// Takes precedence over r_nearest until then.
+  /// solution comes sooner in time; the costs after it are a little higher
+  /// (docs/reports/planner-measurements-2026-12-21.md). Takes precedence over r_nearest until then.
   bool quick_first = false;
   /// Link an edge only if the whole continuous motion is certified collision-free
   /// (collision_checker::motion_certified) besides passing the sampled check. Off: OMPL's
   /// semantics, where a contact between two samples can go unseen.
   bool certify_edges = true;
-  double report_period = 0.1;        ///< seconds between convergence rows
-  bool stop_on_solution = false;     ///< stop at the first solution (within about 10 ms)
+  double report_period = 0.1;     ///< seconds between convergence rows
+  bool stop_on_solution = false;  ///< stop at the first solution (within about 10 ms)
 };
 
 /// PRRT*'s sample sequence. Each next() draws one uniform number in [0, 1) for the goal test and,
@@ -107,8 +107,8 @@ struct time_split {
 };
 
 struct convergence_row {
-  double time;          ///< seconds since the threads started
-  double best_cost;     ///< infinity before the first solution
+  double time;       ///< seconds since the threads started
+  double best_cost;  ///< infinity before the first solution
   std::size_t tree_size;
   std::uint64_t samples;
 };
@@ -125,14 +125,17 @@ struct prrt_result {
   bool solved = false;
   double best_cost;                 ///< infinity when unsolved
   double first_solution_time = -1;  ///< seconds; -1 when unsolved
-  std::uint64_t first_solution_samples = 0;  ///< samples drawn (all threads) by then; 0 when unsolved
-  double elapsed = 0;               ///< seconds the threads ran
-  std::vector<pose> path;           ///< start .. goal; empty when unsolved
+  std::uint64_t first_solution_samples =
+      0;                   ///< samples drawn (all threads) by then; 0 when unsolved
+  double elapsed = 0;      ///< seconds the threads ran
+  std::vector<pose> path;  ///< start .. goal; empty when unsolved
   std::vector<convergence_row> convergence;
   time_split split;
-  std::uint64_t samples = 0, nodes = 0, rewires = 0, cost_updates = 0, state_checks = 0, distance_queries = 0;
-  std::uint64_t cleared_poses = 0;  ///< motion-check poses cleared by the ends' known clearances, unchecked
-  std::uint64_t neighbours = 0;     ///< neighbourhood sizes summed over every neighbourhood searched
+  std::uint64_t samples = 0, nodes = 0, rewires = 0, cost_updates = 0, state_checks = 0,
+                distance_queries = 0;
+  std::uint64_t cleared_poses =
+      0;  ///< motion-check poses cleared by the ends' known clearances, unchecked
+  std::uint64_t neighbours = 0;  ///< neighbourhood sizes summed over every neighbourhood searched
   std::size_t threads = 0;
 };
 

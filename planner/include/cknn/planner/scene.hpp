@@ -7,12 +7,12 @@
 // the robot and world COLLADA meshes, gives start/goal as position + axis-angle and the position
 // bounds `volume.min.*`/`volume.max.*`). Meshes are flattened with assimp: every node transform is
 // applied (parent times child), line and point primitives are dropped, and the robot's vertices are
-// shifted so that its reference point -- the mean of its vertices, as OMPL.app computes it -- is the
-// origin. `make_scene` builds a scene the same way from two mesh files, poses and optional bounds
-// given directly (cknn-plan's --robot/--env); load_scene is a .cfg reader in front of it.
+// shifted so that its reference point -- the mean of its vertices, as OMPL.app computes it -- is
+// the origin. `make_scene` builds a scene the same way from two mesh files, poses and optional
+// bounds given directly (cknn-plan's --robot/--env); load_scene is a .cfg reader in front of it.
 // `builtin_scene` makes an office of box walls and an L-shaped robot in code, for machines
-// without mesh files. Every failure is a `scene_error` whose message names the file and the problem.
-// Thread contract: a scene is a plain value; reading one from many threads is safe.
+// without mesh files. Every failure is a `scene_error` whose message names the file and the
+// problem. Thread contract: a scene is a plain value; reading one from many threads is safe.
 //
 //   cknn::planner::scene s = cknn::planner::load_scene("Home.cfg");
 //   s.environment.triangles.size();   // 696
@@ -53,8 +53,9 @@ struct scene {
   mesh robot;        ///< in the robot frame: its reference point (mean vertex) is the origin
   mesh environment;  ///< in the world frame
   pose start, goal;
-  Eigen::AlignedBox3d bounds;                             ///< position bounds for sampling
-  Eigen::Vector3d robot_reference = Eigen::Vector3d::Zero();  ///< subtracted from the robot's vertices
+  Eigen::AlignedBox3d bounds;  ///< position bounds for sampling
+  Eigen::Vector3d robot_reference =
+      Eigen::Vector3d::Zero();  ///< subtracted from the robot's vertices
 };
 
 /// A problem before its meshes are read: what load_scene takes from a .cfg file.

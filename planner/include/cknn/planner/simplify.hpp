@@ -28,8 +28,8 @@ struct simplify_options {
   std::uint64_t seed = 1;
   std::size_t shortcut_attempts = 0;  ///< 0: 20 per state of the input path, at least 100
   std::size_t smooth_passes = 5;      ///< smoothing passes (each followed by one shortcut round)
-  double max_segment = 0;             ///< subdivide segments longer than this before smoothing (0: no)
-  bool certify = true;                ///< certify every new motion continuously as well
+  double max_segment = 0;  ///< subdivide segments longer than this before smoothing (0: no)
+  bool certify = true;     ///< certify every new motion continuously as well
 };
 
 /// The length of a path in the checker's metric.

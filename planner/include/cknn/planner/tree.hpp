@@ -15,9 +15,9 @@
 // cost can only have fallen since). Costs therefore strictly fall along every parent chain, so the
 // parent pointers never form a cycle, at any instant.
 //
-// Thread contract: `state`, `goal` and `clearance` are immutable once the node is published; `link` and
-// `children` are the atomics described at their declarations. Nodes live in per-thread arenas of
-// the planner and are freed with it.
+// Thread contract: `state`, `goal` and `clearance` are immutable once the node is published; `link`
+// and `children` are the atomics described at their declarations. Nodes live in per-thread arenas
+// of the planner and are freed with it.
 #include <Eigen/Geometry>
 #include <atomic>
 #include <tuple>
@@ -47,21 +47,27 @@ struct node {
 
   pose state;        ///< immutable
   bool goal;         ///< immutable: the state is the goal state
-  double clearance;  ///< immutable: a lower bound on the distance to the environment (0 when not measured)
+  double clearance;  ///< immutable: a lower bound on the distance to the environment (0 when not
+                     ///< measured)
 
-  // [link.sc] seq_cst loads, stores and CASes: the current link. A CAS replaces it only by a link of
-  // strictly lower cost (invariant COST). seq_cst, not acq_rel, because the quiescent-consistency
-  // argument (docs/planner.md) is Dekker-shaped: a thread that links c under p and then reads p's
-  // cost, and a thread that lowers p's cost and then reads p's child list, must not both miss the
-  // other's write; only a single total order over [link.sc] and [children.sc] rules that out. The
-  // CAS also publishes (release) the new link record's fields; loads acquire them.
+  // [link.sc] seq_cst loads, stores and CASes: the current link. A CAS replaces it only by a link
+  // of strictly lower cost (invariant COST). seq_cst, not acq_rel, because the
+  // quiescent-consistency argument (docs/planner.md) is Dekker-shaped: a thread that links c under
+  // p and then reads p's cost, and a thread that lowers p's cost and then reads p's child list,
+  // must not both miss the other's write; only a single total order over [link.sc] and
+  // [children.sc] rules that out. The CAS also publishes (release) the new link record's fields;
+  // loads acquire them.
   std::atomic<const link*> current{nullptr};
   // [children.sc] seq_cst push (CAS on the head) and seq_cst head loads: a push-only list of the
   // nodes that have had this node as parent. The push publishes the entry's fields (release).
   std::atomic<child_entry*> children{nullptr};
 
-  double cost() const noexcept { return current.load(std::memory_order_seq_cst)->cost; }  // [link.sc]
-  const node* parent() const noexcept { return current.load(std::memory_order_seq_cst)->parent; }  // [link.sc]
+  double cost() const noexcept {
+    return current.load(std::memory_order_seq_cst)->cost;
+  }  // [link.sc]
+  const node* parent() const noexcept {
+    return current.load(std::memory_order_seq_cst)->parent;
+  }  // [link.sc]
 };
 
 /// The cknn key of a node: its position and orientation.
