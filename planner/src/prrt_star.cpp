@@ -273,7 +273,7 @@ bool prrt_star::reparent(worker& w, node* c) {
     bool ok = false;
     {
       const scoped_timer collision(w.split.collision_ns);
-      // Both ends are tree nodes; their clearances (where measured) clear the poses near them.
+      // Both ends are tree nodes; their clearances (where computed) clear the poses near them.
       ok = checker_.interior_valid_cleared(w.ctx, p.n->state, c->state, p.n->clearance,
                                            c->clearance);
       if (ok && options_.certify_edges)

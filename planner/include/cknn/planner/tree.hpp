@@ -48,7 +48,7 @@ struct node {
   pose state;        ///< immutable
   bool goal;         ///< immutable: the state is the goal state
   double clearance;  ///< immutable: a lower bound on the distance to the environment (0 when not
-                     ///< measured)
+                     ///< computed)
 
   // [link.sc] seq_cst loads, stores and CASes: the current link. A CAS replaces it only by a link
   // of strictly lower cost (invariant COST). seq_cst, not acq_rel, because the
