@@ -21,7 +21,7 @@
 
 namespace {
 
-using cknn::detail::reclaimer;
+using reclaimer = cknn::detail::reclaimer<>;
 using cknn::detail::retired_link;
 
 double env_or(const char* name, double fallback) {

@@ -107,7 +107,7 @@ TYPED_TEST(floored_space, distance_floor_never_exceeds_the_squared_distance) {
 /// random queries, and that the proposed split axis is a coordinate of the region point.
 TYPED_TEST(space_properties, region_bound_never_exceeds_the_distance) {
   using scalar = typename TypeParam::scalar;
-  using cell = cknn::detail::cell<scalar, false>;
+  using cell = cknn::detail::cell<scalar, cknn::detail::no_atomics>;
   const TypeParam s = gen<TypeParam>::make();
   rng_t rng(23);
   const std::size_t dim = s.dimension(), rpn = s.region_point_size();

@@ -105,11 +105,11 @@ void reclaim_cost(std::size_t n, int repeats) {
     for (const pose& q : queries) tree.nearest(q, 16, out);
     return seconds_since(t0) / double(queries.size());
   });
-  cknn::detail::reclaimer r;
+  cknn::detail::reclaimer<> r;
   constexpr int guards = 10'000'000;
   const double guard = median_time(repeats, [&] {
     const auto t0 = clock_type::now();
-    for (int i = 0; i < guards; ++i) const cknn::detail::reclaimer::guard g(r);
+    for (int i = 0; i < guards; ++i) const cknn::detail::reclaimer<>::guard g(r);
     return seconds_since(t0) / guards;
   });
   std::printf("\n## Reclamation cost on a 16-nearest SE(3) query (%zu keys)\n\n", n);

@@ -163,8 +163,8 @@ class kd_tree {
     });
     if (n <= std::numeric_limits<std::uint32_t>::max() && detail::kd::looks_empty(core_)) {
       const detail::kd::value_input<core_type> in{v, flat, rps};
-      detail::kd::node* fresh = detail::kd::build_all(core_, in, n, core_.root->context, nullptr,
-                                                      detail::thread_count(threads));
+      detail::kd::node* fresh = detail::kd::build_all(
+          core_, in, n, core_.layout.context(*core_.root), nullptr, detail::thread_count(threads));
       if (detail::kd::publish_into_empty(core_, fresh, rps, n)) return;
       detail::kd::free_subtree(core_.layout, fresh);  // never shared
     }
@@ -339,7 +339,7 @@ class kd_tree {
   void free_all() noexcept {
     core_.reclaimer.drain();
     detail::kd::free_subtree(core_.layout, core_.root->child.load(std::memory_order_relaxed));
-    detail::kd::free_root_link<core_type>(core_.root);
+    detail::kd::free_root_link(core_, core_.root);
   }
   /// Exchanges everything two quiescent trees hold (their reclaimers drained).
   void swap_contents(kd_tree& o) {

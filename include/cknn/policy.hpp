@@ -40,21 +40,29 @@ struct no_structure_lock {
   void unlock_shared() noexcept {}
 };
 
+/// What a policy is made of. Only the three policies above are part of the library; a test may
+/// specialise this for a policy of its own (a model checker's atomics and plain-memory tracking).
 template <class Policy>
 struct policy_traits {
   static_assert(std::is_same_v<Policy, concurrent> || std::is_same_v<Policy, locked> ||
                     std::is_same_v<Policy, single_thread>,
                 "cknn: the policy must be cknn::concurrent, cknn::locked or cknn::single_thread");
-  /// Whether cells are std::atomic (only the concurrent policy needs them).
+  /// Whether cells are atomic (only the concurrent policy needs them).
   static constexpr bool atomic = std::is_same_v<Policy, concurrent>;
   /// Whether readers may be inside a node while an insert replaces it (only concurrent), so that
   /// replaced nodes must be retired instead of freed.
   static constexpr bool concurrent_readers = atomic;
+  /// Where cells' atomics come from (detail/sync.hpp).
+  using atomics = std::conditional_t<atomic, std_atomics, no_atomics>;
+  /// The atomics of locks that every policy keeps (a tree's rebuild lock).
+  using lock_atomics = std_atomics;
   template <class T>
-  using cell_type = cell<T, atomic>;
-  using leaf_lock = std::conditional_t<atomic, spin_lock, no_lock>;
+  using cell_type = cell<T, atomics>;
+  using leaf_lock = std::conditional_t<atomic, spin_lock<atomics>, no_lock>;
   using structure_lock =
       std::conditional_t<std::is_same_v<Policy, locked>, std::shared_mutex, no_structure_lock>;
+  /// Told of every access to plain node memory that other threads may reach (detail/sync.hpp).
+  using plain_memory = untracked_memory;
 };
 
 }  // namespace detail

@@ -19,10 +19,11 @@
 // through a `retired_link` they embed, so retiring never allocates and never fails.
 //
 // Thread contract: enter/leave/retire from any thread; `drain` only when no operation runs.
+// `Atomics` (detail/sync.hpp) supplies the atomics and fences: std_atomics in the library.
 //
 //   struct node : retired_link { ... };
-//   reclaimer r{[](retired_link* p, const void*) { delete static_cast<node*>(p); }, nullptr};
-//   { reclaimer::guard g(r); /* read nodes */ }
+//   reclaimer<> r{[](retired_link* p, const void*) { delete static_cast<node*>(p); }, nullptr};
+//   { reclaimer<>::guard g(r); /* read nodes */ }
 //   r.retire(old);                      // after old was unlinked
 #include <array>
 #include <atomic>
@@ -41,7 +42,10 @@ struct retired_link {
   retired_link* next_retired = nullptr;  // guarded by reclaimer::retired_lock_
 };
 
+template <class Atomics = std_atomics>
 class reclaimer {
+  using counter = typename Atomics::template atomic<std::uint32_t>;
+
  public:
   static constexpr std::size_t slot_count = 64;
   static constexpr std::size_t batch = 64;
@@ -68,7 +72,7 @@ class reclaimer {
     }
 
    private:
-    std::atomic<std::uint32_t>* counter_;
+    counter* counter_;
   };
 
   /// Queues p for freeing once no reader can hold it; may free older retired objects now.
@@ -77,7 +81,7 @@ class reclaimer {
     // [retire.fence] seq_cst: the unlink of p is sequenced before this fence, so a reader whose
     // [reader.fence] follows it in the total order cannot reach p, and one whose fence precedes it
     // is counted where every later [reclaim.check] sees it (docs/concurrency.md).
-    std::atomic_thread_fence(std::memory_order_seq_cst);
+    Atomics::fence(std::memory_order_seq_cst);
     retired_link* to_free = nullptr;
     {
       std::lock_guard lock(retired_lock_);
@@ -121,20 +125,20 @@ class reclaimer {
 
  private:
   struct alignas(cache_line) slot {
-    std::array<std::atomic<std::uint32_t>, 2> readers{};  // readers inside, per phase
+    std::array<counter, 2> readers{};  // readers inside, per phase
   };
 
-  std::atomic<std::uint32_t>* enter() noexcept {
+  counter* enter() noexcept {
     // [phase.read] acquire: pairs with [phase.flip]; a reader that sees the new phase also sees
     // every unlink made before the flip, so it cannot reach the nodes retired before it.
     const std::uint32_t phase = phase_.load(std::memory_order_acquire);
-    std::atomic<std::uint32_t>* c = &slots_[my_slot()].readers[phase & 1];
+    counter* c = &slots_[Atomics::thread_slot() % slot_count].readers[phase & 1];
     // relaxed: ordered before this reader's node loads by the fence below.
     c->fetch_add(1, std::memory_order_relaxed);
     // [reader.fence] seq_cst: either this fence precedes a reclaimer's [reclaim.fence] in the
     // single total order -- then that reclaimer's counter loads see the increment above -- or it
     // follows it, and then every node load below sees the unlinks made before that fence.
-    std::atomic_thread_fence(std::memory_order_seq_cst);
+    Atomics::fence(std::memory_order_seq_cst);
     return c;
   }
 
@@ -142,7 +146,7 @@ class reclaimer {
   /// (to be freed), ages `current_` and flips the phase; else returns null.
   retired_link* try_advance() noexcept {
     // [reclaim.fence] seq_cst: see [reader.fence]; every node in current_ was unlinked before.
-    std::atomic_thread_fence(std::memory_order_seq_cst);
+    Atomics::fence(std::memory_order_seq_cst);
     const std::uint32_t phase = phase_.load(std::memory_order_relaxed);  // only flipped here
     for (const slot& s : slots_)
       // [reclaim.check] acquire: pairs with [reader.leave]; a zero means those readers are done.
@@ -163,18 +167,11 @@ class reclaimer {
     }
   }
 
-  static std::size_t my_slot() noexcept {
-    static std::atomic<std::size_t> next{0};
-    // relaxed: only spreads threads over slots; any assignment is correct.
-    thread_local const std::size_t mine = next.fetch_add(1, std::memory_order_relaxed) % slot_count;
-    return mine;
-  }
-
   std::array<slot, slot_count> slots_{};
-  alignas(cache_line) std::atomic<std::uint32_t> phase_{0};  // [phase.read]/[phase.flip]
+  alignas(cache_line) counter phase_{0};  // [phase.read]/[phase.flip]
   free_function free_fn_ = nullptr;
   const void* context_ = nullptr;
-  mutable spin_lock retired_lock_;
+  mutable spin_lock<Atomics> retired_lock_;
   std::size_t since_attempt_ = 0;     // guarded by retired_lock_
   retired_link* current_ = nullptr;   // guarded by retired_lock_: retired since the last flip
   retired_link* previous_ = nullptr;  // guarded by retired_lock_: retired before the last flip
@@ -184,7 +181,7 @@ class reclaimer {
 /// The reclaimer of the locked and single_thread policies: replaced nodes are freed at once, so
 /// there is nothing to track.
 struct no_reclaimer {
-  no_reclaimer(reclaimer::free_function, const void*) noexcept {}
+  no_reclaimer(reclaimer<>::free_function, const void*) noexcept {}
   struct guard {
     explicit guard(no_reclaimer&) noexcept {}
   };

@@ -2,20 +2,25 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // cknn/detail/sync.hpp -- the synchronisation primitives the three policies are built from.
 //
-// `cell<T, Atomic>` is a value that is either a `std::atomic<T>` (concurrent policy) or a plain
-// `T` (locked and single_thread policies) behind one interface, so that the kd-tree algorithm is
-// written once and every memory order is spelled at the call site even where it compiles away.
+// `cell<T, Atomics>` is a value that is either an atomic (concurrent policy: `std_atomics`) or a
+// plain `T` (locked and single_thread policies: `no_atomics`) behind one interface, so that the
+// kd-tree algorithm is written once and every memory order is spelled at the call site even where
+// it compiles away. An *atomics* type names where the atomic operations come from: `atomic<T>`,
+// `fence(order)`, `relax()` (one pause of a spin-wait) and `thread_slot()` (a small number that
+// spreads threads over counters). The library uses `std_atomics`; a model checker's test policy
+// substitutes its own, so that the same algorithm runs under its memory model.
 // `spin_lock` is the per-leaf insert lock of the concurrent policy (test-and-test-and-set);
 // `no_lock` stands in for it elsewhere.
 //
-// Thread contract: `cell<T, true>` and `spin_lock` are safe to use from any number of threads;
-// `cell<T, false>` and `no_lock` are not (callers serialise through an outer lock or use one
-// thread).
+// Thread contract: `cell<T, std_atomics>` and `spin_lock` are safe to use from any number of
+// threads; `cell<T, no_atomics>` and `no_lock` are not (callers serialise through an outer lock or
+// use one thread).
 //
-//   detail::cell<double, true> lo{1.0};
+//   detail::cell<double, std_atomics> lo{1.0};
 //   lo.lower(0.5);                                   // CAS-min, relaxed
 //   double v = lo.load(std::memory_order_relaxed);
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <thread>
 
@@ -48,15 +53,37 @@ inline void prefetch(const void* p) noexcept {
 #endif
 }
 
-template <class T, bool Atomic>
+/// The library's atomics: std::atomic and std::atomic_thread_fence.
+struct std_atomics {
+  template <class T>
+  using atomic = std::atomic<T>;
+  static void fence(std::memory_order order) noexcept { std::atomic_thread_fence(order); }
+  static void relax() noexcept { cpu_relax(); }
+  /// This thread's number, handed out round-robin at its first call (any assignment is correct).
+  static std::size_t thread_slot() noexcept {
+    static std::atomic<std::size_t> next{0};
+    // relaxed: only spreads threads; nothing is published through it.
+    thread_local const std::size_t mine = next.fetch_add(1, std::memory_order_relaxed);
+    return mine;
+  }
+};
+
+/// No atomics: cells are plain values (an outer lock or a single thread orders every access).
+struct no_atomics {
+  static void fence(std::memory_order) noexcept {}
+  static void relax() noexcept { cpu_relax(); }
+  static std::size_t thread_slot() noexcept { return 0; }
+};
+
+template <class T, class Atomics>
 class cell;
 
 /// Atomic form. `lower`/`raise` are monotone CAS loops: the stored value only ever moves down
 /// (lower) or up (raise), so a reader that sees a value sees one at least as wide as any region it
 /// has synchronised with. They are relaxed: their results are published by the release store that
 /// follows them in the same thread ([leaf.publish] / [branch.publish] in detail/kd/insert.hpp).
-template <class T>
-class cell<T, true> {
+template <class T, class Atomics>
+class cell {
  public:
   cell() noexcept = default;
   explicit cell(T v) noexcept : v_(v) {}
@@ -88,13 +115,13 @@ class cell<T, true> {
   T fetch_sub(T d, std::memory_order order) noexcept { return v_.fetch_sub(d, order); }
 
  private:
-  std::atomic<T> v_{};
+  typename Atomics::template atomic<T> v_{};
 };
 
 /// Plain form: the memory orders are accepted and ignored, because an outer lock (locked policy)
 /// or a single thread (single_thread policy) already orders every access.
 template <class T>
-class cell<T, false> {
+class cell<T, no_atomics> {
  public:
   cell() noexcept = default;
   explicit cell(T v) noexcept : v_(v) {}
@@ -133,6 +160,7 @@ class cell<T, false> {
 /// spin on a relaxed load with `cpu_relax` so that they do not bounce the line while it is held.
 /// Used for the per-leaf insert lock of the concurrent policy, where the critical section is a
 /// handful of stores (append) or one leaf split, and contention is rare (paper Lemma 4).
+template <class Atomics = std_atomics>
 class spin_lock {
  public:
   bool try_lock() noexcept {
@@ -145,7 +173,7 @@ class spin_lock {
   void lock() noexcept {
     while (!try_lock()) {
       // relaxed: spinning only waits for a change; the acquire is in try_lock.
-      while (locked_.load(std::memory_order_relaxed)) cpu_relax();
+      while (locked_.load(std::memory_order_relaxed)) Atomics::relax();
     }
   }
   /// [lock.release] release: publishes the critical section to the next holder; pairs with
@@ -153,7 +181,18 @@ class spin_lock {
   void unlock() noexcept { locked_.store(false, std::memory_order_release); }
 
  private:
-  std::atomic<bool> locked_{false};
+  typename Atomics::template atomic<bool> locked_{false};
+};
+
+/// Where the tree reads or writes plain (non-atomic) node memory that other threads may reach:
+/// slots, bodies, headers and link contexts, each access reported as the range it touches. The
+/// library reports to nobody; a model checker's test policy records each access, so that a read
+/// not ordered after the write it sees, or a read of freed memory, is reported.
+struct untracked_memory {
+  static void allocated(const void*, std::size_t) noexcept {}
+  static void freed(const void*, std::size_t) noexcept {}
+  static void read(const void*, std::size_t) noexcept {}
+  static void written(const void*, std::size_t) noexcept {}
 };
 
 /// The lock of the locked and single_thread policies' leaves: there is nothing to exclude, because

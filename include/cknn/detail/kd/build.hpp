@@ -90,7 +90,7 @@ node* build(const C& c, const Input& in, build_buffers<C>& buf, generation<typen
   auto entry = [&](std::size_t p) { return from.id ? from.id[p] : static_cast<std::uint32_t>(p); };
   // The entries' box, once, in plain cells (nothing here is shared): it sets `into` and chooses
   // the split.
-  const auto cells = std::make_unique<cell<scalar, false>[]>(lay.region_cells());
+  const auto cells = std::make_unique<cell<scalar, no_atomics>[]>(lay.region_cells());
   lay.clear_box(cells.get());
   for (std::size_t p = lo; p < hi; ++p) lay.grow_box(cells.get(), rp(p));
   if (into)  // unshared until published: plain copies of the cells
@@ -116,7 +116,7 @@ node* build(const C& c, const Input& in, build_buffers<C>& buf, generation<typen
     std::copy(rp(p), rp(p) + lay.rp(), to_rps + q * lay.rp());
   };
   auto child = [&](std::size_t clo, std::size_t chi, typename C::link* l, std::size_t t) {
-    return build(c, in, buf, to, 1 - next, clo, chi, l->context, l, t);
+    return build(c, in, buf, to, 1 - next, clo, chi, c.layout.context(*l), l, t);
   };
   const typename C::layout_type::plain_region_type box{cells.get(), ctx.data(), lay.box()};
   const std::size_t axis = c.space.best_split(box).axis;

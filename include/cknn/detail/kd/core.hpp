@@ -43,8 +43,11 @@ struct core {
   using branch_body = typename layout_type::branch_body;
   using volume_body = typename layout_type::volume_body;
   using context_t = typename layout_type::context_t;
-  using reclaimer_type =
-      std::conditional_t<traits::concurrent_readers, detail::reclaimer, detail::no_reclaimer>;
+  using atomics = typename traits::atomics;
+  using lock_atomics = typename traits::lock_atomics;
+  using plain_memory = typename traits::plain_memory;
+  using reclaimer_type = std::conditional_t<traits::concurrent_readers, detail::reclaimer<atomics>,
+                                            detail::no_reclaimer>;
   using read_guard = typename reclaimer_type::guard;
   static constexpr std::size_t leaf_size = LeafSize;
   static constexpr bool concurrent_readers = traits::concurrent_readers;
@@ -95,7 +98,8 @@ struct core {
   cell<std::size_t> rebuilds{0};    // [stats.count] relaxed: subtrees rebuilt
   // [survey.count] relaxed: erases since the last survey (kd/rebuild.hpp), a heuristic trigger.
   cell<std::size_t> erased_since_survey{0};
-  spin_lock rebuild_lock;  // one rebuild or survey at a time; erase_if holds it while it walks
+  spin_lock<lock_atomics>
+      rebuild_lock;  // one rebuild or survey at a time; erase_if holds it while it walks
   // [rebalance.pending] acq_rel exchanges: the size n of an insert that landed deeper than
   // depth_limit(n) and found rebuild_lock held, whose rebalance a later holder owes; 0 if none.
   cell<std::size_t> deep_pending{0};

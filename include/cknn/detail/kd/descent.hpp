@@ -30,7 +30,7 @@ inline std::size_t tie_bit() noexcept {
 /// The child of branch or volume node n that an insert of region point rp takes.
 template <class C>
 std::size_t insert_child(const C& c, const node* n, const typename C::scalar* rp) noexcept {
-  if (n->kind == node_kind::volume) return volume_of(c.layout.volume(n).axis, rp);
+  if (c.layout.kind(n) == node_kind::volume) return volume_of(c.layout.volume(n).axis, rp);
   const auto& b = c.layout.branch(n);
   const typename C::scalar x = rp[b.axis];
   if (x < b.split) return 0;
@@ -43,7 +43,7 @@ std::size_t insert_child(const C& c, const node* n, const typename C::scalar* rp
 template <class C>
 bool stored_child(const C& c, const node* n, const typename C::scalar* rp,
                   std::size_t& child) noexcept {
-  if (n->kind == node_kind::volume) {
+  if (c.layout.kind(n) == node_kind::volume) {
     child = volume_of(c.layout.volume(n).axis, rp);
     return true;
   }

@@ -37,7 +37,7 @@ erase_result erase_in_leaf(C& c, typename C::link& at, node* n, const typename C
   auto match = [&](std::uint32_t from, std::uint32_t m) -> std::uint32_t {
     for (std::uint32_t i = from; i < m; ++i)
       if (std::equal(q, q + lay.dim, lay.key_at(n, i)) && !lay.erased(n, i) &&
-          same_value(lay.values(n)[i], value))
+          same_value(lay.value_at(n, i), value))
         return i;
     return m;
   };
@@ -51,7 +51,7 @@ erase_result erase_in_leaf(C& c, typename C::link& at, node* n, const typename C
     if (at.child.load(std::memory_order_acquire) != n ||  // [child.read]: split
         leaf.replaced.load(std::memory_order_acquire))    // [leaf.replaced]: rebuilt
       return erase_result::retry;
-    cpu_relax();
+    C::atomics::relax();
   }
   if (lay.erased(n, i)) {  // guarded by the lock: another erase took slot i; look for another copy
     m = leaf.size.load(std::memory_order_relaxed);  // guarded by the lock
@@ -76,7 +76,7 @@ erase_result erase_below(C& c, typename C::link& l, const typename C::scalar* q,
                          const typename C::scalar* rp, const typename C::value_type& value) {
   auto* at = &l;
   node* n = at->child.load(std::memory_order_acquire);  // [child.read]
-  while (n->kind != node_kind::leaf) {
+  while (c.layout.kind(n) != node_kind::leaf) {
     std::size_t i;
     if (!stored_child(c, n, rp, i)) {  // a tie: insert sent it to a random side
       const erase_result r = erase_below(c, *c.layout.link_of(n, 0), q, rp, value);
@@ -130,7 +130,7 @@ std::size_t erase_interleaved(C& c, const typename C::value_type* const* v,
       k.n = k.at->child.load(std::memory_order_acquire);
       const auto* qj = q + j * lay.dim;
       const auto* rpj = rp + j * lay.rp();
-      if (k.n->kind == node_kind::leaf) {
+      if (lay.kind(k.n) == node_kind::leaf) {
         if (k.state == cursor::at_leaf) {  // its keys were requested a round ago
           finish(j, erase_in_leaf(c, *k.at, k.n, qj, *v[j]));
           continue;
@@ -138,8 +138,8 @@ std::size_t erase_interleaved(C& c, const typename C::value_type* const* v,
         // [leaf.read] acquire, as erase_in_leaf's own load: the keys below this size are
         // written; only their cache lines are requested here.
         const std::uint32_t size = lay.leaf(k.n).size.load(std::memory_order_acquire);
-        const char* first = reinterpret_cast<const char*>(lay.key_at(k.n, 0));
-        const char* end = reinterpret_cast<const char*>(lay.key_at(k.n, size));
+        const char* first = reinterpret_cast<const char*>(lay.key_address(k.n, 0));
+        const char* end = reinterpret_cast<const char*>(lay.key_address(k.n, size));
         for (const char* line = first; line < end; line += cache_line) prefetch(line);
         k.state = cursor::at_leaf;
         continue;
@@ -167,20 +167,20 @@ void erase_matching(C& c, typename C::link& l, Pred& pred, std::size_t& removed)
   const auto& lay = c.layout;
   for (;;) {
     node* n = l.child.load(std::memory_order_acquire);  // [child.read]
-    if (n->kind != node_kind::leaf) {
+    if (lay.kind(n) != node_kind::leaf) {
       for (std::size_t i = 0; i < arity(n); ++i)
         erase_matching(c, *lay.link_of(n, i), pred, removed);
       return;
     }
     auto& leaf = lay.leaf(n);
     if (!leaf.lock.try_lock()) {  // [lock.acquire]
-      cpu_relax();
+      C::atomics::relax();
       continue;
     }
     const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // guarded by the lock
     try {
       for (std::uint32_t i = 0; i < m; ++i)
-        if (!lay.erased(n, i) && pred(std::as_const(lay.values(n)[i]))) {
+        if (!lay.erased(n, i) && pred(lay.value_at(n, i))) {
           // [erase.mark] relaxed, as in erase_in_leaf.
           leaf.erased[i].store(true, std::memory_order_relaxed);  // LINEARIZES erase_if of it
           ++removed;

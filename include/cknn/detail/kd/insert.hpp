@@ -44,7 +44,7 @@ void insert_encoded(C& c, const typename C::value_type& value, const typename C:
   for (;;) {
     // [child.read] acquire: pairs with [branch.publish]; a node read here is fully built.
     node* n = at_link->child.load(std::memory_order_acquire);
-    if (n->kind != node_kind::leaf) {
+    if (lay.kind(n) != node_kind::leaf) {
       lay.grow_box(lay.region(at_link), rp);  // [region.grow]
       path.push_back(at_link);
       at_link = lay.link_of(n, insert_child(c, n, rp));
@@ -57,7 +57,7 @@ void insert_encoded(C& c, const typename C::value_type& value, const typename C:
       // [leaf.replaced] acquire: pairs with the rebuild's release; the new subtree is then
       // reachable from the root, while this leaf's link inside the old one never changes.
       if (leaf.replaced.load(std::memory_order_acquire)) at_link = c.root, path.clear();
-      cpu_relax();  // held by another insert, or replaced by a split: re-read the link
+      C::atomics::relax();  // held by another insert, or replaced by a split: re-read the link
       continue;
     }
     // relaxed: guarded by the leaf lock; only the holder writes size.
@@ -65,14 +65,14 @@ void insert_encoded(C& c, const typename C::value_type& value, const typename C:
     if (m < C::leaf_size) {
       try {
         path.push_back(at_link);  // before the value is published: nothing may throw after it
-        ::new (lay.values(n) + m) typename C::value_type(value);
+        ::new (lay.value_slot(n, m)) typename C::value_type(value);
       } catch (...) {
         leaf.lock.unlock();
         throw;
       }
-      std::copy(flat, flat + lay.dim, lay.key_at(n, m));
+      std::copy(flat, flat + lay.dim, lay.key_slot(n, m));
       lay.grow_box(lay.region(at_link), rp);  // [region.grow], under the leaf's lock
-      // [leaf.publish] release: makes values(n)[m], its key and the regions grown above visible
+      // [leaf.publish] release: makes slot m's value, its key and the regions grown above visible
       // to any reader that acquires size >= m + 1; pairs with [leaf.read].
       leaf.size.store(m + 1, std::memory_order_release);  // LINEARIZES insert (case 1)
       leaf.lock.unlock();                                 // [lock.release]
@@ -115,7 +115,7 @@ bool looks_empty(const C& c) {
   std::shared_lock guard(c.structure_lock);
   const typename C::read_guard reading(c.reclaimer);
   const node* n = c.root->child.load(std::memory_order_acquire);  // [child.read]
-  return n->kind == node_kind::leaf &&
+  return c.layout.kind(n) == node_kind::leaf &&
          c.layout.leaf(n).size.load(std::memory_order_acquire) == 0;  // [leaf.read]
 }
 
@@ -130,7 +130,7 @@ bool publish_into_empty(C& c, node* fresh, const typename C::scalar* rps, std::s
   std::lock_guard guard(c.structure_lock);
   const typename C::read_guard reading(c.reclaimer);
   node* old = c.root->child.load(std::memory_order_acquire);  // [child.read]
-  if (old->kind != node_kind::leaf) return false;
+  if (lay.kind(old) != node_kind::leaf) return false;
   auto& leaf = lay.leaf(old);
   // A leaf that can be locked has not been replaced (replaced leaves stay locked).
   if (!leaf.lock.try_lock()) return false;               // [lock.acquire]: a writer is inside

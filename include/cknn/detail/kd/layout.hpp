@@ -7,9 +7,11 @@
 // accessors. A *link* is where a subtree hangs: its child pointer, the immutable context of its
 // region and the region's box, 2 * box cells (every lower bound, then every upper bound). The root
 // link is a block of its own; a branch holds two links and a volume node four, in one allocation
-// with the node: header | body | links. A leaf is header | body | keys | values. Thread contract:
-// the accessors are safe from any thread; the callers spell the memory orders of the cells they
-// reach (the tags are listed in docs/concurrency.md).
+// with the node: header | body | links. A leaf is header | body | keys | values. The accessors of
+// plain (non-atomic) memory tell the policy's `plain_memory` what they touch: `kind`, `key_at`,
+// `value_at`, `branch`, `volume` and `context` a read, `key_slot` and `value_slot` a write.
+// Thread contract: the accessors are safe from any thread; the callers spell the memory orders of
+// the cells they reach (the tags are listed in docs/concurrency.md).
 //
 //   kd::layout<T, Space, Policy, 32> lay{space};
 //   auto& leaf = lay.leaf(n);                     // n->kind == node_kind::leaf
@@ -88,6 +90,7 @@ class layout {
  public:
   using value_type = T;
   using scalar = typename Space::scalar;
+  using plain_memory = typename traits::plain_memory;
   template <class X>
   using cell = typename traits::template cell_type<X>;
   static constexpr std::size_t context_bytes = std::max<std::size_t>(1, context_size_of<Space>());
@@ -95,7 +98,7 @@ class layout {
   using region_type = cell_region<scalar, cell<scalar>, fixed_box_size<Space>()>;
   /// The same view over plain cells (a build's unshared box).
   using plain_region_type =
-      cell_region<scalar, detail::cell<scalar, false>, fixed_box_size<Space>()>;
+      cell_region<scalar, detail::cell<scalar, no_atomics>, fixed_box_size<Space>()>;
 
   struct link {
     // [child.read]/[branch.publish]: replaced (leaf -> branch, or subtree -> rebuilt subtree) by
@@ -172,7 +175,12 @@ class layout {
   cell<scalar>* region(const link* l) const noexcept {
     return at<cell<scalar>>(l, link_region_off);
   }
-  region_type view(const link& l) const noexcept { return {region(&l), l.context.data(), box()}; }
+  region_type view(const link& l) const noexcept { return {region(&l), context(l).data(), box()}; }
+  /// The immutable context of link l.
+  const context_t& context(const link& l) const noexcept {
+    plain_memory::read(&l.context, sizeof(context_t));
+    return l.context;
+  }
   link* link_of(const node* n, std::size_t i) const noexcept {
     return at<link>(n, links_off + i * link_bytes);
   }
@@ -180,12 +188,49 @@ class layout {
   void* link_memory(node* n, std::size_t i) const noexcept {
     return reinterpret_cast<char*>(n) + links_off + i * link_bytes;
   }
-  branch_body& branch(const node* n) const noexcept { return *at<branch_body>(n, body_off); }
-  volume_body& volume(const node* n) const noexcept { return *at<volume_body>(n, body_off); }
+  /// The kind of node n (immutable).
+  node_kind kind(const node* n) const noexcept {
+    plain_memory::read(&n->kind, sizeof(node_kind));
+    return n->kind;
+  }
+  /// The immutable body of branch n.
+  const branch_body& branch(const node* n) const noexcept {
+    plain_memory::read(body(n), sizeof(branch_body));
+    return *at<branch_body>(n, body_off);
+  }
+  /// The immutable body of volume node n.
+  const volume_body& volume(const node* n) const noexcept {
+    plain_memory::read(body(n), sizeof(volume_body));
+    return *at<volume_body>(n, body_off);
+  }
+  /// The address of slot i's key in leaf n, reporting no access (for prefetching).
+  scalar* key_address(const node* n, std::size_t i) const noexcept {
+    return at<scalar>(n, keys_off) + i * dim;
+  }
+  /// Where a node's body goes, before it is constructed.
+  void* body(const node* n) const noexcept { return at<char>(n, body_off); }
+  /// The leaf body of n: its lock and cells (atomic under concurrent).
   leaf_body& leaf(const node* n) const noexcept { return *at<leaf_body>(n, body_off); }
-  scalar* keys(const node* n) const noexcept { return at<scalar>(n, keys_off); }
-  T* values(const node* n) const noexcept { return at<T>(n, values_off); }
-  scalar* key_at(const node* n, std::size_t i) const noexcept { return keys(n) + i * dim; }
+  /// The stored key of slot i of leaf n, to read.
+  const scalar* key_at(const node* n, std::size_t i) const noexcept {
+    plain_memory::read(key_address(n, i), dim * sizeof(scalar));
+    return key_address(n, i);
+  }
+  /// The value of slot i of leaf n, to read.
+  const T& value_at(const node* n, std::size_t i) const noexcept {
+    plain_memory::read(value_address(n, i), sizeof(T));
+    return *value_address(n, i);
+  }
+  /// Slot i's key storage in leaf n, about to be written.
+  scalar* key_slot(const node* n, std::size_t i) const noexcept {
+    plain_memory::written(key_address(n, i), dim * sizeof(scalar));
+    return key_address(n, i);
+  }
+  /// Slot i's value storage in leaf n, about to be constructed (or, at teardown, destroyed).
+  T* value_slot(const node* n, std::size_t i) const noexcept {
+    plain_memory::written(value_address(n, i), sizeof(T));
+    return value_address(n, i);
+  }
   /// Whether slot i of leaf n was erased.
   bool erased(const node* n, std::uint32_t i) const noexcept {
     // [erase.read] relaxed: an erase that happened before this query set the flag before that,
@@ -209,6 +254,7 @@ class layout {
   static constexpr std::size_t align_up(std::size_t n, std::size_t a) {
     return (n + a - 1) / a * a;
   }
+  T* value_address(const node* n, std::size_t i) const noexcept { return at<T>(n, values_off) + i; }
   template <class X>
   static X* at(const void* p, std::size_t off) noexcept {
     return std::launder(reinterpret_cast<X*>(static_cast<char*>(const_cast<void*>(p)) + off));

@@ -25,23 +25,45 @@ namespace cknn::detail::kd {
 
 template <class Layout>
 void* allocate(std::size_t bytes) {
-  return ::operator new (bytes, std::align_val_t{Layout::align});
+  void* p = ::operator new (bytes, std::align_val_t{Layout::align});
+  Layout::plain_memory::allocated(p, bytes);
+  return p;
 }
 // Unsized: clang does not declare sized deallocation unless -fsized-deallocation is given.
 template <class Layout>
-void deallocate(void* p) noexcept {
+void deallocate(void* p, std::size_t bytes) noexcept {
+  Layout::plain_memory::freed(p, bytes);
   ::operator delete (p, std::align_val_t{Layout::align});
+}
+
+/// Destroys link l's cells. The library's cells are trivially destructible, so this does nothing
+/// there; a test policy's cells may need it.
+template <class Layout>
+void destroy_link(const Layout& lay, typename Layout::link* l) noexcept {
+  using cell = typename Layout::template cell<typename Layout::scalar>;
+  if constexpr (!std::is_trivially_destructible_v<cell> ||
+                !std::is_trivially_destructible_v<typename Layout::link>) {
+    cell* r = lay.region(l);
+    for (std::size_t i = 0; i < lay.region_cells(); ++i) r[i].~cell();
+    l->~link();
+  }
 }
 
 /// Frees node n (destroying a leaf's values). n must be unreachable by every other thread.
 template <class Layout>
 void free_node(const Layout& lay, node* n) noexcept {
-  if (n->kind == node_kind::leaf) {
+  const node_kind kind = lay.kind(n);
+  if (kind == node_kind::leaf) {
     using T = typename Layout::value_type;
+    using body = typename Layout::leaf_body;
     const std::uint32_t m = lay.leaf(n).size.load(std::memory_order_relaxed);  // not shared now
-    for (std::uint32_t i = 0; i < m; ++i) lay.values(n)[i].~T();
+    for (std::uint32_t i = 0; i < m; ++i) lay.value_slot(n, i)->~T();
+    if constexpr (!std::is_trivially_destructible_v<body>) lay.leaf(n).~body();
+    deallocate<Layout>(n, lay.leaf_bytes);
+    return;
   }
-  deallocate<Layout>(n);
+  for (std::size_t c = 0; c < arity(n); ++c) destroy_link(lay, lay.link_of(n, c));
+  deallocate<Layout>(n, kind == node_kind::branch ? lay.branch_bytes : lay.volume_bytes);
 }
 /// Frees n and everything below it (null: nothing).
 template <class Layout>
@@ -73,6 +95,7 @@ typename C::link* make_link(const C& c, void* mem, const typename C::context_t& 
   using link = typename C::link;
   using cell = typename C::template cell<typename C::scalar>;
   link* l = ::new (mem) link{};
+  C::plain_memory::written(&l->context, sizeof(ctx));
   l->context = ctx;
   l->child.store(child, std::memory_order_relaxed);  // not shared yet
   cell* r = c.layout.region(l);
@@ -84,7 +107,8 @@ typename C::link* make_link(const C& c, void* mem, const typename C::context_t& 
 template <class C>
 node* make_leaf(const C& c) {
   node* n = ::new (allocate<typename C::layout_type>(c.layout.leaf_bytes)) node{node_kind::leaf};
-  ::new (&c.layout.leaf(n)) typename C::leaf_body{};
+  C::plain_memory::written(&n->kind, sizeof(node_kind));
+  ::new (c.layout.body(n)) typename C::leaf_body{};
   return n;
 }
 
@@ -98,14 +122,16 @@ typename C::link* make_root_link(const C& c) {
   try {
     leaf = make_leaf(c);
   } catch (...) {
-    deallocate<typename C::layout_type>(mem);
+    deallocate<typename C::layout_type>(mem, c.layout.link_bytes);
     throw;
   }
   return make_link(c, mem, ctx, leaf);
 }
+/// Frees the root link l (not the subtree below it).
 template <class C>
-void free_root_link(typename C::link* l) noexcept {
-  deallocate<typename C::layout_type>(l);
+void free_root_link(const C& c, typename C::link* l) noexcept {
+  destroy_link(c.layout, l);
+  deallocate<typename C::layout_type>(l, c.layout.link_bytes);
 }
 
 /// A binary branch whose two links lie in context ctx and hold no children yet.
@@ -114,7 +140,9 @@ node* make_branch(const C& c, std::size_t axis, typename C::scalar split,
                   const typename C::context_t& ctx) {
   node* n =
       ::new (allocate<typename C::layout_type>(c.layout.branch_bytes)) node{node_kind::branch};
-  ::new (&c.layout.branch(n)) typename C::branch_body{split, static_cast<std::uint32_t>(axis)};
+  C::plain_memory::written(&n->kind, sizeof(node_kind));
+  C::plain_memory::written(c.layout.body(n), sizeof(typename C::branch_body));
+  ::new (c.layout.body(n)) typename C::branch_body{split, static_cast<std::uint32_t>(axis)};
   for (std::size_t i = 0; i < 2; ++i) make_link(c, c.layout.link_memory(n, i), ctx, nullptr);
   return n;
 }
@@ -124,7 +152,9 @@ template <class C>
 node* make_volume(const C& c, std::size_t axis, const typename C::context_t& ctx) {
   node* n =
       ::new (allocate<typename C::layout_type>(c.layout.volume_bytes)) node{node_kind::volume};
-  ::new (&c.layout.volume(n)) typename C::volume_body{static_cast<std::uint32_t>(axis)};
+  C::plain_memory::written(&n->kind, sizeof(node_kind));
+  C::plain_memory::written(c.layout.body(n), sizeof(typename C::volume_body));
+  ::new (c.layout.body(n)) typename C::volume_body{static_cast<std::uint32_t>(axis)};
   for (std::size_t v = 0; v < 4; ++v) {
     typename C::context_t inner = ctx;
     enter_volume(c.space, inner.data(), axis, static_cast<int>(v));
@@ -140,9 +170,9 @@ CKNN_ALWAYS_INLINE void append(const C& c, node* to, typename C::link* into, con
                                std::size_t i, const typename C::scalar* rp = nullptr) {
   auto& leaf = c.layout.leaf(to);
   const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // `to` is not shared yet
-  ::new (c.layout.values(to) + m) typename C::value_type(c.layout.values(from)[i]);
-  std::copy(c.layout.key_at(from, i), c.layout.key_at(from, i) + c.layout.dim,
-            c.layout.key_at(to, m));
+  ::new (c.layout.value_slot(to, m)) typename C::value_type(c.layout.value_at(from, i));
+  const typename C::scalar* key = c.layout.key_at(from, i);
+  std::copy(key, key + c.layout.dim, c.layout.key_slot(to, m));
   if (into) c.layout.grow_box(c.layout.region(into), rp);
   leaf.size.store(m + 1, std::memory_order_relaxed);  // published by [branch.publish]
 }
@@ -153,8 +183,8 @@ void append_value(const C& c, node* to, const typename C::value_type& v,
                   const typename C::scalar* key) {
   auto& leaf = c.layout.leaf(to);
   const std::uint32_t m = leaf.size.load(std::memory_order_relaxed);  // `to` is not shared yet
-  ::new (c.layout.values(to) + m) typename C::value_type(v);
-  std::copy(key, key + c.layout.dim, c.layout.key_at(to, m));
+  ::new (c.layout.value_slot(to, m)) typename C::value_type(v);
+  std::copy(key, key + c.layout.dim, c.layout.key_slot(to, m));
   leaf.size.store(m + 1, std::memory_order_relaxed);  // published by the store that links `to`
 }
 

@@ -45,7 +45,7 @@ std::size_t depth_limit(std::size_t n) noexcept {
 /// Live values below n (a heuristic while writers run).
 template <class C>
 std::size_t count_below(const C& c, const node* n) noexcept {
-  if (n->kind == node_kind::leaf) return c.layout.live_count(n);
+  if (c.layout.kind(n) == node_kind::leaf) return c.layout.live_count(n);
   std::size_t total = 0;
   for (std::size_t i = 0; i < arity(n); ++i)  // [child.read]
     total += count_below(c, c.layout.link_of(n, i)->child.load(std::memory_order_acquire));
@@ -59,7 +59,7 @@ void lock_leaves(C& c, typename C::link& l, std::vector<node*>& leaves,
                  std::vector<node*>& branches) {
   for (;;) {
     node* n = l.child.load(std::memory_order_acquire);  // [child.read]
-    if (n->kind != node_kind::leaf) {
+    if (c.layout.kind(n) != node_kind::leaf) {
       branches.push_back(n);
       for (std::size_t i = 0; i < arity(n); ++i)
         lock_leaves(c, *c.layout.link_of(n, i), leaves, branches);
@@ -75,7 +75,7 @@ void lock_leaves(C& c, typename C::link& l, std::vector<node*>& leaves,
       }
       return;
     }
-    cpu_relax();
+    C::atomics::relax();
   }
 }
 
@@ -103,7 +103,7 @@ void rebuild(C& c, typename C::link& l) noexcept {
       c.space.to_region_point(lay.key_at(from[e], index[e]), rps.data() + e * lay.rp());
     const stored_input<C> in{from, index, rps};
     // l's region already holds every key below it: the new subtree's root does not grow it.
-    fresh = build_all(c, in, from.size(), l.context, nullptr);
+    fresh = build_all(c, in, from.size(), lay.context(l), nullptr);
   } catch (...) {  // out of memory or a throwing copy: keep the old subtree, which is intact
     for (node* leaf : old_leaves) lay.leaf(leaf).lock.unlock();
     return;
@@ -166,7 +166,7 @@ std::size_t rebalance_locked(C& c, const std::vector<typename C::link*>& path, s
 template <class C>
 std::size_t rebalance_deep(C& c, std::vector<typename C::link*>& path, std::size_t n) {
   const node* at = path.back()->child.load(std::memory_order_acquire);  // [child.read]
-  if (at->kind == node_kind::leaf)
+  if (c.layout.kind(at) == node_kind::leaf)
     return path.size() > depth_limit<C::leaf_size>(n) ? rebalance_locked(c, path, n) : none_rebuilt;
   for (std::size_t i = 0; i < arity(at); ++i) {
     path.push_back(c.layout.link_of(at, i));
@@ -187,7 +187,7 @@ std::size_t rebalance_deep(C& c, std::vector<typename C::link*>& path, std::size
 template <class C>
 void settle_pending(C& c) noexcept {
   for (;;) {
-    std::atomic_thread_fence(std::memory_order_seq_cst);  // [rebalance.pending]
+    C::lock_atomics::fence(std::memory_order_seq_cst);  // [rebalance.pending]
     if (c.deep_pending.load(std::memory_order_relaxed) == 0) return;
     std::unique_lock one_rebuild(c.rebuild_lock, std::try_to_lock);
     if (!one_rebuild.owns_lock()) return;  // its holder settles after releasing
@@ -241,7 +241,7 @@ bool decayed(const shape& s) noexcept {
 template <class C>
 shape survey(const C& c, typename C::link& l, std::vector<typename C::link*>& rebuild_at) {
   const node* n = l.child.load(std::memory_order_acquire);  // [child.read]
-  if (n->kind == node_kind::leaf) return {c.layout.live_count(n), 1, 1};
+  if (c.layout.kind(n) == node_kind::leaf) return {c.layout.live_count(n), 1, 1};
   const std::size_t below = rebuild_at.size();
   shape s;
   for (std::size_t i = 0; i < arity(n); ++i) {

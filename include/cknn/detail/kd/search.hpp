@@ -34,18 +34,16 @@ template <class C, class Set>
 void visit(const C& c, const node* n, const typename C::scalar* q, Set& set) {
   using scalar = typename C::scalar;
   const auto& lay = c.layout;
-  switch (n->kind) {
+  switch (lay.kind(n)) {
     case node_kind::leaf: {
       // [leaf.read] acquire: pairs with [leaf.publish]; slots below m are complete.
       const std::uint32_t m = lay.leaf(n).size.load(std::memory_order_acquire);
-      const scalar* k = lay.keys(n);
-      const auto* v = lay.values(n);
       // Only a candidate within the cap can enter the set, so only those are offered.
       scalar cap = set.cap();
-      for (std::uint32_t i = 0; i < m; ++i, k += lay.dim) {
+      for (std::uint32_t i = 0; i < m; ++i) {
         if (lay.erased(n, i)) continue;
-        const scalar rd = reduced_distance(c.space, q, k, cap);
-        if (rd <= cap) set.offer(rd, v[i]), cap = set.cap();
+        const scalar rd = reduced_distance(c.space, q, lay.key_at(n, i), cap);
+        if (rd <= cap) set.offer(rd, lay.value_at(n, i)), cap = set.cap();
       }
       return;
     }
@@ -88,10 +86,10 @@ void search(const C& c, const typename C::scalar* q, Set& set) {
 template <class C, class F>
 void walk(const C& c, const node* n, F& f) {
   const auto& lay = c.layout;
-  if (n->kind == node_kind::leaf) {
+  if (lay.kind(n) == node_kind::leaf) {
     const std::uint32_t m = lay.leaf(n).size.load(std::memory_order_acquire);  // [leaf.read]
     for (std::uint32_t i = 0; i < m; ++i)
-      if (!lay.erased(n, i)) f(std::as_const(lay.values(n)[i]));
+      if (!lay.erased(n, i)) f(lay.value_at(n, i));
     return;
   }
   for (std::size_t i = 0; i < arity(n); ++i)  // [child.read]

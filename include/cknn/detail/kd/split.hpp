@@ -44,7 +44,7 @@ node* compacted(const C& c, node* n, typename C::link& l) {
   using scalar = typename C::scalar;
   const auto& lay = c.layout;
   const std::uint32_t m = lay.leaf(n).size.load(std::memory_order_relaxed);  // guarded by the lock
-  scratch<cell<scalar, false>, 64> tight(lay.region_cells());
+  scratch<cell<scalar, no_atomics>, 64> tight(lay.region_cells());
   scratch<scalar> rp(lay.rp());
   node* fresh = make_leaf(c);
   try {
@@ -86,7 +86,7 @@ node* split(const C& c, node* n, typename C::link& at_link, const typename C::sc
   node* b = nullptr;
   try {
     if (is_volume_axis(c.space, axis)) {
-      b = make_volume(c, axis, at_link.context);
+      b = make_volume(c, axis, lay.context(at_link));
       for (std::size_t v = 0; v < 4; ++v)  // b not yet shared
         lay.link_of(b, v)->child.store(make_leaf(c), std::memory_order_relaxed);
       for (std::size_t i = 0; i < leaf_size; ++i) {
@@ -119,8 +119,9 @@ node* split(const C& c, node* n, typename C::link& at_link, const typename C::sc
       hi = order[cut].first;
       lo = std::max_element(order.begin(), middle)->first;
     }
-    b = make_branch(c, axis, std::clamp(lo + (hi - lo) / 2, lo, hi), at_link.context);  // midway
-    for (std::size_t i = 0; i < 2; ++i)  // b not yet shared
+    b = make_branch(c, axis, std::clamp(lo + (hi - lo) / 2, lo, hi),
+                    lay.context(at_link));  // midway
+    for (std::size_t i = 0; i < 2; ++i)     // b not yet shared
       lay.link_of(b, i)->child.store(make_leaf(c), std::memory_order_relaxed);
     for (std::size_t r = 0; r < leaf_size; ++r) {
       auto* l = lay.link_of(b, r < cut ? 0 : 1);

@@ -28,7 +28,7 @@ template <class C, class Stats>
 void collect_stats(const C& c, const node* n, std::size_t depth, Stats& s) {
   const auto& lay = c.layout;
   s.depth = std::max(s.depth, depth);
-  if (n->kind == node_kind::leaf) {
+  if (lay.kind(n) == node_kind::leaf) {
     ++s.leaves;
     const std::size_t live = lay.live_count(n);
     s.values += live;
@@ -37,7 +37,7 @@ void collect_stats(const C& c, const node* n, std::size_t depth, Stats& s) {
     return;
   }
   ++s.branches;
-  s.bytes += n->kind == node_kind::branch ? lay.branch_bytes : lay.volume_bytes;
+  s.bytes += lay.kind(n) == node_kind::branch ? lay.branch_bytes : lay.volume_bytes;
   for (std::size_t i = 0; i < arity(n); ++i)  // [child.read]
     collect_stats(c, lay.link_of(n, i)->child.load(std::memory_order_acquire), depth + 1, s);
 }
@@ -54,7 +54,7 @@ void verify_below(const C& c, const typename C::link* l, std::vector<const typen
   const auto& lay = c.layout;
   path.push_back(l);
   const node* n = l->child.load(std::memory_order_acquire);  // [child.read]
-  if (n->kind == node_kind::leaf) {
+  if (lay.kind(n) == node_kind::leaf) {
     const std::uint32_t m = lay.leaf(n).size.load(std::memory_order_acquire);  // [leaf.read]
     if (m > C::leaf_size)
       verify_failed("leaf holds " + std::to_string(m) + " values, more than LeafSize");
@@ -70,7 +70,7 @@ void verify_below(const C& c, const typename C::link* l, std::vector<const typen
         if (d + 1 == path.size()) break;
         const node* above = a->child.load(std::memory_order_acquire);  // [child.read]
         const bool first = lay.link_of(above, 0) == path[d + 1];
-        if (above->kind == node_kind::branch) {
+        if (lay.kind(above) == node_kind::branch) {
           const auto& b = lay.branch(above);
           const auto x = rp.data()[b.axis];
           if (first ? !(x <= b.split) : !(x >= b.split))
