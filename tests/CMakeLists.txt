@@ -47,6 +47,26 @@ if(CKNN_BUILD_FUZZ)
   target_link_libraries(fuzz_ops PRIVATE cknn::cknn cknn_warnings)
 endif()
 
+# The Relacy model (tests/model/): the tree's own algorithms under Relacy's race detector, where
+# Relacy's headers are found (CKNN_RELACY_DIR, by default ../shared/peers/relacy beside the
+# checkout). Not under the sanitizers: Relacy runs its threads as fibers on one thread.
+set(CKNN_RELACY_DIR "${PROJECT_SOURCE_DIR}/../shared/peers/relacy" CACHE PATH
+    "Relacy's source (holding relacy/relacy.hpp)")
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  message(STATUS "cknn: the Relacy model is not built under a sanitizer")
+elseif(EXISTS "${CKNN_RELACY_DIR}/relacy/relacy.hpp")
+  add_executable(cknn_model model/tree_model.cpp)
+  target_link_libraries(cknn_model PRIVATE cknn::cknn cknn_warnings)
+  target_include_directories(cknn_model SYSTEM PRIVATE ${CKNN_RELACY_DIR})
+  add_test(NAME relacy_model COMMAND cknn_model 20000)
+  set_tests_properties(relacy_model PROPERTIES LABELS model TIMEOUT 900)
+else()
+  message(STATUS "cknn: Relacy not found at ${CKNN_RELACY_DIR}: relacy_model is skipped")
+  add_test(NAME relacy_model COMMAND ${CMAKE_COMMAND} -E echo
+           "SKIPPED: Relacy not found at ${CKNN_RELACY_DIR} (set CKNN_RELACY_DIR)")
+  set_tests_properties(relacy_model PROPERTIES LABELS model)
+endif()
+
 # A consumer built against an installed copy: proves install(EXPORT) + find_package(cknn) work.
 add_test(NAME install_consumer
   COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install_consumer

@@ -18,6 +18,7 @@
 #include "../../policy.hpp"
 #include "../../space.hpp"
 #include "../reclaim.hpp"
+#include "../scratch.hpp"
 #include "../sync.hpp"
 #include "layout.hpp"
 #include "nodes.hpp"
@@ -49,6 +50,8 @@ struct core {
   using reclaimer_type = std::conditional_t<traits::concurrent_readers, detail::reclaimer<atomics>,
                                             detail::no_reclaimer>;
   using read_guard = typename reclaimer_type::guard;
+  /// An insert's root-to-leaf links: on the stack unless the tree is far out of balance.
+  using insert_path = stack_vector<link*, 64>;
   static constexpr std::size_t leaf_size = LeafSize;
   static constexpr bool concurrent_readers = traits::concurrent_readers;
 

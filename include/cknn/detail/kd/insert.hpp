@@ -31,7 +31,7 @@ namespace cknn::detail::kd {
 /// in `path` the links from the root to the leaf that took the value.
 template <class C>
 void insert_encoded(C& c, const typename C::value_type& value, const typename C::scalar* flat,
-                    const typename C::scalar* rp, std::vector<typename C::link*>& path) {
+                    const typename C::scalar* rp, typename C::insert_path& path) {
   using link = typename C::link;
   const auto& lay = c.layout;
   link* at_link = c.root;
@@ -100,13 +100,13 @@ void insert_encoded(C& c, const typename C::value_type& value, const typename C:
 template <class C>
 CKNN_ALWAYS_INLINE void insert_one(C& c, const typename C::value_type& value,
                                    const typename C::scalar* flat, const typename C::scalar* rp) {
-  thread_local std::vector<typename C::link*> path;  // reused: no allocation per insert
+  typename C::insert_path path;
   std::lock_guard guard(c.structure_lock);
   const typename C::read_guard reading(c.reclaimer);  // the insert reads nodes a split may replace
   insert_encoded(c, value, flat, rp, path);
   // [size.count] relaxed: a statistic; nothing is published through it.
   const std::size_t n = c.size.fetch_add(1, std::memory_order_relaxed) + 1;
-  if (path.size() > depth_limit<C::leaf_size>(n)) rebalance(c, path, n);
+  if (path.size() > depth_limit<C::leaf_size>(n)) rebalance(c, path.view(), n);
 }
 
 /// Whether the root is a leaf without values (a hint: inserts may be running).

@@ -25,6 +25,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <mutex>
+#include <span>
 #include <thread>
 #include <vector>
 
@@ -128,7 +129,7 @@ inline constexpr std::size_t none_rebuilt = static_cast<std::size_t>(-1);
 /// depth_limit(n), if there is one, and returns the index in `path` of the link it rebuilt (or
 /// none_rebuilt). Under rebuild_lock; throws std::bad_alloc before any change.
 template <class C>
-std::size_t rebalance_locked(C& c, const std::vector<typename C::link*>& path, std::size_t n) {
+std::size_t rebalance_locked(C& c, std::span<typename C::link* const> path, std::size_t n) {
   const auto& lay = c.layout;
   // The path is still linked iff each link lies in the node its predecessor holds (only rebuilds
   // replace branches, and they are serialised by rebuild_lock). The nodes are not freed: the
@@ -205,7 +206,7 @@ void settle_pending(C& c) noexcept {
 /// rebuild's thread ([rebalance.pending]). Never throws: a rebuild only restores speed, so when
 /// memory runs out the tree simply stays as it is.
 template <class C>
-void rebalance(C& c, const std::vector<typename C::link*>& path, std::size_t n) noexcept {
+void rebalance(C& c, std::span<typename C::link* const> path, std::size_t n) noexcept {
   {
     std::unique_lock one_rebuild(c.rebuild_lock, std::try_to_lock);
     if (!one_rebuild.owns_lock()) {
