@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Allocation failure at every allocation of insert (leaf append, split, rebuild of a too-deep
-// subtree, the reclaimer's queue, the insert path) and of erase: each time, the operation either
-// completes or throws std::bad_alloc, and then the tree holds exactly the values it held before
-// (the documented guarantee), passes verify(), and later inserts neither hang nor fail. This
-// executable replaces the global operator new, so that the n-th allocation from now can be made
-// to throw.
+// Allocation failure at every allocation of insert (a split, a rebuild of a too-deep subtree, an
+// insert path beyond 64 links) and of erase: each time, the operation either completes or throws
+// std::bad_alloc, and then the tree holds exactly the values it held before (the documented
+// guarantee), passes verify(), and later inserts neither hang nor fail. This executable replaces
+// the global operator new, so that the n-th allocation from now can be made to throw.
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -69,7 +68,7 @@ std::vector<double> contents(const Tree& t) {
   return xs;
 }
 
-/// Runs op on a fresh thread (so thread-local buffers are allocated inside it too) with the
+/// Runs op on a fresh thread (so any per-thread state is created inside it too) with the
 /// fail_at-th allocation failing; returns whether it threw bad_alloc, and in `reached` whether
 /// that allocation happened at all.
 template <class Op>
@@ -114,7 +113,8 @@ TYPED_TEST(alloc_failure, every_failing_allocation_of_insert_and_erase_keeps_the
       if (!reached) break;  // the insert made fewer than fail_at + 1 allocations: all covered
     }
   }
-  EXPECT_GT(failures, 400u) << attempts << " attempts";
+  // Every leaf but the first came from a split, each of which allocates: each was failed once.
+  EXPECT_GE(failures, cknn::stats(tree).leaves - 1) << attempts << " attempts";
   // Erase allocates only in the survey that tightens the tree now and then, which absorbs a
   // failure (the tree keeps its shape); any failure that escapes must leave the tree as it was.
   for (std::size_t i = 0; i < keys.size(); i += 3) {

@@ -19,12 +19,18 @@ namespace cknn_model {
 
 inline rl::memory_order relacy_order(std::memory_order o) noexcept {
   switch (o) {
-    case std::memory_order_relaxed: return rl::mo_relaxed;
-    case std::memory_order_consume: return rl::mo_consume;
-    case std::memory_order_acquire: return rl::mo_acquire;
-    case std::memory_order_release: return rl::mo_release;
-    case std::memory_order_acq_rel: return rl::mo_acq_rel;
-    default: return rl::mo_seq_cst;
+    case std::memory_order_relaxed:
+      return rl::mo_relaxed;
+    case std::memory_order_consume:
+      return rl::mo_consume;
+    case std::memory_order_acquire:
+      return rl::mo_acquire;
+    case std::memory_order_release:
+      return rl::mo_release;
+    case std::memory_order_acq_rel:
+      return rl::mo_acq_rel;
+    default:
+      return rl::mo_seq_cst;
   }
 }
 
@@ -104,7 +110,7 @@ class shadow_memory {
   struct block {
     std::size_t bytes = 0;
     bool freed = false;
-    rl::var_data* whole = nullptr;                // the allocation's write
+    rl::var_data* whole = nullptr;                   // the allocation's write
     std::map<std::uintptr_t, rl::var_data*> ranges;  // by first byte: the reported ranges
   };
 

@@ -87,7 +87,7 @@ template <class Tree>
 void assert_final(const Tree& t, const std::vector<key>& expected) {
   const std::vector<key> all = everything(t);
   RL_ASSERT(all.size() == expected.size());
-  for (const key& k : expected) RL_ASSERT(count(all, k) == 1);
+  for (const key& k : expected) RL_ASSERT(count(all, k) == count(expected, k));
   RL_ASSERT(t.size() == expected.size());
   std::size_t visited = 0;
   t.for_each([&](const key&) { ++visited; });
@@ -119,8 +119,8 @@ struct append_vs_query : rl::test_suite<append_vs_query, 2> {
       const bool synced = inserted.load(rl::mo_acquire) == 1;
       const std::vector<key> first = everything(tree);
       assert_exact(first, {at(1), at(2), at(3)});
-      RL_ASSERT(count(first, at(1)) == 1);                 // found (inserted before the threads)
-      if (synced) RL_ASSERT(count(first, at(2)) == 1);     // found
+      RL_ASSERT(count(first, at(1)) == 1);              // found (inserted before the threads)
+      if (synced) RL_ASSERT(count(first, at(2)) == 1);  // found
       const std::vector<key> second = everything(tree);
       for (const key& k : first) RL_ASSERT(count(second, k) == 1);  // stays
     }
@@ -190,11 +190,36 @@ struct erase_compact_vs_query : rl::test_suite<erase_compact_vs_query, 2> {
       const std::vector<key> all = everything(tree);
       assert_exact(all, {at(1), at(2), at(3), at(4)});
       RL_ASSERT(count(all, at(3)) == 1 && count(all, at(4)) == 1);  // never erased: found
-      if (synced) RL_ASSERT(count(all, at(1)) == 0);  // its erase completed before
-      assert_found(tree, at(4));                       // stays
+      if (synced) RL_ASSERT(count(all, at(1)) == 0);                // its erase completed before
+      assert_found(tree, at(4));                                    // stays
     }
   }
   void after() { assert_final(tree, {at(3), at(4)}); }
+};
+
+/// Erases of duplicate keys that lie on a split plane (so on either side of it) racing an insert
+/// of one more copy and a query.
+struct erase_ties_vs_insert : rl::test_suite<erase_ties_vs_insert, 3> {
+  cknn_model::shadow_memory shadow;
+  model_tree<2> tree;
+  void before() {
+    for (double x : {1.0, 2.0, 3.0, 2.0, 2.0}) tree.insert(at(x));  // the first split is at 2
+  }
+  void thread(unsigned i) {
+    if (i == 0) {
+      RL_ASSERT(tree.erase(at(2)));
+      RL_ASSERT(tree.erase(at(2)));
+      RL_ASSERT(tree.erase(at(1)));
+    } else if (i == 1) {
+      tree.insert(at(2));
+      assert_found(tree, at(3));
+    } else {
+      const std::vector<key> all = everything(tree);
+      RL_ASSERT(count(all, at(3)) == 1);
+      RL_ASSERT(count(all, at(2)) >= 1 && count(all, at(2)) <= 4);
+    }
+  }
+  void after() { assert_final(tree, {at(2), at(2), at(3)}); }
 };
 
 /// Sorted inserts that leave a chain of leaves too deep for the size, so whichever of the two
@@ -350,6 +375,7 @@ const scenario scenarios[] = {
     {"split_vs_query", &run<split_vs_query>},
     {"two_splits", &run<two_splits>},
     {"erase_compact_vs_query", &run<erase_compact_vs_query>},
+    {"erase_ties_vs_insert", &run<erase_ties_vs_insert>},
     {"rebuild_vs_insert_query", &run<rebuild_vs_insert_query>},
     {"erase_rebuild_vs_query", &run<erase_rebuild_vs_query>},
     {"bulk_vs_insert_query", &run<bulk_vs_insert_query>},
