@@ -203,10 +203,12 @@ class layout {
     plain_memory::read(body(n), sizeof(volume_body));
     return *at<volume_body>(n, body_off);
   }
-  /// The address of slot i's key in leaf n, reporting no access (for prefetching).
+  /// The address of slot i's key in leaf n, reporting no access (prefetches, the search's scan).
   scalar* key_address(const node* n, std::size_t i) const noexcept {
     return at<scalar>(n, keys_off) + i * dim;
   }
+  /// The address of slot i's value in leaf n, reporting no access.
+  T* value_address(const node* n, std::size_t i) const noexcept { return at<T>(n, values_off) + i; }
   /// Where a node's body goes, before it is constructed.
   void* body(const node* n) const noexcept { return at<char>(n, body_off); }
   /// The leaf body of n: its lock and cells (atomic under concurrent).
@@ -254,7 +256,6 @@ class layout {
   static constexpr std::size_t align_up(std::size_t n, std::size_t a) {
     return (n + a - 1) / a * a;
   }
-  T* value_address(const node* n, std::size_t i) const noexcept { return at<T>(n, values_off) + i; }
   template <class X>
   static X* at(const void* p, std::size_t off) noexcept {
     return std::launder(reinterpret_cast<X*>(static_cast<char*>(const_cast<void*>(p)) + off));

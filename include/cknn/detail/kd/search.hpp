@@ -38,12 +38,21 @@ void visit(const C& c, const node* n, const typename C::scalar* q, Set& set) {
     case node_kind::leaf: {
       // [leaf.read] acquire: pairs with [leaf.publish]; slots below m are complete.
       const std::uint32_t m = lay.leaf(n).size.load(std::memory_order_acquire);
+      // The hot loop walks the slots by pointer and reports its reads itself (key_at and
+      // value_at would recompute each slot's address).
+      const scalar* k = lay.key_address(n, 0);
+      const auto* v = lay.value_address(n, 0);
       // Only a candidate within the cap can enter the set, so only those are offered.
       scalar cap = set.cap();
-      for (std::uint32_t i = 0; i < m; ++i) {
+      for (std::uint32_t i = 0; i < m; ++i, k += lay.dim) {
         if (lay.erased(n, i)) continue;
-        const scalar rd = reduced_distance(c.space, q, lay.key_at(n, i), cap);
-        if (rd <= cap) set.offer(rd, lay.value_at(n, i)), cap = set.cap();
+        C::plain_memory::read(k, lay.dim * sizeof(scalar));
+        const scalar rd = reduced_distance(c.space, q, k, cap);
+        if (rd <= cap) {
+          C::plain_memory::read(v + i, sizeof(v[i]));
+          set.offer(rd, v[i]);
+          cap = set.cap();
+        }
       }
       return;
     }
