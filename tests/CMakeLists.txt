@@ -27,6 +27,7 @@ cknn_test(alloc_failure_test alloc_failure_test.cpp)  # replaces the global oper
 cknn_test(churn_test churn_test.cpp)
 cknn_test(rebuild_depth_test rebuild_depth_test.cpp)
 cknn_test(reclaim_test reclaim_test.cpp)
+cknn_test(serialize_test serialize_test.cpp)
 cknn_test(linearizability_test linearizability_test.cpp)
 
 # The operation fuzzer (tests/fuzz/): its checks replayed on the seed corpus and on every input

@@ -18,6 +18,7 @@
 #include "lp_norm.hpp"
 #include "neighbor.hpp"
 #include "policy.hpp"
+#include "serialize.hpp"
 #include "so2.hpp"
 #include "so3.hpp"
 #include "space.hpp"

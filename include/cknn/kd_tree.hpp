@@ -88,6 +88,7 @@ class kd_tree {
  public:
   using value_type = T;
   using space_type = Space;
+  using key_of_type = KeyOf;
   using key_type = typename Space::key_type;
   using distance_type = typename Space::distance_type;
   using neighbor_type = neighbor<T, distance_type>;
