@@ -40,12 +40,22 @@ target_link_libraries(fuzz_ops_replay PRIVATE cknn::cknn cknn_warnings)
 add_test(NAME fuzz_ops_replay
   COMMAND fuzz_ops_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
 set_tests_properties(fuzz_ops_replay PROPERTIES LABELS core TIMEOUT 300)
-option(CKNN_BUILD_FUZZ "Build the libFuzzer target fuzz_ops (needs clang)" OFF)
+# The saved-tree fuzzer (tests/fuzz/load_entry.cpp): cknn::load on arbitrary bytes, replayed on
+# its seeds (valid saved trees) and regressions the same way.
+add_executable(fuzz_load_replay fuzz/replay.cpp fuzz/load_entry.cpp)
+target_link_libraries(fuzz_load_replay PRIVATE cknn::cknn cknn_warnings)
+add_test(NAME fuzz_load_replay
+  COMMAND fuzz_load_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/load_corpus)
+set_tests_properties(fuzz_load_replay PROPERTIES LABELS core TIMEOUT 300)
+option(CKNN_BUILD_FUZZ "Build the libFuzzer targets fuzz_ops and fuzz_load (needs clang)" OFF)
 if(CKNN_BUILD_FUZZ)
   add_executable(fuzz_ops ${cknn_fuzz_sources})
-  target_compile_options(fuzz_ops PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
-  target_link_options(fuzz_ops PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(fuzz_ops PRIVATE cknn::cknn cknn_warnings)
+  add_executable(fuzz_load fuzz/load_entry.cpp)
+  foreach(target fuzz_ops fuzz_load)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(${target} PRIVATE cknn::cknn cknn_warnings)
+  endforeach()
 endif()
 
 # The Relacy model (tests/model/): the tree's own algorithms under Relacy's race detector, where
