@@ -2,12 +2,12 @@
 # The Python package `cknn` (python/cknn/ plus the pybind11 extension cknn._cknn), built for the
 # interpreter in Python_EXECUTABLE into ${PROJECT_BINARY_DIR}/python/cknn, so that PYTHONPATH=
 # ${PROJECT_BINARY_DIR}/python imports it; setup.py builds the target cknn_python alone for wheels.
-pybind11_add_module(cknn_python cknn_module.cpp)
+pybind11_add_module(cknn_python cknn_module.cpp point_tree.cpp)
 set_target_properties(cknn_python PROPERTIES OUTPUT_NAME _cknn
                       LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python/cknn)
 target_compile_definitions(cknn_python PRIVATE CKNN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(cknn_python PRIVATE cknn::cknn cknn_warnings)
-set(cknn_python_files __init__.py _cknn.pyi py.typed)
+set(cknn_python_files __init__.py _ckdtree.py _cknn.pyi py.typed)
 foreach(f IN LISTS cknn_python_files)
   configure_file(cknn/${f} ${PROJECT_BINARY_DIR}/python/cknn/${f} COPYONLY)
 endforeach()
@@ -35,6 +35,13 @@ if(CKNN_BUILD_TESTS)
     COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python_tests PROPERTIES LABELS core TIMEOUT 120
                        ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+  # scipy's own kd-tree tests, read from the installed scipy and run against cknn.cKDTree;
+  # skipped (with the reason) where python3-scipy or python3-pytest is missing.
+  add_test(NAME python_scipy_kdtree
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/run_scipy_kdtree_tests.py)
+  set_tests_properties(python_scipy_kdtree PROPERTIES LABELS core TIMEOUT 300
+                       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+                       SKIP_REGULAR_EXPRESSION "scipy_kdtree_tests: skipped")
   # The wheel, built from an sdist of this source tree with its own CMake build of the module,
   # installed into a fresh venv and imported from there; skipped (with the reason) where
   # python3-venv, python3-build, python3-wheel or python3-setuptools is missing.

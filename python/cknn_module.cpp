@@ -19,6 +19,8 @@
 #include <cknn/cknn.hpp>
 #include <cknn/detail/chunks.hpp>
 
+#include "point_tree.hpp"
+
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -678,6 +680,7 @@ PYBIND11_MODULE(_cknn, m) {
       "Exact, dynamic, thread-safe nearest neighbours over R^n, SO(2), SO(3), SE(2) and "
       "SE(3); the extension behind the package cknn";
   m.attr("__version__") = CKNN_VERSION;
+  bind_point_tree(m);
   py::class_<kd_tree_py>(m, "KDTree", class_doc)
       .def(py::init<const std::string&, std::optional<long>,
                     std::optional<std::pair<double, double>>>(),
