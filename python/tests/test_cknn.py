@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """cknn's Python module against scipy's cKDTree (R^n) and numpy brute force (rotations, poses),
-and its attributes, docstrings and type stubs."""
+and its attributes, docstrings and type stubs; cknn.cKDTree against scipy's cKDTree where
+scipy's own tests (run_scipy_kdtree_tests.py) do not reach: mixed boxes, its bad-input errors
+and pickling."""
 import ast
 import copy
 import pickle
@@ -294,7 +296,8 @@ def test_points_returns_the_rows_stored_under_ids():
 
 
 def public(cls):
-    return {n for n in dir(cls) if not n.startswith("_")} | {"__init__", "__len__"}
+    special = {n for n in ("__init__", "__len__") if n in vars(cls)}
+    return {n for n in dir(cls) if not n.startswith("_")} | special
 
 
 def test_every_method_and_property_has_a_numpy_style_docstring():
@@ -311,16 +314,20 @@ def test_every_method_and_property_has_a_numpy_style_docstring():
             assert "\nParameters\n----------\n" in doc, name
 
 
-def test_type_stubs_name_every_member_and_argument():
+@pytest.mark.parametrize("class_name", ["KDTree", "_PointTree"])
+def test_type_stubs_name_every_member_and_argument(class_name):
     folder = Path(cknn.__file__).parent
     assert (folder / "py.typed").exists()
     stub = ast.parse((folder / "_cknn.pyi").read_text())
     assert any(isinstance(n, ast.AnnAssign) and n.target.id == "__version__" for n in stub.body)
-    (cls,) = [n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == "KDTree"]
+    classes = {n.name for n in stub.body if isinstance(n, ast.ClassDef)}
+    assert classes == {n for n in vars(cknn._cknn) if isinstance(getattr(cknn._cknn, n), type)}
+    (cls,) = [n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == class_name]
+    extension_class = getattr(cknn._cknn, class_name)
     defs = {f.name: f for f in cls.body if isinstance(f, ast.FunctionDef)}
-    assert set(defs) == public(cknn.KDTree)
+    assert set(defs) == public(extension_class)
     for name, f in defs.items():
-        member = getattr(cknn.KDTree, name)
+        member = getattr(extension_class, name)
         is_property = any(getattr(d, "id", None) == "property" for d in f.decorator_list)
         assert is_property == isinstance(member, property), name
         if is_property:
@@ -372,3 +379,187 @@ def test_a_bad_pickle_is_refused_with_value_error(state, message):
     tree = cknn.KDTree.__new__(cknn.KDTree)  # what pickle.loads makes before it sets the state
     with pytest.raises(ValueError, match=message):
         tree.__setstate__(state)
+
+
+# ---- cknn.cKDTree: what scipy's own tests (run_scipy_kdtree_tests.py) do not cover ----------
+
+
+def ckdtree_pair(rng, boxsize=None, n=400, m=3):
+    pts = rng.uniform(0, 1, (n, m))
+    return pts, cknn.cKDTree(pts, boxsize=boxsize), cKDTree(pts, boxsize=boxsize)
+
+
+@pytest.mark.parametrize("boxsize", [None, 1.0, (1.0, 0.0, 1.0), (0.0, 0.0, 0.0)])
+@pytest.mark.parametrize("p", [1, 1.5, 2, 7, np.inf])
+def test_ckdtree_equals_scipy_for_boxes_and_exponents(boxsize, p):
+    rng = np.random.default_rng(20)
+    pts, mine, ref = ckdtree_pair(rng, boxsize)
+    q = rng.uniform(-1, 2, (100, 3))  # outside the box too: wrapped on periodic axes
+    d1, i1 = mine.query(q, k=6, p=p)
+    d2, i2 = ref.query(q, k=6, p=p)
+    np.testing.assert_allclose(d1, d2, rtol=1e-12)
+    np.testing.assert_array_equal(i1, i2)
+    r = float(np.median(d2[:, 3]))
+    for a, b in zip(mine.query_ball_point(q, r, p=p), ref.query_ball_point(q, r, p=p)):
+        assert a == sorted(b)
+    radii = [0.0, r / 2, r]
+    np.testing.assert_array_equal(mine.count_neighbors(mine, radii, p=p),
+                                  ref.count_neighbors(ref, radii, p=p))
+    assert mine.query_pairs(r, p=p) == ref.query_pairs(r, p=p)
+
+
+def test_ckdtree_attributes_follow_scipy():
+    rng = np.random.default_rng(21)
+    pts, mine, ref = ckdtree_pair(rng, (1.0, 0.0, 1.0))
+    for name in ("n", "m", "leafsize"):
+        assert getattr(mine, name) == getattr(ref, name) and type(getattr(mine, name)) is int
+    for name in ("maxes", "mins", "boxsize", "data"):
+        np.testing.assert_array_equal(getattr(mine, name), getattr(ref, name))
+    assert mine.data is pts  # float64, C-contiguous and copy_data=False: not copied
+    assert cknn.cKDTree(pts, copy_data=True).data is not pts
+    assert cknn.cKDTree(pts).boxsize is None and cknn.cKDTree(pts).size >= 1
+    empty = cknn.cKDTree(np.empty((0, 2)))
+    assert (empty.n, empty.m) == (0, 2) and list(empty.maxes) == [0, 0]
+    d, i = empty.query([[0.5, 0.5]], k=3)
+    assert np.isinf(d).all() and (i == 0).all()
+
+
+def test_ckdtree_weighted_counts_and_sparse_matrices_equal_scipy():
+    rng = np.random.default_rng(22)
+    a, b = rng.uniform(size=(60, 2)), rng.uniform(size=(80, 2))
+    a[:5] = b[:5]  # pairs at distance 0
+    wa, wb = rng.uniform(size=60), rng.uniform(size=80)
+    mine_a, mine_b, ref_a, ref_b = cknn.cKDTree(a), cknn.cKDTree(b), cKDTree(a), cKDTree(b)
+    r = np.array([0.0, 0.05, 0.1, 0.1, 0.3])
+    for weights in [(wa, wb), (wa, None), (None, wb)]:
+        for cumulative in (True, False):
+            np.testing.assert_allclose(
+                mine_a.count_neighbors(mine_b, r, weights=weights, cumulative=cumulative),
+                ref_a.count_neighbors(ref_b, r, weights=weights, cumulative=cumulative))
+    np.testing.assert_allclose(mine_a.count_neighbors(mine_a, 0.2, weights=wa),
+                               ref_a.count_neighbors(ref_a, 0.2, weights=wa))
+    assert isinstance(mine_a.count_neighbors(mine_b, 0.2), int)
+    for kind in ("dok_matrix", "coo_matrix"):
+        got, want = (t.sparse_distance_matrix(u, 0.2, output_type=kind)
+                     for t, u in ((mine_a, mine_b), (ref_a, ref_b)))
+        assert got.nnz == want.nnz  # explicit zeros kept, as scipy keeps them
+        np.testing.assert_allclose(got.toarray(), want.toarray(), rtol=1e-12)
+    got = mine_a.sparse_distance_matrix(mine_b, 0.2, output_type="dict")
+    want = ref_a.sparse_distance_matrix(ref_b, 0.2, output_type="dict")
+    assert got.keys() == want.keys()
+    np.testing.assert_allclose([got[k] for k in want], list(want.values()), rtol=1e-12)
+    rec = mine_a.sparse_distance_matrix(mine_b, 0.2, output_type="ndarray")
+    assert rec.dtype == ref_a.sparse_distance_matrix(ref_b, 0.2, output_type="ndarray").dtype
+    assert sorted(zip(rec["i"].tolist(), rec["j"].tolist())) == sorted(want)
+
+
+def test_ckdtree_workers_and_exponents_do_not_change_answers():
+    rng = np.random.default_rng(23)
+    pts, mine, _ = ckdtree_pair(rng, n=20000)
+    q = rng.uniform(size=(3000, 3))
+    for p in (2, 3):
+        one, every = mine.query(q, k=4, p=p, workers=1), mine.query(q, k=4, p=p, workers=-1)
+        for a, b in zip(one, every):
+            np.testing.assert_array_equal(a, b)
+        assert (mine.query_ball_point(q, 0.02, p=p, workers=2)
+                == mine.query_ball_point(q, 0.02, p=p)).all()
+
+
+@pytest.mark.parametrize("boxsize", [None, 1.0, (1.0, 0.0, 1.0)])
+@pytest.mark.parametrize("protocol", [2, pickle.HIGHEST_PROTOCOL])
+def test_ckdtree_pickle_round_trips(boxsize, protocol):
+    rng = np.random.default_rng(24)
+    pts, mine, _ = ckdtree_pair(rng, boxsize)
+    mine.query(pts[:3], p=3)  # a tree for p = 3 exists too; the pickle holds only the points
+    back = pickle.loads(pickle.dumps(mine, protocol=protocol))
+    assert type(back) is cknn.cKDTree and (back.n, back.m, back.leafsize) == (mine.n, mine.m, 16)
+    np.testing.assert_array_equal(back.data, mine.data)
+    assert (back.boxsize is None) == (boxsize is None)
+    if boxsize is not None:
+        np.testing.assert_array_equal(back.boxsize, mine.boxsize)
+    q = rng.uniform(-1, 2, (50, 3))
+    for p in (1, 2, 3):
+        for a, b in zip(back.query(q, k=5, p=p), mine.query(q, k=5, p=p)):
+            np.testing.assert_array_equal(a, b)
+    assert copy.deepcopy(mine).query(q[0]) == mine.query(q[0])
+
+
+def ckdtree_small():
+    return cknn.cKDTree(np.linspace(0, 0.9, 12).reshape(4, 3))
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: cknn.cKDTree([[0.0, np.nan]]), "row 0 has a NaN"),
+        (lambda: cknn.cKDTree([[0.0, 1.0], [np.inf, 0.0]]), "row 1 has a NaN or infinite"),
+        (lambda: cknn.cKDTree(np.zeros(4)), "2 dimensions"),
+        (lambda: cknn.cKDTree(np.zeros((3, 0))), "at least one coordinate"),
+        (lambda: cknn.cKDTree([["a", "b"]]), "array of numbers"),
+        (lambda: cknn.cKDTree(np.zeros((3, 2)), leafsize=0), "leafsize"),
+        (lambda: cknn.cKDTree(np.zeros((3, 2)), boxsize=-1.0), "boxsize must be >= 0"),
+        (lambda: cknn.cKDTree(np.zeros((3, 2)), boxsize=np.nan), "boxsize must be >= 0"),
+        (lambda: cknn.cKDTree(np.zeros((3, 2)), boxsize=np.inf), "boxsize must be >= 0"),
+        (lambda: cknn.cKDTree(np.zeros((3, 2)), boxsize=[1, 2, 3]), r"shape \(2,\)"),
+        (lambda: cknn.cKDTree(np.full((3, 2), -0.5), boxsize=1.0), "negative coordinates"),
+        (lambda: cknn.cKDTree(np.ones((3, 2)), boxsize=1.0), ">= boxsize"),
+    ],
+)
+def test_ckdtree_bad_construction_raises_value_error(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda t: t.query([0.0, 0.0]), "vectors of length 3"),
+        (lambda t: t.query([[0.0, np.nan, 0.0]]), "NaN or infinite"),
+        (lambda t: t.query([0.0, 0.0, 0.0], k=0), "k must be >= 1"),
+        (lambda t: t.query([0.0, 0.0, 0.0], k=[1, 0]), "every k"),
+        (lambda t: t.query([0.0, 0.0, 0.0], k=1.5), "k must be an integer"),
+        (lambda t: t.query([0.0, 0.0, 0.0], p=0.5), "p must be >= 1"),
+        (lambda t: t.query([0.0, 0.0, 0.0], p=np.nan), "p must be >= 1"),
+        (lambda t: t.query([0.0, 0.0, 0.0], eps=-1), "eps must be >= 0"),
+        (lambda t: t.query([0.0, 0.0, 0.0], distance_upper_bound=-1), "distance_upper_bound"),
+        (lambda t: t.query([0.0, 0.0, 0.0], workers=0), "workers must be -1 or >= 1"),
+        (lambda t: t.query([0.0, 0.0, 0.0], workers=1.0), "workers must be an integer"),
+        (lambda t: t.query_ball_point([0.0, 0.0, 0.0], -0.1), "r must be >= 0"),
+        (lambda t: t.query_ball_point([0.0, 0.0, 0.0], np.nan), "r must be >= 0"),
+        (lambda t: t.query_ball_point(np.zeros((2, 3)), [0.1, 0.2, 0.3]), "broadcast"),
+        (lambda t: t.query_ball_tree(t, -1.0), "r must be >= 0"),
+        (lambda t: t.query_ball_tree(cknn.cKDTree(np.zeros((1, 2))), 1.0), "dimensionality"),
+        (lambda t: t.query_ball_tree(cKDTree(np.zeros((1, 3))), 1.0), "cknn.cKDTree"),
+        (lambda t: t.query_pairs(0.1, output_type="list"), "Invalid output type"),
+        (lambda t: t.query_pairs(-0.1), "r must be >= 0"),
+        (lambda t: t.count_neighbors(t, [[0.1]]), "one-dimensional"),
+        (lambda t: t.count_neighbors(t, [0.1, -0.1]), "r must be >= 0"),
+        (lambda t: t.count_neighbors(t, [0.2, 0.1], cumulative=False), "non-decreasing"),
+        (lambda t: t.count_neighbors(t, 0.1, weights=np.ones(3)), r"shape \(4,\)"),
+        (lambda t: t.count_neighbors(ckdtree_small(), 0.1, weights=np.ones(4)), "both"),
+        (lambda t: t.sparse_distance_matrix(t, 0.1, output_type="csr"), "Invalid output"),
+        (lambda t: t.sparse_distance_matrix(t, -0.1), "max_distance must be >= 0"),
+    ],
+)
+def test_ckdtree_bad_query_raises_value_error_and_changes_nothing(call, message):
+    t = ckdtree_small()
+    before = t.query(t.data, k=4)
+    with pytest.raises(ValueError, match=message):
+        call(t)
+    for a, b in zip(t.query(t.data, k=4), before):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_ckdtree_refuses_complex_data_with_type_error():
+    with pytest.raises(TypeError, match="complex"):
+        cknn.cKDTree(np.ones((3, 2)) * 1j)
+    with pytest.raises(TypeError, match="complex"):
+        ckdtree_small().query([1j, 0, 0])
+
+
+def test_ckdtree_every_method_has_a_numpy_style_docstring():
+    assert "Parameters\n    ----------\n    data : array_like" in cknn.cKDTree.__doc__
+    for name in public(cknn.cKDTree) - {"__init__"}:
+        doc = getattr(cknn.cKDTree, name).__doc__
+        assert "\n        Parameters\n        ----------\n" in doc, name
+        assert "\n        Returns\n        -------\n" in doc, name
