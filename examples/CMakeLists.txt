@@ -44,7 +44,7 @@ endif()
 function(cknn_register_deferred_doc_examples)
   set(dir ${PROJECT_SOURCE_DIR}/examples)
   if(TARGET cknn_python)
-    foreach(name readme_quickstart docs_python_interface)
+    foreach(name readme_quickstart docs_python_interface docs_python_ckdtree)
       add_test(NAME doc_example_${name}_py COMMAND ${Python_EXECUTABLE} ${dir}/${name}.py)
       set_tests_properties(doc_example_${name}_py PROPERTIES LABELS "core;docs" TIMEOUT 120
                            ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
