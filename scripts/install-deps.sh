@@ -11,6 +11,7 @@ packages=(
   python3-matplotlib
   pybind11-dev python3-pybind11 python3-numpy python3-scipy python3-pytest  # the Python module and its tests
   python3-venv python3-build python3-wheel python3-setuptools python3-pip  # pip install . and the wheel
+  python3-pykdtree python3-sklearn python3-faiss  # python/bench.py's other trees
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -287,10 +287,14 @@ class cKDTree:
         lead = x.shape[:-1]
         rows = np.ascontiguousarray(x.reshape(-1, self.m))
         found = min(kmax, self.n)  # at most n neighbours exist: the rest are missing
-        dd = np.full((len(rows), kmax), np.inf)
-        ii = np.full((len(rows), kmax), self.n, dtype=np.intp)
-        if found and len(rows):
-            dd[:, :found], ii[:, :found] = self._tree(p).nearest(rows, found, eps, bound, threads)
+        if found == kmax:
+            dd, ii = self._tree(p).nearest(rows, kmax, eps, bound, threads)
+        else:
+            dd = np.full((len(rows), kmax), np.inf)
+            ii = np.full((len(rows), kmax), self.n, dtype=np.intp)
+            if found:
+                dd[:, :found], ii[:, :found] = self._tree(p).nearest(rows, found, eps, bound,
+                                                                     threads)
         if columns is not None:
             dd, ii = dd[:, columns], ii[:, columns]
             shape = lead + (len(columns),)
