@@ -2,7 +2,8 @@
 // The extension `cknn._cknn` behind the Python package `cknn` (python/cknn/): a KDTree over R^n
 // (L1, L2, Linf), SO(2), SO(3), SE(2) and SE(3) that takes and returns numpy arrays, stores int64
 // ids, and releases the GIL while it works. CKNN_VERSION (the CMake project version) is its
-// `__version__`; python/cknn/_cknn.pyi mirrors every name and signature defined here.
+// `__version__`; python/cknn/_cknn.pyi mirrors every name and signature defined here and in
+// python/point_tree.cpp, which adds `_PointTree`, the static tree behind cknn.cKDTree.
 //
 // Each tree is a cknn::kd_tree whose values are ids; the key of id i is row i of an append-only
 // store of rows (the Python layout: so3 (qx, qy, qz, qw), se3 (x, y, z, qx, qy, qz, qw)), which

@@ -408,6 +408,24 @@ def test_ckdtree_equals_scipy_for_boxes_and_exponents(boxsize, p):
     assert mine.query_pairs(r, p=p) == ref.query_pairs(r, p=p)
 
 
+@pytest.mark.parametrize("scale", [1e-100, 1.0, 1e100])
+def test_ckdtree_equals_scipy_on_degenerate_and_extreme_data(scale):
+    rng = np.random.default_rng(25)
+    same = np.full((300, 3), 0.25 * scale)
+    for pts in (rng.uniform(size=(300, 3)) * scale, same, same[:1]):
+        mine, ref = cknn.cKDTree(pts, leafsize=1), cKDTree(pts, leafsize=1)
+        q = rng.uniform(size=(40, 3)) * scale
+        for p in (1, 2, np.inf):
+            d1, i1 = mine.query(q, k=5, p=p)
+            d2, i2 = ref.query(q, k=5, p=p)
+            np.testing.assert_allclose(d1, d2, rtol=1e-12)
+            assert ((i1 < len(pts)) == (i2 < len(pts))).all()  # ties: any of the equal points
+            assert (i1 == len(pts)).sum() == 40 * max(0, 5 - len(pts))
+            for r in (0.0, 0.3 * scale):
+                np.testing.assert_array_equal(mine.count_neighbors(mine, r, p=p),
+                                              ref.count_neighbors(ref, r, p=p))
+
+
 def test_ckdtree_attributes_follow_scipy():
     rng = np.random.default_rng(21)
     pts, mine, ref = ckdtree_pair(rng, (1.0, 0.0, 1.0))
