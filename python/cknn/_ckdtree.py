@@ -22,11 +22,12 @@ _PAIR_BLOCK = 1 << 14
 
 def _float_array(value, name):
     """`value` as a float64 array; TypeError for complex values, ValueError for non-numbers."""
-    if np.iscomplexobj(value):
-        raise TypeError(f"cKDTree does not accept complex data ({name})")
     try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as e:
+        array = np.asarray(value)
+        if array.dtype.kind == "c":
+            raise TypeError(f"cKDTree does not accept complex data ({name})")
+        return array.astype(np.float64, copy=False)
+    except ValueError as e:
         raise ValueError(f"{name} must be an array of numbers ({e})") from None
 
 
