@@ -2,7 +2,8 @@
 // The extension `cknn._cknn` behind the Python package `cknn` (python/cknn/): a KDTree over R^n
 // (L1, L2, Linf), SO(2), SO(3), SE(2) and SE(3) that takes and returns numpy arrays, stores int64
 // ids, and releases the GIL while it works. CKNN_VERSION (the CMake project version) is its
-// `__version__`; python/cknn/_cknn.pyi mirrors every name and signature defined here.
+// `__version__`; python/cknn/_cknn.pyi mirrors every name and signature defined here and in
+// python/point_tree.cpp, which adds `_PointTree`, the static tree behind cknn.cKDTree.
 //
 // Each tree is a cknn::kd_tree whose values are ids; the key of id i is row i of an append-only
 // store of rows (the Python layout: so3 (qx, qy, qz, qw), se3 (x, y, z, qx, qy, qz, qw)), which
@@ -18,6 +19,8 @@
 
 #include <cknn/cknn.hpp>
 #include <cknn/detail/chunks.hpp>
+
+#include "point_tree.hpp"
 
 #include <algorithm>
 #include <array>
@@ -678,6 +681,7 @@ PYBIND11_MODULE(_cknn, m) {
       "Exact, dynamic, thread-safe nearest neighbours over R^n, SO(2), SO(3), SE(2) and "
       "SE(3); the extension behind the package cknn";
   m.attr("__version__") = CKNN_VERSION;
+  bind_point_tree(m);
   py::class_<kd_tree_py>(m, "KDTree", class_doc)
       .def(py::init<const std::string&, std::optional<long>,
                     std::optional<std::pair<double, double>>>(),
