@@ -61,7 +61,7 @@ struct lockfree_stats {
 // relaxed CAS loops that only move outward ([lf.region.grow]), published by [lf.child.publish].
 using cknn::detail::scratch;
 template <class S>
-using region_cell = cknn::detail::cell<S, true>;
+using region_cell = cknn::detail::cell<S, cknn::detail::std_atomics>;
 
 template <class T, class Space, class KeyOf = std::identity>
 class lockfree_kd_tree {

@@ -43,7 +43,7 @@ bool same_points(std::vector<key3> a, std::vector<key3> b) {
   std::sort(a.begin(), a.end(), less);
   std::sort(b.begin(), b.end(), less);
   return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(),
-                                             [](const key3& x, const key3& y) { return x == y; });
+                                            [](const key3& x, const key3& y) { return x == y; });
 }
 
 template <class Policy>
@@ -152,7 +152,8 @@ TEST(serialize, a_saved_key_the_space_rejects_is_refused) {
   sum.add(bytes.data(), bytes.size() - 8);
   const std::uint64_t h = sum.value();
   std::memcpy(bytes.data() + bytes.size() - 8, &h, sizeof h);
-  EXPECT_NE(load_error(bytes).find("invalid for the space"), std::string::npos) << load_error(bytes);
+  EXPECT_NE(load_error(bytes).find("invalid for the space"), std::string::npos)
+      << load_error(bytes);
 }
 
 }  // namespace

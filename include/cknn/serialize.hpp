@@ -28,8 +28,8 @@
 #include <ostream>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 #include <tuple>
+#include <type_traits>
 #include <typeinfo>
 #include <utility>
 #include <vector>
@@ -91,11 +91,16 @@ struct value_bytes<Eigen::Quaternion<S, O>, std::enable_if_t<std::is_arithmetic_
 };
 
 template <class... Ts>
-struct value_bytes<std::tuple<Ts...>, std::enable_if_t<!std::is_trivially_copyable_v<std::tuple<Ts...>>>> {
+struct value_bytes<std::tuple<Ts...>,
+                   std::enable_if_t<!std::is_trivially_copyable_v<std::tuple<Ts...>>>> {
   using type = std::tuple<Ts...>;
   static constexpr std::size_t size = (value_bytes<Ts>::size + ... + 0);
   static void write(const type& v, unsigned char* out) noexcept {
-    std::apply([&](const Ts&... x) { ((value_bytes<Ts>::write(x, out), out += value_bytes<Ts>::size), ...); }, v);
+    std::apply(
+        [&](const Ts&... x) {
+          ((value_bytes<Ts>::write(x, out), out += value_bytes<Ts>::size), ...);
+        },
+        v);
   }
   static type read(const unsigned char* in) noexcept {
     return read_each(in, std::index_sequence_for<Ts...>{});
@@ -115,7 +120,8 @@ struct value_bytes<std::tuple<Ts...>, std::enable_if_t<!std::is_trivially_copyab
 };
 
 template <class A, class B>
-struct value_bytes<std::pair<A, B>, std::enable_if_t<!std::is_trivially_copyable_v<std::pair<A, B>>>> {
+struct value_bytes<std::pair<A, B>,
+                   std::enable_if_t<!std::is_trivially_copyable_v<std::pair<A, B>>>> {
   using type = std::pair<A, B>;
   static constexpr std::size_t size = value_bytes<A>::size + value_bytes<B>::size;
   static void write(const type& v, unsigned char* out) noexcept {
@@ -268,7 +274,8 @@ Tree load(std::istream& in, typename Tree::space_type space = {},
     const auto now = static_cast<std::size_t>(std::min(step, count - done));
     chunk.resize(now * codec::size);
     r.bytes(chunk.data(), chunk.size(), "the values");
-    for (std::size_t i = 0; i < now; ++i) values.push_back(codec::read(chunk.data() + i * codec::size));
+    for (std::size_t i = 0; i < now; ++i)
+      values.push_back(codec::read(chunk.data() + i * codec::size));
     done += now;
   }
   r.finish();

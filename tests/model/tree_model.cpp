@@ -15,8 +15,9 @@
 //   final      after the threads joined, the tree holds exactly the expected multiset and
 //              cknn::verify passes.
 //
-// Usage: cknn_model [iterations] [scenario]   (default 20000 iterations of random schedules for
-// every scenario). Exits 1 if any scenario fails.
+// Usage: cknn_model [iterations] [scenario] [bound]   (default: 20000 random schedules of every
+// scenario; "bound": every schedule with at most 2 preemptions instead, up to the iterations).
+// Exits 1 if any scenario fails.
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -64,6 +65,23 @@ bool same_key(const key& a, const key& b) { return a.x() == b.x() && a.y() == b.
 std::size_t count(const std::vector<key>& v, const key& k) {
   return static_cast<std::size_t>(
       std::count_if(v.begin(), v.end(), [&](const key& x) { return same_key(x, k); }));
+}
+
+/// Whether a query of radius 0.5 around k finds k: it prunes by the regions of the links above
+/// k's leaf, so it misses k when one of them does not contain it.
+template <class Tree>
+bool found_nearby(const Tree& t, const key& k) {
+  std::vector<cknn::neighbor<key, double>> out;
+  t.within(k, 0.5, out);
+  return std::any_of(out.begin(), out.end(), [&](const auto& n) { return same_key(n.value, k); });
+}
+
+/// The values for_each visits.
+template <class Tree>
+std::vector<key> visited(const Tree& t) {
+  std::vector<key> v;
+  t.for_each([&](const key& k) { v.push_back(k); });
+  return v;
 }
 
 /// exact: each value at most once and only from `allowed`.
@@ -123,6 +141,8 @@ struct append_vs_query : rl::test_suite<append_vs_query, 2> {
       if (synced) RL_ASSERT(count(first, at(2)) == 1);  // found
       const std::vector<key> second = everything(tree);
       for (const key& k : first) RL_ASSERT(count(second, k) == 1);  // stays
+      // stays, through the regions: a value found is inside every region above it
+      for (const key& k : first) RL_ASSERT(found_nearby(tree, k));
     }
   }
   void after() { assert_final(tree, {at(1), at(2), at(3)}); }
@@ -150,9 +170,34 @@ struct split_vs_query : rl::test_suite<split_vs_query, 2> {
       RL_ASSERT(count(all, at(1)) == 1 && count(all, at(2)) == 1);  // found, across the split
       if (synced) assert_found(tree, at(3));
       if (same_key(n->value, at(3))) assert_found(tree, at(3));  // stays
+      const std::vector<key> walked = visited(tree);             // for_each beside the split
+      assert_exact(walked, {at(1), at(2), at(3)});
+      RL_ASSERT(count(walked, at(1)) == 1 && count(walked, at(2)) == 1);
     }
   }
   void after() { assert_final(tree, {at(1), at(2), at(3)}); }
+};
+
+/// for_each while inserts split a leaf below the root branch (an inner link is replaced).
+struct for_each_vs_inner_split : rl::test_suite<for_each_vs_inner_split, 2> {
+  cknn_model::shadow_memory shadow;
+  model_tree<2> tree;
+  void before() {
+    for (int x = 1; x <= 3; ++x) tree.insert(at(x));  // a root branch over two leaves
+  }
+  void thread(unsigned i) {
+    if (i == 0) {
+      tree.insert(at(4));
+      tree.insert(at(5));  // the right leaf is full: splits below the root
+    } else {
+      for (int round = 0; round < 2; ++round) {
+        const std::vector<key> walked = visited(tree);
+        assert_exact(walked, {at(1), at(2), at(3), at(4), at(5)});
+        for (int x = 1; x <= 3; ++x) RL_ASSERT(count(walked, at(x)) == 1);
+      }
+    }
+  }
+  void after() { assert_final(tree, {at(1), at(2), at(3), at(4), at(5)}); }
 };
 
 /// Two inserts that both reach, and may both try to split, the same full leaf.
@@ -373,6 +418,7 @@ bool run(const rl::test_params& p) {
 const scenario scenarios[] = {
     {"append_vs_query", &run<append_vs_query>},
     {"split_vs_query", &run<split_vs_query>},
+    {"for_each_vs_inner_split", &run<for_each_vs_inner_split>},
     {"two_splits", &run<two_splits>},
     {"erase_compact_vs_query", &run<erase_compact_vs_query>},
     {"erase_ties_vs_insert", &run<erase_ties_vs_insert>},
@@ -389,11 +435,15 @@ int main(int argc, char** argv) {
   p.iteration_count = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 20000;
   p.execution_depth_limit = 200000;
   const char* only = argc > 2 ? argv[2] : nullptr;
+  if (argc > 3 && std::strcmp(argv[3], "bound") == 0) {
+    p.search_type = rl::fair_context_bound_scheduler_type;  // every schedule with few preemptions
+    p.context_bound = 2;
+  }
   int failed = 0, ran = 0;
   for (const scenario& s : scenarios) {
     if (only && std::strcmp(only, s.name) != 0) continue;
     ++ran;
-    std::printf("== %s: %llu random schedules\n", s.name,
+    std::printf("== %s: %llu schedules\n", s.name,
                 static_cast<unsigned long long>(p.iteration_count));
     std::fflush(stdout);
     if (!s.run(p)) ++failed, std::printf("== %s: FAILED\n", s.name);
