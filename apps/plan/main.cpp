@@ -54,6 +54,7 @@ struct arguments {
   std::size_t runs = 1;
   prrt_options options;
   bool no_plot = false, quiet = false, simplify = false, no_certify = false;
+  std::string certify = "path";
   std::string command_line;  // argv joined, for the OMPL log's setup text
 };
 
@@ -161,18 +162,25 @@ int parse(int argc, char** argv, arguments& a) {
                "larger k: a sooner first solution, slightly dearer paths after it");
   app.add_flag("--r-nearest", a.options.r_nearest,
                "rewire within OMPL's shrinking ball instead of k-nearest");
-  app.add_flag("--no-certify", a.no_certify,
-               "link edges that pass the sampled check only (OMPL's semantics)");
+  app.add_option("--certify", a.certify,
+                 "what is certified continuous besides the sampled check: the returned path "
+                 "(at the floor each motion needs), every linked edge (at a fixed floor, which "
+                 "narrow passages fail), or none (OMPL's semantics)")
+      ->check(CLI::IsMember({"path", "edges", "none"}));
+  app.add_flag("--no-certify", a.no_certify, "the same as --certify none");
   app.add_flag("--stop-on-solution", a.options.stop_on_solution,
                "stop at the first solution instead of optimising until --time");
   app.add_flag("--simplify", a.simplify,
-               "also shortcut and smooth the path (every new motion checked, certified unless "
-               "--no-certify)");
+               "also shortcut and smooth the path (every new motion checked, and certified "
+               "unless --certify none)");
   app.add_flag("--no-plot", a.no_plot, "do not draw the pictures");
   app.add_flag("--quiet", a.quiet, "no progress lines");
   if (const int status = apps::parse_command_line(app, argc, argv, "cknn-plan"); status >= 0)
     return status;
-  a.options.certify_edges = !a.no_certify;
+  if (a.no_certify) a.certify = "none";
+  a.options.certify = a.certify == "none"    ? certify_mode::none
+                      : a.certify == "edges" ? certify_mode::edges
+                                             : certify_mode::path;
   if (!a.robot.empty()) {
     a.spec.name = fs::path(a.environment).stem().string();
     a.spec.robot = a.robot;
@@ -280,7 +288,10 @@ void write_outputs(const arguments& a, const scene& s, const prrt_star& planner,
       {"neighbours_searched", r.neighbours},
       {"quick_first", a.options.quick_first},
       {"cost_updates", r.cost_updates},
-      {"certified_edges", a.options.certify_edges},
+      {"certify", a.certify},
+      {"path_certified", r.path_certified},
+      {"path_certification_floor", r.path_floor},
+      {"path_repairs", r.path_repairs},
       {"state_checks", r.state_checks},
       {"distance_queries", r.distance_queries},
       {"cleared_poses", r.cleared_poses},
@@ -356,7 +367,7 @@ std::vector<std::pair<std::string, std::string>> settings(const arguments& a,
                                                           const prrt_star& planner) {
   const prrt_options& o = planner.options();
   const std::map<std::string, std::string> m = {
-      {"certify_edges", o.certify_edges ? "1" : "0"},
+      {"certify", a.certify},
       {"goal_bias", apps::log_number(o.goal_bias)},
       {"longest_valid_segment_fraction", apps::log_number(o.resolution_fraction)},
       {"max_samples", std::to_string(o.max_samples)},
@@ -461,7 +472,7 @@ int run(int argc, char** argv) {
     if (a.simplify && r.solved) {
       simplify_options so;
       so.seed = options.seed;
-      so.certify = a.options.certify_edges;
+      so.certify = a.options.certify != certify_mode::none;
       so.max_segment = planner->range();
       const auto t0 = std::chrono::steady_clock::now();
       simplified = simplify_path(planner->checker(), r.path, so);

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// cknn-plan-ompl: OMPL's own single-threaded RRT* (ompl::geometric::RRTstar through SimpleSetup,
-// its default GNAT) on the same scene, metric and collision checker as cknn-plan, for the
-// comparison in docs/reports/planner-measurements-2026-12-21.md (scripts/compare_ompl.sh).
+// cknn-plan-ompl: one of OMPL's own single-threaded optimal planners (--planner: RRT* by default,
+// Informed RRT*, SORRT*, BIT*, ABIT*, AIT*; through SimpleSetup, their default structures) on the
+// same scene, metric and collision checker as cknn-plan, for the comparisons in docs/planner.md
+// and docs/reports/planner-measurements-2026-12-21.md (scripts/compare_ompl.sh).
 //
 //   cknn-plan-ompl --scene Home.cfg --time 60 --seed 3 --out out/ompl_home_3
 //   cknn-plan-ompl --scene Easy.cfg --samples 20000 --time 600 --out out/ompl_easy   (equal
@@ -29,7 +30,12 @@
 #include <ompl/base/objectives/PathLengthOptimizationObjective.h>
 #include <ompl/base/spaces/SE3StateSpace.h>
 #include <ompl/geometric/SimpleSetup.h>
+#include <ompl/geometric/planners/informedtrees/ABITstar.h>
+#include <ompl/geometric/planners/informedtrees/AITstar.h>
+#include <ompl/geometric/planners/informedtrees/BITstar.h>
+#include <ompl/geometric/planners/rrt/InformedRRTstar.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/geometric/planners/rrt/SORRTstar.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
@@ -134,6 +140,7 @@ int main(int argc, char** argv) {
   std::uint64_t samples = 0;
   fs::path out = "out/ompl";
   bool cknn_samples = false, cknn_motion_checks = false;
+  std::string planner_name = "rrtstar";
   CLI::App app{
       "cknn-plan-ompl: OMPL's RRT* on cknn-plan's problem, metric and collision checker.\n"
       "Exit status: 0 solved, 1 no solution, 2 bad arguments or files.",
@@ -149,6 +156,10 @@ int main(int argc, char** argv) {
   app.add_option("--alpha", alpha, "rotation weight of the SE(3) metric")
       ->check(CLI::Range(1e-9, 1e9));
   app.add_option("--out", out, "output folder");
+  app.add_option("--planner", planner_name,
+                 "OMPL planner, at its defaults (RRT*'s range and goal bias as cknn-plan's)")
+      ->check(CLI::IsMember(
+          {"rrtstar", "informed-rrtstar", "sorrtstar", "bitstar", "abitstar", "aitstar"}));
   app.add_flag(
       "--cknn-samples", cknn_samples,
       "draw cknn-plan's sample sequence for --seed (goal samples included, goal bias 0 in OMPL)");
@@ -199,12 +210,36 @@ int main(int argc, char** argv) {
   ss.setStartAndGoalStates(start, goal);
   ss.setOptimizationObjective(
       std::make_shared<ob::PathLengthOptimizationObjective>(ss.getSpaceInformation()));
-  auto planner =
-      std::make_shared<og::RRTstar>(ss.getSpaceInformation());  // range 0.2 extent, bias 0.05
-  planner->setGoalBias(cknn_samples ? 0.0
-                                    : goal_bias);  // with --cknn-samples the stream draws the goal
+  const ob::SpaceInformationPtr& si = ss.getSpaceInformation();
+  ob::PlannerPtr planner;
+  if (planner_name == "rrtstar" || planner_name == "informed-rrtstar" ||
+      planner_name == "sorrtstar") {
+    std::shared_ptr<og::RRTstar> rrt;
+    if (planner_name == "rrtstar") rrt = std::make_shared<og::RRTstar>(si);
+    if (planner_name == "informed-rrtstar") rrt = std::make_shared<og::InformedRRTstar>(si);
+    if (planner_name == "sorrtstar") rrt = std::make_shared<og::SORRTstar>(si);
+    // Range 0.2 extent by default, as cknn-plan's; with --cknn-samples the stream draws the goal.
+    rrt->setGoalBias(cknn_samples ? 0.0 : goal_bias);
+    planner = rrt;
+  } else if (cknn_samples) {
+    return fail("--cknn-samples feeds the RRT* family only (" + planner_name +
+                " draws batches of samples)");
+  } else if (planner_name == "bitstar") {
+    planner = std::make_shared<og::BITstar>(si);
+  } else if (planner_name == "abitstar") {
+    planner = std::make_shared<og::ABITstar>(si);
+  } else {
+    planner = std::make_shared<og::AITstar>(si);
+  }
   ss.setPlanner(planner);
   ss.setup();
+  // Iterations as each planner counts them (RRT*: samples; BIT*, ABIT*, AIT*: edge expansions).
+  const auto iterations = [&planner]() -> unsigned long long {
+    const auto& progress = planner->getPlannerProgressProperties();
+    const auto it = progress.find("iterations INTEGER");
+    return it == progress.end() ? 0 : std::stoull(it->second());
+  };
+  const auto rrt = std::dynamic_pointer_cast<og::RRTstar>(planner);
 
   struct improvement {
     double time, cost;
@@ -216,14 +251,13 @@ int main(int argc, char** argv) {
       [&](const ob::Planner*, const std::vector<const ob::State*>&, const ob::Cost cost) {
         record.push_back(
             {std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-             cost.value(), planner->numIterations()});
+             cost.value(), iterations()});
       });
-  const ob::PlannerStatus status = samples ? ss.solve(ob::plannerOrTerminationCondition(
-                                                 ob::timedPlannerTerminationCondition(time_limit),
-                                                 ob::PlannerTerminationCondition([&] {
-                                                   return planner->numIterations() >= samples;
-                                                 })))
-                                           : ss.solve(time_limit);
+  const ob::PlannerStatus status =
+      samples ? ss.solve(ob::plannerOrTerminationCondition(
+                    ob::timedPlannerTerminationCondition(time_limit),
+                    ob::PlannerTerminationCondition([&] { return iterations() >= samples; })))
+              : ss.solve(time_limit);
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const bool solved = status == ob::PlannerStatus::EXACT_SOLUTION;
@@ -235,7 +269,7 @@ int main(int argc, char** argv) {
       << std::setprecision(10);  // as cknn-plan's, for paired comparisons
   for (const auto& r : record) csv << r.time << ',' << r.cost << ',' << r.samples << '\n';
   nlohmann::json stats = {
-      {"planner", "ompl::geometric::RRTstar"},
+      {"planner", planner->getName()},
       {"scene", s.name},
       {"seed", seed},
       {"time_limit_s", time_limit},
@@ -247,9 +281,9 @@ int main(int argc, char** argv) {
       {"first_solution_samples",
        record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.front().samples)},
       {"best_cost", record.empty() ? nlohmann::json(nullptr) : nlohmann::json(record.back().cost)},
-      {"samples", planner->numIterations()},
+      {"samples", iterations()},
       {"tree_nodes", data.numVertices()},
-      {"range", planner->getRange()},
+      {"range", rrt ? nlohmann::json(rrt->getRange()) : nlohmann::json(nullptr)},
       {"cknn_samples", cknn_samples},
       {"cknn_motion_checks", cknn_motion_checks},
       {"extent", space->getMaximumExtent()}};

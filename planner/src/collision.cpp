@@ -77,10 +77,12 @@ collision_checker::collision_checker(const scene& s, metric_weights w, double re
   // Every motion leaves the start or reaches the goal, so a floor above their clearance would
   // reject them all (OMPL.app's Home starts 0.79 from the table, below its 1e-3 diagonal of 1.01).
   min_clearance_ = 1e-3 * s.bounds.diagonal().norm();
+  lowest_floor_ = 1e-6 * s.bounds.diagonal().norm();
   auto ctx = make_context();
   for (const pose& end : {s.start, s.goal})
     if (const double c = clearance(ctx, end); c > 0)
       min_clearance_ = std::min(min_clearance_, c / 2);
+  lowest_floor_ = std::min(lowest_floor_, min_clearance_);
 }
 
 bool collision_checker::valid(context& ctx, const pose& p) const {
@@ -118,9 +120,31 @@ double collision_checker::sweep(const pose& a, const pose& b) const {
 
 bool collision_checker::motion_certified(context& ctx, const pose& a, const pose& b,
                                          double clearance_a, double clearance_b) const {
+  return certify(ctx, a, b, clearance_a, clearance_b, min_clearance_) == certification::certified;
+}
+
+double collision_checker::certified_floor(context& ctx, const pose& a, const pose& b) const {
+  const double ca = clearance(ctx, a), cb = clearance(ctx, b);
+  for (double floor = min_clearance_; floor >= lowest_floor_; floor /= 8)
+    switch (certify(ctx, a, b, ca, cb, floor)) {
+      case certification::certified:
+        return floor;
+      case certification::contact:
+        return 0;
+      case certification::too_close:
+        break;
+    }
+  return 0;
+}
+
+collision_checker::certification collision_checker::certify(context& ctx, const pose& a,
+                                                            const pose& b, double clearance_a,
+                                                            double clearance_b,
+                                                            double floor) const {
   if (!bounds_.contains(a.position) || !bounds_.contains(b.position))
-    return false;  // convex: the rest is in
-  if (clearance_a < min_clearance_ || clearance_b < min_clearance_) return false;
+    return certification::contact;  // convex: the rest is in
+  if (!(clearance_a > 0) || !(clearance_b > 0)) return certification::contact;
+  if (clearance_a < floor || clearance_b < floor) return certification::too_close;
   const double sweep = this->sweep(a, b);
   struct piece {
     double t0, c0, t1, c1;
@@ -134,11 +158,12 @@ bool collision_checker::motion_certified(context& ctx, const pose& a, const pose
     if (p.c0 + p.c1 >= (p.t1 - p.t0) * sweep) continue;
     const double tm = (p.t0 + p.t1) / 2;
     const double cm = clearance(ctx, interpolate(a, b, tm));
-    if (cm < min_clearance_) return false;
+    if (!(cm > 0)) return certification::contact;
+    if (cm < floor) return certification::too_close;
     todo.push_back({p.t0, p.c0, tm, cm});
     todo.push_back({tm, cm, p.t1, p.c1});
   }
-  return true;
+  return certification::certified;
 }
 
 bool collision_checker::motion_valid(context& ctx, const pose& a, const pose& b,

@@ -44,7 +44,7 @@ class nn_call_timer {
 /// What is known of the motion between a candidate and the new state.
 enum class edge_state {
   unchecked,
-  sampled,  ///< passed the sampled check; certification (certify_edges) is still to do
+  sampled,  ///< passed the sampled check; certification (certify_mode::edges) is still to do
   valid,    ///< may be linked
   invalid,
 };
@@ -118,6 +118,7 @@ prrt_star::prrt_star(const scene& s, prrt_options options)
     throw std::invalid_argument("rewire factor must be positive, got " +
                                 std::to_string(options_.rewire_factor));
   if (!(options_.report_period > 0)) throw std::invalid_argument("report period must be positive");
+  certify_edges_ = options_.certify == certify_mode::edges;
   nn_ = options_.make_nn ? options_.make_nn(options_.weights)
                          : make_nn_index(options_.nn, options_.weights);
   range_ = options_.range_fraction * checker_.extent();
@@ -276,7 +277,7 @@ bool prrt_star::reparent(worker& w, node* c) {
       // Both ends are tree nodes; their clearances (where computed) clear the poses near them.
       ok = checker_.interior_valid_cleared(w.ctx, p.n->state, c->state, p.n->clearance,
                                            c->clearance);
-      if (ok && options_.certify_edges)
+      if (ok && certify_edges_)
         ok = checker_.motion_certified(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
     }
     if (ok &&
@@ -375,14 +376,14 @@ node* prrt_star::make_node(worker& w, const extension& e, bool goal_sample) {
   double x_clearance = 0.0;
   {
     const scoped_timer collision(w.split.collision_ns);
-    if (options_.certify_edges) x_clearance = checker_.clearance(w.ctx, e.state);
+    if (certify_edges_) x_clearance = checker_.clearance(w.ctx, e.state);
   }
-  if (options_.certify_edges && x_clearance < checker_.min_clearance()) return nullptr;
+  if (certify_edges_ && x_clearance < checker_.min_clearance()) return nullptr;
   // Unpublished until linked.
   node* x = &w.nodes.emplace_back(e.state, goal_sample && e.reaches, x_clearance);
   // The motion from the nearest node is known to pass the sampled check; certification (when
   // on) is still to do.
-  const edge_state known = options_.certify_edges ? edge_state::sampled : edge_state::valid;
+  const edge_state known = certify_edges_ ? edge_state::sampled : edge_state::valid;
   w.candidates.clear();
   bool duplicate = false, has_nearest = false;
   for (const nn_neighbor& nb : w.near) {
@@ -408,7 +409,7 @@ bool prrt_star::linkable(worker& w, candidate& c, const node* from, const node* 
     bool ok = c.edge == edge_state::sampled ||
               checker_.interior_valid_cleared(w.ctx, from->state, to->state, from->clearance,
                                               to->clearance);
-    if (ok && options_.certify_edges)
+    if (ok && certify_edges_)
       ok = checker_.motion_certified(w.ctx, from->state, to->state, from->clearance, to->clearance);
     c.edge = ok ? edge_state::valid : edge_state::invalid;
   }
@@ -479,6 +480,96 @@ void prrt_star::rewire_neighbours(worker& w, node* x, const node* parent) {
     candidate& c = w.candidates[i];
     if (!(x->cost() + c.d < c.n->cost())) continue;
     if (linkable(w, c, x, c.n) && try_rewire(w, c.n, x, edge_length(x, c.n))) ++w.rewires;
+  }
+}
+
+void prrt_star::certify_best_path(prrt_result& result) {
+  worker& w = *workers_.front();  // the threads have joined: the tree is this thread's alone
+  const std::uint64_t queries_before = w.ctx.distance_queries();
+  // The floor each motion certified at (0: it failed), by (parent, child).
+  std::map<std::pair<const node*, const node*>, double> floors;
+  const auto floor_of = [&](const node* p, const node* c) {
+    const auto [it, fresh] = floors.try_emplace({p, c}, 0.0);
+    if (fresh) it->second = checker_.certified_floor(w.ctx, p->state, c->state);
+    return it->second;
+  };
+  result.path_certified = false;
+  // Each round either certifies the path or refutes one more motion (recorded in floors, never
+  // tried again), so the rounds end; the bound only caps the work on a pathological tree.
+  for (std::size_t round = 0; round < 1000; ++round) {
+    result.path = best_path();
+    if (result.path.empty()) break;
+    const node* goal = nullptr;
+    for (const child_entry* e = goals_.load(std::memory_order_acquire); e; e = e->next)
+      if (!goal || e->child->cost() < goal->cost()) goal = e->child;  // best_path's node
+    node* refuted = nullptr;
+    double lowest = checker_.min_clearance();
+    std::vector<node*> chain;
+    for (const node* n = goal; n; n = n->parent()) chain.push_back(const_cast<node*>(n));
+    for (std::size_t i = chain.size() - 1; i > 0 && !refuted; --i) {
+      const double f = floor_of(chain[i], chain[i - 1]);
+      if (f > 0)
+        lowest = std::min(lowest, f);
+      else
+        refuted = chain[i - 1];
+    }
+    if (!refuted) {
+      result.path_certified = true;
+      result.path_floor = lowest;
+      break;
+    }
+    ++result.path_repairs;
+    if (!reattach(w, refuted, floors)) {
+      result.path.clear();
+      break;
+    }
+  }
+  result.best_cost =
+      result.path_certified ? best_goal_cost() : std::numeric_limits<double>::infinity();
+  result.solved = result.path_certified;
+  if (!result.solved) result.path.clear();
+  result.distance_queries += w.ctx.distance_queries() - queries_before;
+}
+
+bool prrt_star::reattach(worker& w, node* v,
+                         std::map<std::pair<const node*, const node*>, double>& floors) {
+  neighbours(w, v->state);
+  w.candidates.clear();
+  for (const nn_neighbor& nb : w.near) {
+    bool below_v = false;  // v's descendants (and v) cannot be its parent: a cycle
+    for (const node* a = nb.value; a && !below_v; a = a->parent()) below_v = a == v;
+    if (!below_v) {
+      const double d = edge_length(nb.value, v);
+      w.candidates.push_back({nb.value, d, nb.value->cost() + d, edge_state::unchecked});
+    }
+  }
+  std::sort(w.candidates.begin(), w.candidates.end(),
+            [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
+  for (const candidate& c : w.candidates) {
+    const auto [it, fresh] = floors.try_emplace({c.n, v}, 0.0);
+    if (fresh && checker_.interior_valid(w.ctx, c.n->state, v->state))
+      it->second = checker_.certified_floor(w.ctx, c.n->state, v->state);
+    if (!(it->second > 0)) continue;
+    v->current.store(new_link(w, c.n, c.cost), std::memory_order_seq_cst);  // [link.sc]
+    push_child(w, c.n, v);
+    restate_subtree(w, v);
+    return true;
+  }
+  return false;
+}
+
+void prrt_star::restate_subtree(worker& w, node* from) {
+  w.stack.clear();
+  w.stack.push_back(from);
+  while (!w.stack.empty()) {
+    node* y = w.stack.back();
+    w.stack.pop_back();
+    for (child_entry* e = y->children.load(std::memory_order_seq_cst); e; e = e->next) {
+      node* c = e->child;
+      if (c->parent() != y) continue;  // a stale entry
+      c->current.store(new_link(w, y, y->cost() + edge_length(y, c)), std::memory_order_seq_cst);
+      w.stack.push_back(c);
+    }
   }
 }
 
@@ -577,6 +668,14 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
   result.first_solution_samples =
       first_solution_samples_.load(std::memory_order_relaxed);  // [first.samples]
   if (result.solved) result.path = best_path();
+  if (result.solved && options_.certify == certify_mode::edges) {
+    result.path_certified = true;  // every linked edge was
+    result.path_floor = checker_.min_clearance();
+  }
+  if (result.solved && options_.certify == certify_mode::path) {
+    certify_best_path(result);
+    result.convergence.back().best_cost = result.best_cost;  // the end's row: the certified cost
+  }
   return result;
 }
 

@@ -23,7 +23,7 @@ class simplifier {
   /// A new motion: the sampled check, then (certify) the continuous one.
   bool motion_ok(const pose& a, const pose& b) {
     if (!checker_.motion_valid(ctx_, a, b)) return false;
-    return !options_.certify || checker_.motion_certified(ctx_, a, b);
+    return !options_.certify || checker_.certified_floor(ctx_, a, b) > 0;
   }
 
   double d(const pose& a, const pose& b) const { return distance(checker_.weights(), a, b); }

@@ -170,6 +170,23 @@ TEST(collision_checker, certification_sees_the_thin_wall_the_coarse_step_misses)
   EXPECT_TRUE(checker.motion_certified(ctx, at(-10, 0, 0), at(-10, 30, 20)));  // beside the wall
 }
 
+TEST(collision_checker, the_lowered_floor_certifies_a_near_miss_and_never_a_contact) {
+  // Past the wall's edge (y = 40) 0.05 away, below the fixed floor (0.173): motion_certified
+  // rejects it, certified_floor certifies it at a floor of at most 0.05; through the wall, none.
+  const collision_checker checker{thin_wall(), {1.0, 100.0}};
+  auto ctx = checker.make_context();
+  const pose a = at(-10, 40.15, 0), b = at(10, 40.15, 0);
+  ASSERT_TRUE(checker.motion_valid(ctx, a, b, checker.resolution() / 16));
+  EXPECT_FALSE(checker.motion_certified(ctx, a, b));
+  const double floor = checker.certified_floor(ctx, a, b);
+  EXPECT_GT(floor, 0.0);
+  EXPECT_LE(floor, 0.05);
+  EXPECT_EQ(checker.certified_floor(ctx, at(-10, 0, 0), at(10, 0, 0)), 0.0);
+  EXPECT_EQ(checker.certified_floor(ctx, at(-10, 39.9, 0), at(10, 39.9, 0)), 0.0);  // clips it
+  EXPECT_DOUBLE_EQ(checker.certified_floor(ctx, at(-10, 0, 0), at(-10, 30, 20)),
+                   checker.min_clearance());  // far from the wall: the fixed floor suffices
+}
+
 TEST(collision_checker, certified_motions_pass_the_sampled_check_at_any_finer_step) {
   const scene s = builtin_scene();
   const collision_checker checker{s, {1.0, 100.0}};

@@ -41,7 +41,7 @@ prrt_options one_thread(std::uint64_t samples, std::uint64_t seed) {
   o.time_limit = 600;  // the sample budget ends the run
   o.max_samples = samples;
   o.seed = seed;
-  o.certify_edges = false;
+  o.certify = certify_mode::none;
   return o;
 }
 

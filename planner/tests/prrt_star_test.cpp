@@ -54,6 +54,12 @@ TEST(prrt_star, solves_the_builtin_office_with_a_path_that_reverifies) {
   ASSERT_TRUE(r.solved) << "seed 1, " << r.samples << " samples";
   EXPECT_LT(r.elapsed, r.first_solution_time + 0.5);  // stopped soon after the first solution
   verify_path(planner, s, r);
+  // By default the returned path is certified continuous, motion by motion.
+  EXPECT_TRUE(r.path_certified);
+  EXPECT_GT(r.path_floor, 0.0);
+  auto ctx = planner.checker().make_context();
+  for (std::size_t i = 1; i < r.path.size(); ++i)
+    EXPECT_GT(planner.checker().certified_floor(ctx, r.path[i - 1], r.path[i]), 0.0);
   EXPECT_EQ(planner.check_tree(), "");
   // The convergence record: times and samples never fall, the best cost never rises.
   for (std::size_t i = 1; i < r.convergence.size(); ++i) {
@@ -194,9 +200,11 @@ TEST(prrt_star, certified_planning_leaves_a_start_closer_than_the_clearance_floo
   s.goal.position = {-20, 20, 10};
   prrt_options o = quick("cknn", 1, 60, 3);
   o.max_samples = 3000;
+  o.certify = certify_mode::edges;
   prrt_star planner{s, o};
   const prrt_result r = planner.solve();
   EXPECT_GT(r.nodes, 100u);
+  EXPECT_TRUE(r.path_certified);
   verify_path(planner, s, r);
   EXPECT_EQ(planner.check_tree(), "");
 }

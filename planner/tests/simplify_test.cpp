@@ -19,7 +19,7 @@ void expect_valid(const collision_checker& checker, const std::vector<pose>& pat
     const double step = certified ? checker.resolution() / 4 : checker.resolution();
     EXPECT_TRUE(checker.motion_valid(ctx, path[i - 1], path[i], step)) << "segment " << i;
     if (certified) {
-      EXPECT_TRUE(checker.motion_certified(ctx, path[i - 1], path[i])) << "segment " << i;
+      EXPECT_GT(checker.certified_floor(ctx, path[i - 1], path[i]), 0.0) << "segment " << i;
     }
   }
 }
@@ -42,7 +42,7 @@ TEST(simplify, shortens_a_path_round_a_wall_and_keeps_every_motion_valid) {
     o.time_limit = 60;
     o.max_samples = 3000;
     o.seed = 2;
-    o.certify_edges = certify;
+    o.certify = certify ? certify_mode::edges : certify_mode::none;
     prrt_star planner{s, o};
     const prrt_result r = planner.solve();
     ASSERT_TRUE(r.solved);

@@ -110,6 +110,11 @@ class collision_checker {
   /// min_clearance) and both halves are tried.
   bool motion_certified(context& ctx, const pose& a, const pose& b, double clearance_a,
                         double clearance_b) const;
+  /// motion_certified with the floor lowered as far as the motion needs: tried at min_clearance(),
+  /// then at floors 8x lower each, down to 1e-6 of the bounds' diagonal. Returns the floor that
+  /// certified the motion, or 0 when none did (a contact, or no floor low enough). A motion that
+  /// passes the sampled check is thus rejected only when it comes closer than that lowest floor.
+  double certified_floor(context& ctx, const pose& a, const pose& b) const;
   /// Motions closer than this to the environment are rejected by motion_certified: 1e-3 of the
   /// bounds' diagonal, or half the clearance of the scene's start or goal where that is less (so
   /// that a start or goal close to the environment can still be left or reached).
@@ -125,11 +130,15 @@ class collision_checker {
  private:
   metric_weights weights_;
   Eigen::AlignedBox3d bounds_;
-  double extent_, resolution_, min_clearance_, robot_radius_ = 0;
+  double extent_, resolution_, min_clearance_, lowest_floor_, robot_radius_ = 0;
   std::shared_ptr<fcl::CollisionGeometryd> robot_model_;
   std::shared_ptr<fcl::CollisionGeometryd> environment_model_;
   std::unique_ptr<fcl::CollisionObjectd> environment_;  // identity pose; read only
 
+  enum class certification { certified, contact, too_close };
+  /// motion_certified at a given floor, telling a contact (a clearance of 0) from a floor breach.
+  certification certify(context& ctx, const pose& a, const pose& b, double clearance_a,
+                        double clearance_b, double floor) const;
   /// How far, at most, any robot point travels along the motion from a to b, per unit of t.
   double sweep(const pose& a, const pose& b) const;
   /// The interior poses of the motion at step, coarse to fine, except those skip(t) clears.

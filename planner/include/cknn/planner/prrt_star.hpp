@@ -11,7 +11,7 @@
 //      k_rrt = 1.1 * 2^(d+1) e (1 + 1/d), d = 6, and the ceil(1.1 e (1 + 1/d) ln(n + 1)) nearest
 //      at any distance (or the r-nearest ball);
 //   4. choose parent: the cheapest neighbour whose motion is valid (sampled at the resolution,
-//      then certified continuous by conservative advancement unless certify_edges is off);
+//      and with certify_mode::edges certified continuous by conservative advancement);
 //   5. link the new node and insert it into the structure;
 //   6. rewire: the neighbours that get cheaper through the new node.
 // Parents and costs change by CAS on immutable link records (tree.hpp), so the tree never has a
@@ -31,10 +31,12 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cknn/planner/collision.hpp"
@@ -43,6 +45,13 @@
 #include "cknn/planner/tree.hpp"
 
 namespace cknn::planner {
+
+/// What is certified continuous (collision_checker's conservative advancement) besides the
+/// sampled check: nothing (OMPL's semantics, where a contact between two samples can go unseen),
+/// the returned path's motions (after planning, at the lowest floor each motion needs), or every
+/// edge the planner links (at the checker's fixed floor, which rejects the near-contact motions
+/// that narrow passages need).
+enum class certify_mode { none, path, edges };
 
 struct prrt_options {
   std::size_t threads = 0;        ///< 0: all hardware threads
@@ -66,10 +75,7 @@ struct prrt_options {
   /// solution comes sooner in time; the costs after it are a little higher
   /// (docs/reports/planner-measurements-2026-12-21.md). Takes precedence over r_nearest until then.
   bool quick_first = false;
-  /// Link an edge only if the whole continuous motion is certified collision-free
-  /// (collision_checker::motion_certified) besides passing the sampled check. Off: OMPL's
-  /// semantics, where a contact between two samples can go unseen.
-  bool certify_edges = true;
+  certify_mode certify = certify_mode::path;
   double report_period = 0.1;     ///< seconds between convergence rows
   bool stop_on_solution = false;  ///< stop at the first solution (within about 10 ms)
 };
@@ -129,6 +135,14 @@ struct prrt_result {
       0;                   ///< samples drawn (all threads) by then; 0 when unsolved
   double elapsed = 0;      ///< seconds the threads ran
   std::vector<pose> path;  ///< start .. goal; empty when unsolved
+  /// Every motion of path is certified continuous (certify_mode path or edges); false when one
+  /// could not be (a contact the sampled check missed), or with certify_mode::none.
+  bool path_certified = false;
+  /// The lowest clearance floor a motion of path was certified at (0 when not certified).
+  double path_floor = 0;
+  /// certify_mode::path: nodes of the best path given another parent after planning, because
+  /// the motion from their parent failed certification.
+  std::uint64_t path_repairs = 0;
   std::vector<convergence_row> convergence;
   time_split split;
   std::uint64_t samples = 0, nodes = 0, rewires = 0, cost_updates = 0, state_checks = 0,
@@ -189,6 +203,12 @@ class prrt_star {
   bool try_rewire(worker& w, node* c, node* p, double d);
   const link* new_link(worker& w, const node* parent, double cost);
   void push_child(worker& w, node* parent, node* child);
+  // certify_mode::path, after the threads have joined: certifies the best path's motions; a
+  // node whose motion fails gets the cheapest neighbour whose motion certifies as parent (its
+  // subtree's costs are recomputed, and may rise), and the new best path is certified in turn.
+  void certify_best_path(prrt_result& result);
+  bool reattach(worker& w, node* v, std::map<std::pair<const node*, const node*>, double>& floors);
+  void restate_subtree(worker& w, node* from);  // exact costs below from, after a reattachment
   double best_goal_cost() const;
   std::vector<pose> best_path() const;
 
@@ -196,6 +216,7 @@ class prrt_star {
   scene scene_;
   collision_checker checker_;
   std::unique_ptr<nn_index> nn_;
+  bool certify_edges_;  // options_.certify == certify_mode::edges
   double range_, k_rrt_, k_rrg_, r_rrt_;
   double min_edge_;  // a neighbour this close to a new state is that state (1e-9 of the extent)
   node* root_ = nullptr;

@@ -9,8 +9,8 @@
 // midpoint of its neighbours (one B-spline-like pass, as OMPL's smoothBSpline) when both new
 // motions are valid and the path gets shorter, after subdividing segments longer than the
 // planner's steering range. Every new motion is checked with the checker's sampled motion check
-// and, when `certify` is on, certified continuous (collision_checker::motion_certified), so the
-// simplified path is exactly as safe as the planner's. Deterministic for a given seed.
+// and, when `certify` is on, certified continuous (collision_checker::certified_floor), so the
+// simplified path is as safe as a certified planner path. Deterministic for a given seed.
 // Thread contract: a plain function; it makes its own checker context.
 //
 //   cknn::planner::simplify_options o;  o.certify = true;
