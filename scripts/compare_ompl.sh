@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# PRRT* (cknn-plan, 1 and 2 threads) against OMPL's own single-threaded RRT* (cknn-plan-ompl:
-# ompl::geometric::RRTstar via SimpleSetup, default GNAT) and, when ../shared/peers/mpt exists, the
-# paper authors' PRRT* (MPT on nigh), on OMPL.app's Home, Cubicles and Easy, with the same metric
-# (rotation weight 100), range, goal bias and FCL collision checker. cknn-plan runs with
-# --no-certify so that it accepts motions by sampled checks, as OMPL and MPT do.
+# PRRT* (cknn-plan at its defaults, 1 and 2 threads) against OMPL's own single-threaded optimal
+# planners (cknn-plan-ompl --planner: RRT*, Informed RRT*, BIT*, ABIT*, AIT* via SimpleSetup, their
+# default structures) and, when ../shared/peers/mpt exists, the paper authors' PRRT* (MPT on
+# nigh), on OMPL.app's Home, Cubicles, Easy and bugtrap, with the same metric (rotation weight
+# 100) and FCL collision checker; RRT*'s range and goal bias are cknn-plan's. cknn-plan plans with
+# sampled checks, as OMPL and MPT do, and certifies only its returned path (its default), so its
+# tree is the one of --no-certify.
 #
 # Two kinds of rows, both medians over seeds, in OUT/summary.md (and OUT/convergence*.png; every
 # run on its own in OUT/per_run.csv and OUT/per_run_samples.csv):
@@ -16,25 +18,27 @@
 #   At equal time it runs the same way, so that cknn-plan's 1-thread costs compare, seed by
 #   seed, with OMPL's RRT* on the same sample stream, drawn as far as each gets in the time.
 # - equal time (TIME > 0): first-solution time and best cost at the CHECKPOINTS seconds, for
-#   cknn-plan at THREADS, OMPL's RRT* and MPT at each of THREADS (OMP_NUM_THREADS).
+#   cknn-plan at THREADS, each of OMPL_PLANNERS and MPT at each of THREADS (OMP_NUM_THREADS).
 #
 #   scripts/compare_ompl.sh                                  # the full protocol (hours on 2 cores)
 #   SEEDS="1 2 3" TIME=0 SAMPLES=20000 scripts/compare_ompl.sh   # equal samples only
+#   SEEDS="1 2" SAMPLES=0 PAIRED=0 TIME=15 CHECKPOINTS="10 15" scripts/compare_ompl.sh  # reduced
 #
 # Environment: BUILD (default build/release), SCENARIOS (default ../shared/scenarios/omplapp),
-# OUT (default out/compare_ompl), SEEDS (default 1-5), SCENES (default "Home cubicles Easy"),
+# OUT (default out/compare_ompl), SEEDS (default 1-5), SCENES (default "Home cubicles Easy bugtrap"),
 # SAMPLES (default 20000; 0 skips), TIME (seconds, default 60; 0 skips), CHECKPOINTS (default
 # "10 30 60"), THREADS (default "1 2"), MPT (default ../shared/peers/mpt), MPT_THREADS (which of
 # THREADS MPT runs at, default all of them), PAIRED (default 1; 0 skips the paired OMPL runs),
-# OMPL (default 1; 0 skips OMPL's RRT* at equal time), PLAN_ARGS (more cknn-plan options for
-# every cknn-plan run, e.g. --quick-first; default none).
+# OMPL (default 1; 0 skips OMPL's planners at equal time), OMPL_PLANNERS (default "rrtstar
+# informed-rrtstar bitstar abitstar aitstar"), PLAN_ARGS (more cknn-plan options for every
+# cknn-plan run, e.g. --certify edges; default none).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build/release}
 SCENARIOS=${SCENARIOS:-../shared/scenarios/omplapp}
 OUT=${OUT:-out/compare_ompl}
 SEEDS=${SEEDS:-1 2 3 4 5}
-SCENES=${SCENES:-Home cubicles Easy}
+SCENES=${SCENES:-Home cubicles Easy bugtrap}
 SAMPLES=${SAMPLES:-20000}
 TIME=${TIME:-60}
 CHECKPOINTS=${CHECKPOINTS:-10 30 60}
@@ -43,6 +47,7 @@ MPT=${MPT:-../shared/peers/mpt}
 MPT_THREADS=${MPT_THREADS:-$THREADS}
 PAIRED=${PAIRED:-1}
 OMPL=${OMPL:-1}
+OMPL_PLANNERS=${OMPL_PLANNERS:-rrtstar informed-rrtstar bitstar abitstar aitstar}
 read -r -a plan_args <<< "${PLAN_ARGS:-}"
 plan=$BUILD/apps/plan/cknn-plan
 ompl=$BUILD/apps/plan/cknn-plan-ompl
@@ -81,7 +86,7 @@ fi
   echo "date: $(date -u +%FT%TZ)"; echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
   echo "cores: $(nproc)"; echo "load before: $(uptime)"; echo "seeds: $SEEDS"; echo "samples: $SAMPLES"
   echo "time: $TIME s"; echo "threads: $THREADS"; echo "mpt: ${mpt_exe:-none} at threads $MPT_THREADS"
-  echo "cknn-plan options: --no-certify ${PLAN_ARGS:-}"
+  echo "cknn-plan options: ${PLAN_ARGS:-(defaults)}"; echo "ompl planners: $OMPL_PLANNERS"
 } > "$OUT/machine.txt"
 
 # MPT's log -> convergence.csv (time, best cost) and stats.json (first solution, best cost).
@@ -113,7 +118,7 @@ for scene in $SCENES; do
   for seed in $SEEDS; do
     if [ "$SAMPLES" != 0 ]; then
       echo "== $scene equal samples ($SAMPLES) seed $seed"
-      "$plan" --scene "$cfg" --threads 1 --samples "$SAMPLES" --time 3600 --seed "$seed" --no-certify --no-plot \
+      "$plan" --scene "$cfg" --threads 1 --samples "$SAMPLES" --time 3600 --seed "$seed" --no-plot \
         --quiet "${plan_args[@]}" --out "$OUT/samples/$scene/cknn_t1/seed$seed" | sed -n 2p || true
       "$ompl" --scene "$cfg" --samples "$SAMPLES" --time 3600 --seed "$seed" \
         --out "$OUT/samples/$scene/ompl_rrtstar/seed$seed" || true
@@ -125,7 +130,7 @@ for scene in $SCENES; do
     if [ "$TIME" != 0 ]; then
       for t in $THREADS; do
         echo "== $scene $TIME s cknn $t thread(s) seed $seed"
-        "$plan" --scene "$cfg" --threads "$t" --time "$TIME" --seed "$seed" --no-certify --no-plot --quiet \
+        "$plan" --scene "$cfg" --threads "$t" --time "$TIME" --seed "$seed" --no-plot --quiet \
           "${plan_args[@]}" --out "$OUT/time/$scene/cknn_t$t/seed$seed" | sed -n 2p || true
         if [ -n "$mpt_exe" ] && [[ " $MPT_THREADS " == *" $t "* ]]; then  # MPT takes no seed: each run is one more draw
           dir=$OUT/time/$scene/mpt_t$t/seed$seed
@@ -136,8 +141,11 @@ for scene in $SCENES; do
         fi
       done
       if [ "$OMPL" != 0 ]; then
-        echo "== $scene $TIME s OMPL RRT* seed $seed"
-        "$ompl" --scene "$cfg" --time "$TIME" --seed "$seed" --out "$OUT/time/$scene/ompl_rrtstar/seed$seed" || true
+        for planner in $OMPL_PLANNERS; do
+          echo "== $scene $TIME s OMPL $planner seed $seed"
+          "$ompl" --scene "$cfg" --time "$TIME" --seed "$seed" --planner "$planner" \
+            --out "$OUT/time/$scene/ompl_${planner//-/_}/seed$seed" 2>/dev/null | tail -1 || true
+        done
       fi
       if [ "$OMPL" != 0 ] && [ "$PAIRED" != 0 ]; then
         echo "== $scene $TIME s OMPL RRT* on cknn-plan's samples and checks, seed $seed"

@@ -253,11 +253,24 @@ int main(int argc, char** argv) {
             {std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
              cost.value(), iterations()});
       });
-  const ob::PlannerStatus status =
-      samples ? ss.solve(ob::plannerOrTerminationCondition(
-                    ob::timedPlannerTerminationCondition(time_limit),
-                    ob::PlannerTerminationCondition([&] { return iterations() >= samples; })))
-              : ss.solve(time_limit);
+  // AIT* reports no intermediate solutions: the termination condition, which every planner
+  // evaluates on its own thread between steps, also records a cheaper exact solution it finds in
+  // the problem definition (read at most every 10 ms).
+  double last_poll = 0;
+  const auto poll = [&] {
+    const double now = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (now < last_poll + 0.01) return;
+    last_poll = now;
+    for (const ob::PlannerSolution& sol : ss.getProblemDefinition()->getSolutions())
+      if (!sol.approximate_ && (record.empty() || sol.cost_.value() < record.back().cost))
+        record.push_back({now, sol.cost_.value(), iterations()});
+  };
+  const ob::PlannerStatus status = ss.solve(ob::PlannerTerminationCondition([&] {
+    poll();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >=
+               time_limit ||
+           (samples && iterations() >= samples);
+  }));
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const bool solved = status == ob::PlannerStatus::EXACT_SOLUTION;

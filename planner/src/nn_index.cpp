@@ -48,6 +48,15 @@ class rw_locked_index final : public nn_index {
     const auto guard = timing::lock_timed<query_lock>(mutex_, wait);
     tree_.within(key, radius, out);
   }
+  void nearest_k_within(const se3_key& key, std::size_t k, double radius,
+                        std::vector<nn_neighbor>& out, std::int64_t& wait) const override {
+    if constexpr (requires { tree_.nearest(key, k, radius, out); }) {
+      const auto guard = timing::lock_timed<query_lock>(mutex_, wait);
+      tree_.nearest(key, k, radius, out);
+    } else {
+      nn_index::nearest_k_within(key, k, radius, out, wait);
+    }
+  }
   /// Lock-free, so that reading n for k does not queue behind inserts.
   std::size_t size() const override {
     return size_.load(std::memory_order_relaxed);

@@ -240,12 +240,11 @@ void prrt_star::neighbours(worker& w, const pose& x) {
   } else {
     const auto k = static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(double(n + 1))));
     // The k nearest closer than the range (OMPL 1.5's k-nearest RRT* tries only those as parents
-    // and rewires; the ball is the cheaper query for this large k), and besides them the k_rrg
-    // nearest at any distance, so that a cheap edge longer than the range stays a candidate
+    // and rewires), by one ranged k-nearest query, and besides them the k_rrg nearest at any
+    // distance, so that a cheap edge longer than the range stays a candidate
     // (docs/reports/planner-measurements-2026-12-21.md measures both).
-    nn_->nearest_r(key_of(x), range_, w.near, wait);
+    nn_->nearest_k_within(key_of(x), k, range_, w.near, wait);
     while (!w.near.empty() && !(w.near.back().distance < range_)) w.near.pop_back();
-    if (w.near.size() > k) w.near.resize(k);
     // With at least k_far nodes closer than the range, the k_far nearest are all among them
     // (k_far < k), so the second query would add nothing: it runs only when fewer lie within.
     if (w.near.size() < k_far) {

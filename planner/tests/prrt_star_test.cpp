@@ -5,8 +5,11 @@
 
 #include <cknn/planner/prrt_star.hpp>
 #include <cknn/planner/scene.hpp>
+#include <deque>
 #include <filesystem>
+#include <random>
 #include <string>
+#include <vector>
 
 namespace fs = std::filesystem;
 using namespace cknn::planner;
@@ -88,6 +91,38 @@ TEST_P(prrt_star_with, leaves_an_acyclic_tree_with_consistent_costs) {
   EXPECT_EQ(r.samples, o.max_samples);
   EXPECT_GT(r.rewires, 0u);
   if (r.solved) verify_path(planner, s, r);
+}
+
+TEST_P(prrt_star_with, ranged_k_nearest_answers_as_the_ball_cut_to_k) {
+  // The neighbourhood query: the k nearest within a radius, from the structure's ranged query
+  // (or the default), must be the ball's nodes, nearest first, cut to k.
+  const metric_weights w{1.0, 100.0};
+  const auto index = make_nn_index(GetParam(), w);
+  std::deque<node> nodes;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-50, 50);
+  std::int64_t wait = 0;
+  for (int i = 0; i < 2000; ++i) {
+    pose p;
+    p.position = {u(rng), u(rng), u(rng)};
+    p.orientation = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
+    index->insert(&nodes.emplace_back(p, false), wait);
+  }
+  std::vector<nn_neighbor> ball, ranged;
+  std::size_t cut = 0;
+  for (int q = 0; q < 50; ++q) {
+    const se3_key key{Eigen::Vector3d(u(rng), u(rng), u(rng)),
+                      Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized()};
+    for (const std::size_t k : {std::size_t{1}, std::size_t{10}, std::size_t{100}}) {
+      index->nearest_r(key, 120.0, ball, wait);
+      index->nearest_k_within(key, k, 120.0, ranged, wait);
+      cut += ball.size() > k;
+      if (ball.size() > k) ball.resize(k);
+      ASSERT_EQ(ranged.size(), ball.size()) << "query " << q << ", k " << k;
+      for (std::size_t i = 0; i < ball.size(); ++i) EXPECT_EQ(ranged[i].value, ball[i].value);
+    }
+  }
+  EXPECT_GT(cut, 20u);  // the radius holds more than k often enough to test the cut
 }
 
 INSTANTIATE_TEST_SUITE_P(all_structures, prrt_star_with, ::testing::ValuesIn(nn_index_names()),

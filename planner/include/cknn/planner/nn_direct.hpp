@@ -34,6 +34,13 @@ class direct_index final : public nn_index {
                  std::int64_t&) const override {
     tree_.within(key, radius, out);
   }
+  void nearest_k_within(const se3_key& key, std::size_t k, double radius,
+                        std::vector<nn_neighbor>& out, std::int64_t& wait) const override {
+    if constexpr (requires { tree_.nearest(key, k, radius, out); })
+      tree_.nearest(key, k, radius, out);
+    else
+      nn_index::nearest_k_within(key, k, radius, out, wait);
+  }
   std::size_t size() const override { return tree_.size(); }
 
  private:

@@ -46,6 +46,13 @@ class nn_index {
   /// Every node within radius, sorted, into out.
   virtual void nearest_r(const se3_key& key, double radius, std::vector<nn_neighbor>& out,
                          std::int64_t& lock_wait_ns) const = 0;
+  /// The k nearest nodes at distance <= radius, sorted, into out. By default every node within
+  /// radius, cut to the k nearest; a structure with a ranged k-nearest query answers directly.
+  virtual void nearest_k_within(const se3_key& key, std::size_t k, double radius,
+                                std::vector<nn_neighbor>& out, std::int64_t& lock_wait_ns) const {
+    nearest_r(key, radius, out, lock_wait_ns);
+    if (out.size() > k) out.resize(k);
+  }
   virtual std::size_t size() const = 0;
 };
 
