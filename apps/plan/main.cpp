@@ -168,6 +168,9 @@ int parse(int argc, char** argv, arguments& a) {
                  "narrow passages fail), or none (OMPL's semantics)")
       ->check(CLI::IsMember({"path", "edges", "none"}));
   app.add_flag("--no-certify", a.no_certify, "the same as --certify none");
+  app.add_flag("--nearest-only", a.options.nearest_only,
+               "drop a sample whose motion from the nearest node is blocked, as OMPL's RRT* "
+               "does, instead of trying its other neighbours as parents");
   app.add_flag("--stop-on-solution", a.options.stop_on_solution,
                "stop at the first solution instead of optimising until --time");
   app.add_flag("--simplify", a.simplify,
@@ -287,6 +290,7 @@ void write_outputs(const arguments& a, const scene& s, const prrt_star& planner,
       {"rewires", r.rewires},
       {"neighbours_searched", r.neighbours},
       {"quick_first", a.options.quick_first},
+      {"nearest_only", a.options.nearest_only},
       {"cost_updates", r.cost_updates},
       {"certify", a.certify},
       {"path_certified", r.path_certified},
@@ -373,6 +377,7 @@ std::vector<std::pair<std::string, std::string>> settings(const arguments& a,
       {"max_samples", std::to_string(o.max_samples)},
       {"nearest_neighbors", o.nn},
       {"quick_first", o.quick_first ? "1" : "0"},
+      {"nearest_only", o.nearest_only ? "1" : "0"},
       {"range", apps::log_number(planner.range())},
       {"rewire_factor", apps::log_number(o.rewire_factor)},
       {"rotation_weight", apps::log_number(o.weights.rotation)},

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-# cknn-plan at one thread and cknn-plan-ompl --cknn-samples --cknn-motion-checks, on the same
+# cknn-plan at one thread with --nearest-only and cknn-plan-ompl --cknn-samples
+# --cknn-motion-checks, on the same
 # scene, seed and sample budget, must grow the same tree: the same number of nodes and the first
 # solution at the same sample. Used by ctest: cmake -DPLAN=... -DOMPL=... -DOUT=... -DSEED=...
 # -DSAMPLES=... [-DOMPL_FLAGS=a|b] -P
@@ -7,7 +8,7 @@ if(NOT DEFINED OMPL_FLAGS)
   set(OMPL_FLAGS "--cknn-samples|--cknn-motion-checks")
 endif()
 string(REPLACE "|" ";" OMPL_FLAGS "${OMPL_FLAGS}")
-execute_process(COMMAND ${PLAN} --threads 1 --no-certify --samples ${SAMPLES} --time 600 --seed ${SEED}
+execute_process(COMMAND ${PLAN} --threads 1 --no-certify --nearest-only --samples ${SAMPLES} --time 600 --seed ${SEED}
                         --no-plot --quiet --out ${OUT}/cknn RESULT_VARIABLE rc_c OUTPUT_VARIABLE out_c ERROR_VARIABLE out_c)
 execute_process(COMMAND ${OMPL} --samples ${SAMPLES} --time 600 --seed ${SEED} ${OMPL_FLAGS} --out ${OUT}/ompl
                 RESULT_VARIABLE rc_o OUTPUT_VARIABLE out_o ERROR_VARIABLE out_o)

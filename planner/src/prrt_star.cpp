@@ -66,12 +66,14 @@ struct prrt_star::candidate {
   edge_state edge;
 };
 
-/// The new state a sample extends the tree to, the tree node it is steered from, and whether it
-/// is the sample itself (within the range of that node).
+/// The new state a sample extends the tree to, the tree node it is steered from, whether it is
+/// the sample itself (within the range of that node), and whether the motion from that node
+/// passed the sampled check (else the state is valid but must find another parent).
 struct prrt_star::extension {
   pose state;
   node* nearest;
   bool reaches;
+  bool from_nearest;
 };
 
 struct prrt_star::worker {
@@ -362,13 +364,15 @@ std::optional<prrt_star::extension> prrt_star::extend(worker& w, const pose& x_r
   }
   const bool reaches = near.distance <= range_;
   const pose x_new = reaches ? x_rand : interpolate(nearest->state, x_rand, range_ / near.distance);
-  bool free = false;
+  bool end_valid = false, free = false;
   {
     const scoped_timer collision(w.split.collision_ns);
-    free = checker_.motion_valid_cleared(w.ctx, nearest->state, x_new, nearest->clearance);
+    end_valid = checker_.valid(w.ctx, x_new);
+    free = end_valid &&
+           checker_.interior_valid_cleared(w.ctx, nearest->state, x_new, nearest->clearance, 0.0);
   }
-  if (!free) return std::nullopt;
-  return extension{x_new, nearest, reaches};
+  if (!end_valid || (!free && options_.nearest_only)) return std::nullopt;
+  return extension{x_new, nearest, reaches, free};
 }
 
 node* prrt_star::make_node(worker& w, const extension& e, bool goal_sample) {
@@ -380,9 +384,11 @@ node* prrt_star::make_node(worker& w, const extension& e, bool goal_sample) {
   if (certify_edges_ && x_clearance < checker_.min_clearance()) return nullptr;
   // Unpublished until linked.
   node* x = &w.nodes.emplace_back(e.state, goal_sample && e.reaches, x_clearance);
-  // The motion from the nearest node is known to pass the sampled check; certification (when
-  // on) is still to do.
-  const edge_state known = certify_edges_ ? edge_state::sampled : edge_state::valid;
+  // The motion from the nearest node passed the sampled check, or is known blocked;
+  // certification (when on) is still to do.
+  const edge_state known = !e.from_nearest  ? edge_state::invalid
+                           : certify_edges_ ? edge_state::sampled
+                                            : edge_state::valid;
   w.candidates.clear();
   bool duplicate = false, has_nearest = false;
   for (const nn_neighbor& nb : w.near) {
@@ -395,7 +401,7 @@ node* prrt_star::make_node(worker& w, const extension& e, bool goal_sample) {
     w.nodes.pop_back();
     return nullptr;
   }
-  if (!has_nearest) {
+  if (!has_nearest && e.from_nearest) {
     const double d = edge_length(e.nearest, x);
     w.candidates.push_back({e.nearest, d, e.nearest->cost() + d, known});
   }
@@ -417,9 +423,9 @@ bool prrt_star::linkable(worker& w, candidate& c, const node* from, const node* 
 
 node* prrt_star::choose_parent(worker& w, const node* x) {
   // The candidates form a min-heap on the cost through them (linear to build) and are popped
-  // cheapest first until one is linkable -- without certification the nearest node ends the
-  // search at the latest -- so only the few candidates tried pay the logarithmic pop, not all of
-  // them a sort.
+  // cheapest first until one is linkable -- without certification a nearest node whose motion
+  // passed ends the search at the latest -- so only the few candidates tried pay the logarithmic
+  // pop, not all of them a sort.
   const auto costlier = [](const candidate& a, const candidate& b) { return a.cost > b.cost; };
   std::make_heap(w.candidates.begin(), w.candidates.end(), costlier);
   for (auto end = w.candidates.end(); end != w.candidates.begin(); --end) {
@@ -427,7 +433,7 @@ node* prrt_star::choose_parent(worker& w, const node* x) {
     candidate& c = *(end - 1);
     if (linkable(w, c, c.n, x)) return c.n;
   }
-  return nullptr;  // only when certification rejected every candidate, the nearest included
+  return nullptr;  // certification or the blocked motions rejected every candidate
 }
 
 bool prrt_star::link_node(worker& w, node* parent, node* x) {
@@ -501,27 +507,30 @@ void prrt_star::certify_best_path(prrt_result& result) {
     const node* goal = nullptr;
     for (const child_entry* e = goals_.load(std::memory_order_acquire); e; e = e->next)
       if (!goal || e->child->cost() < goal->cost()) goal = e->child;  // best_path's node
-    node* refuted = nullptr;
+    constexpr std::size_t none = std::numeric_limits<std::size_t>::max();
+    std::size_t refuted = none;  // chain[refuted]'s motion from its parent failed
     double lowest = checker_.min_clearance();
-    std::vector<node*> chain;
+    std::vector<node*> chain;  // goal .. root
     for (const node* n = goal; n; n = n->parent()) chain.push_back(const_cast<node*>(n));
-    for (std::size_t i = chain.size() - 1; i > 0 && !refuted; --i) {
+    for (std::size_t i = chain.size() - 1; i > 0 && refuted == none; --i) {
       const double f = floor_of(chain[i], chain[i - 1]);
       if (f > 0)
         lowest = std::min(lowest, f);
       else
-        refuted = chain[i - 1];
+        refuted = i - 1;
     }
-    if (!refuted) {
+    if (refuted == none) {
       result.path_certified = true;
       result.path_floor = lowest;
       break;
     }
     ++result.path_repairs;
-    if (!reattach(w, refuted, floors)) {
-      result.path.clear();
-      break;
-    }
+    // The refuted node, or else the first node after it on the way to the goal that can, gets a
+    // parent outside the refuted node's subtree.
+    bool repaired = false;
+    for (std::size_t i = refuted + 1; i-- > 0 && !repaired;)
+      repaired = reattach(w, chain[i], chain[refuted], floors);
+    if (!repaired) break;
   }
   result.best_cost =
       result.path_certified ? best_goal_cost() : std::numeric_limits<double>::infinity();
@@ -530,14 +539,16 @@ void prrt_star::certify_best_path(prrt_result& result) {
   result.distance_queries += w.ctx.distance_queries() - queries_before;
 }
 
-bool prrt_star::reattach(worker& w, node* v,
+bool prrt_star::reattach(worker& w, node* v, const node* refuted,
                          std::map<std::pair<const node*, const node*>, double>& floors) {
   neighbours(w, v->state);
   w.candidates.clear();
   for (const nn_neighbor& nb : w.near) {
-    bool below_v = false;  // v's descendants (and v) cannot be its parent: a cycle
-    for (const node* a = nb.value; a && !below_v; a = a->parent()) below_v = a == v;
-    if (!below_v) {
+    // Not in the refuted node's subtree (v is there): the path would still pass the refuted
+    // motion, and a node below v would close a cycle.
+    bool below = false;
+    for (const node* a = nb.value; a && !below; a = a->parent()) below = a == refuted;
+    if (!below) {
       const double d = edge_length(nb.value, v);
       w.candidates.push_back({nb.value, d, nb.value->cost() + d, edge_state::unchecked});
     }

@@ -149,9 +149,12 @@ TEST(prrt_star, quick_first_keeps_the_nodes_and_searches_fewer_neighbours) {
   // nearest nodes, so the smaller neighbourhood before the first solution changes parents and
   // costs, not the nodes nor the sample that first reaches the goal. Per sample, the k_rrg
   // nearest are a subset of the full neighbourhood (OMPL's k within the range, with the k_rrg
-  // nearest besides), so quick_first searches fewer neighbours in all.
+  // nearest besides), so quick_first searches fewer neighbours in all. That holds with
+  // nearest_only: otherwise whether a state blocked from its nearest node is kept depends on
+  // the neighbours it may try.
   const scene s = builtin_scene();
   prrt_options o = quick("cknn", 1, 90, 5);
+  o.nearest_only = true;
   o.stop_on_solution = true;
   const prrt_result first = prrt_star{s, o}.solve();
   ASSERT_TRUE(first.solved) << "seed 5";

@@ -6,7 +6,9 @@
 // thread repeats one iteration:
 //   1. sample: a uniform position in the bounds and a uniform rotation; the goal with
 //      probability goal_bias;
-//   2. extend: find the nearest node and steer towards the sample by at most `range`;
+//   2. extend: find the nearest node and steer towards the sample by at most `range`; a new
+//      state whose motion from the nearest node is blocked is kept when it is valid itself, with
+//      the nearest node ruled out as its parent (unless nearest_only);
 //   3. neighbours: the k nearest closer than `range`, k = ceil(k_rrt ln(n + 1)) with OMPL 1.5's
 //      k_rrt = 1.1 * 2^(d+1) e (1 + 1/d), d = 6, and the ceil(1.1 e (1 + 1/d) ln(n + 1)) nearest
 //      at any distance (or the r-nearest ball);
@@ -76,6 +78,9 @@ struct prrt_options {
   /// (docs/reports/planner-measurements-2026-12-21.md). Takes precedence over r_nearest until then.
   bool quick_first = false;
   certify_mode certify = certify_mode::path;
+  /// Drop a sample whose motion from the nearest node is blocked, as OMPL's RRT* does, instead of
+  /// trying the new state's other neighbours as parents (for the paired comparison with OMPL).
+  bool nearest_only = false;
   double report_period = 0.1;     ///< seconds between convergence rows
   bool stop_on_solution = false;  ///< stop at the first solution (within about 10 ms)
 };
@@ -203,11 +208,13 @@ class prrt_star {
   bool try_rewire(worker& w, node* c, node* p, double d);
   const link* new_link(worker& w, const node* parent, double cost);
   void push_child(worker& w, node* parent, node* child);
-  // certify_mode::path, after the threads have joined: certifies the best path's motions; a
-  // node whose motion fails gets the cheapest neighbour whose motion certifies as parent (its
-  // subtree's costs are recomputed, and may rise), and the new best path is certified in turn.
+  // certify_mode::path, after the threads have joined: certifies the best path's motions; when
+  // one fails, the node it reaches, or else the next one towards the goal, gets as parent its
+  // cheapest neighbour outside that node's subtree whose motion certifies (the subtree's costs
+  // are recomputed, and may rise), and the new best path is certified in turn.
   void certify_best_path(prrt_result& result);
-  bool reattach(worker& w, node* v, std::map<std::pair<const node*, const node*>, double>& floors);
+  bool reattach(worker& w, node* v, const node* refuted,
+                std::map<std::pair<const node*, const node*>, double>& floors);
   void restate_subtree(worker& w, node* from);  // exact costs below from, after a reattachment
   double best_goal_cost() const;
   std::vector<pose> best_path() const;
