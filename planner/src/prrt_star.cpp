@@ -535,7 +535,11 @@ void prrt_star::certify_best_path(prrt_result& result) {
   result.best_cost =
       result.path_certified ? best_goal_cost() : std::numeric_limits<double>::infinity();
   result.solved = result.path_certified;
-  if (!result.solved) result.path.clear();
+  if (!result.solved) {  // no certified solution: none was found
+    result.path.clear();
+    result.first_solution_time = -1;
+    result.first_solution_samples = 0;
+  }
   result.distance_queries += w.ctx.distance_queries() - queries_before;
 }
 

@@ -246,3 +246,49 @@ TEST(prrt_star, certified_planning_leaves_a_start_closer_than_the_clearance_floo
   verify_path(planner, s, r);
   EXPECT_EQ(planner.check_tree(), "");
 }
+
+TEST(prrt_star, path_certification_repairs_a_path_the_coarse_step_lets_through_a_wall) {
+  // A 0.5-thick wall between start and goal, and a motion step of about 33 (a tenth of the
+  // extent): the sampled check jumps through the wall, so the uncertified planner's path crosses
+  // it. Certifying the path refutes those motions and repairs them round the wall's edges.
+  scene s;
+  s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-50, -50, -50), Eigen::Vector3d(50, 50, 50));
+  add_box(s.environment, {-0.25, -40, -40}, {0.25, 40, 40});
+  add_box(s.robot, {-0.1, -0.1, -0.1}, {0.1, 0.1, 0.1});
+  s.start.position = {-10, 0, 0};
+  s.goal.position = {10, 0, 0};
+  prrt_options o = quick("cknn", 1, 60, 2);
+  o.max_samples = 4000;
+  o.resolution_fraction = 0.1;
+  o.certify = certify_mode::none;
+  prrt_star sampled{s, o};
+  const prrt_result a = sampled.solve();
+  ASSERT_TRUE(a.solved);
+  auto ctx = sampled.checker().make_context();
+  bool crosses = false;
+  for (std::size_t i = 1; i < a.path.size(); ++i)
+    crosses = crosses || sampled.checker().certified_floor(ctx, a.path[i - 1], a.path[i]) == 0;
+  EXPECT_TRUE(crosses) << "the uncertified path should pass through the wall";
+
+  o.certify = certify_mode::path;
+  prrt_star certified{s, o};
+  const prrt_result b = certified.solve();
+  ASSERT_TRUE(b.solved);
+  EXPECT_TRUE(b.path_certified);
+  EXPECT_GT(b.path_repairs, 0u);
+  EXPECT_EQ(a.nodes, b.nodes);  // the same tree until the repair
+  for (std::size_t i = 1; i < b.path.size(); ++i) {
+    EXPECT_GT(certified.checker().certified_floor(ctx, b.path[i - 1], b.path[i]), 0.0) << i;
+    EXPECT_TRUE(certified.checker().motion_valid(ctx, b.path[i - 1], b.path[i], 0.1)) << i;
+  }
+  EXPECT_NEAR(
+      b.best_cost,
+      [&] {
+        double length = 0;
+        for (std::size_t i = 1; i < b.path.size(); ++i)
+          length += distance(certified.checker().weights(), b.path[i - 1], b.path[i]);
+        return length;
+      }(),
+      1e-6 * b.best_cost);
+  EXPECT_EQ(certified.check_tree(), "");
+}

@@ -146,7 +146,9 @@ struct prrt_result {
   /// The lowest clearance floor a motion of path was certified at (0 when not certified).
   double path_floor = 0;
   /// certify_mode::path: nodes of the best path given another parent after planning, because
-  /// the motion from their parent failed certification.
+  /// the motion from their parent failed certification. When no certified path results, the run
+  /// is unsolved (solved false, no first solution); the convergence rows before the last are the
+  /// planner's costs, before certification.
   std::uint64_t path_repairs = 0;
   std::vector<convergence_row> convergence;
   time_split split;
