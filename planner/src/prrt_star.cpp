@@ -44,7 +44,7 @@ class nn_call_timer {
 /// What is known of the motion between a candidate and the new state.
 enum class edge_state {
   unchecked,
-  sampled,  ///< passed the sampled check; certification (certify_edges) is still to do
+  sampled,  ///< passed the sampled check; certification (certify_mode::edges) is still to do
   valid,    ///< may be linked
   invalid,
 };
@@ -66,12 +66,14 @@ struct prrt_star::candidate {
   edge_state edge;
 };
 
-/// The new state a sample extends the tree to, the tree node it is steered from, and whether it
-/// is the sample itself (within the range of that node).
+/// The new state a sample extends the tree to, the tree node it is steered from, whether it is
+/// the sample itself (within the range of that node), and whether the motion from that node
+/// passed the sampled check (else the state is valid but must find another parent).
 struct prrt_star::extension {
   pose state;
   node* nearest;
   bool reaches;
+  bool from_nearest;
 };
 
 struct prrt_star::worker {
@@ -118,6 +120,7 @@ prrt_star::prrt_star(const scene& s, prrt_options options)
     throw std::invalid_argument("rewire factor must be positive, got " +
                                 std::to_string(options_.rewire_factor));
   if (!(options_.report_period > 0)) throw std::invalid_argument("report period must be positive");
+  certify_edges_ = options_.certify == certify_mode::edges;
   nn_ = options_.make_nn ? options_.make_nn(options_.weights)
                          : make_nn_index(options_.nn, options_.weights);
   range_ = options_.range_fraction * checker_.extent();
@@ -239,12 +242,11 @@ void prrt_star::neighbours(worker& w, const pose& x) {
   } else {
     const auto k = static_cast<std::size_t>(std::ceil(k_rrt_ * std::log(double(n + 1))));
     // The k nearest closer than the range (OMPL 1.5's k-nearest RRT* tries only those as parents
-    // and rewires; the ball is the cheaper query for this large k), and besides them the k_rrg
-    // nearest at any distance, so that a cheap edge longer than the range stays a candidate
+    // and rewires), by one ranged k-nearest query, and besides them the k_rrg nearest at any
+    // distance, so that a cheap edge longer than the range stays a candidate
     // (docs/reports/planner-measurements-2026-12-21.md measures both).
-    nn_->nearest_r(key_of(x), range_, w.near, wait);
+    nn_->nearest_k_within(key_of(x), k, range_, w.near, wait);
     while (!w.near.empty() && !(w.near.back().distance < range_)) w.near.pop_back();
-    if (w.near.size() > k) w.near.resize(k);
     // With at least k_far nodes closer than the range, the k_far nearest are all among them
     // (k_far < k), so the second query would add nothing: it runs only when fewer lie within.
     if (w.near.size() < k_far) {
@@ -276,7 +278,7 @@ bool prrt_star::reparent(worker& w, node* c) {
       // Both ends are tree nodes; their clearances (where computed) clear the poses near them.
       ok = checker_.interior_valid_cleared(w.ctx, p.n->state, c->state, p.n->clearance,
                                            c->clearance);
-      if (ok && options_.certify_edges)
+      if (ok && certify_edges_)
         ok = checker_.motion_certified(w.ctx, p.n->state, c->state, p.n->clearance, c->clearance);
     }
     if (ok &&
@@ -362,27 +364,31 @@ std::optional<prrt_star::extension> prrt_star::extend(worker& w, const pose& x_r
   }
   const bool reaches = near.distance <= range_;
   const pose x_new = reaches ? x_rand : interpolate(nearest->state, x_rand, range_ / near.distance);
-  bool free = false;
+  bool end_valid = false, free = false;
   {
     const scoped_timer collision(w.split.collision_ns);
-    free = checker_.motion_valid_cleared(w.ctx, nearest->state, x_new, nearest->clearance);
+    end_valid = checker_.valid(w.ctx, x_new);
+    free = end_valid &&
+           checker_.interior_valid_cleared(w.ctx, nearest->state, x_new, nearest->clearance, 0.0);
   }
-  if (!free) return std::nullopt;
-  return extension{x_new, nearest, reaches};
+  if (!end_valid || (!free && options_.nearest_only)) return std::nullopt;
+  return extension{x_new, nearest, reaches, free};
 }
 
 node* prrt_star::make_node(worker& w, const extension& e, bool goal_sample) {
   double x_clearance = 0.0;
   {
     const scoped_timer collision(w.split.collision_ns);
-    if (options_.certify_edges) x_clearance = checker_.clearance(w.ctx, e.state);
+    if (certify_edges_) x_clearance = checker_.clearance(w.ctx, e.state);
   }
-  if (options_.certify_edges && x_clearance < checker_.min_clearance()) return nullptr;
+  if (certify_edges_ && x_clearance < checker_.min_clearance()) return nullptr;
   // Unpublished until linked.
   node* x = &w.nodes.emplace_back(e.state, goal_sample && e.reaches, x_clearance);
-  // The motion from the nearest node is known to pass the sampled check; certification (when
-  // on) is still to do.
-  const edge_state known = options_.certify_edges ? edge_state::sampled : edge_state::valid;
+  // The motion from the nearest node passed the sampled check, or is known blocked;
+  // certification (when on) is still to do.
+  const edge_state known = !e.from_nearest  ? edge_state::invalid
+                           : certify_edges_ ? edge_state::sampled
+                                            : edge_state::valid;
   w.candidates.clear();
   bool duplicate = false, has_nearest = false;
   for (const nn_neighbor& nb : w.near) {
@@ -395,7 +401,7 @@ node* prrt_star::make_node(worker& w, const extension& e, bool goal_sample) {
     w.nodes.pop_back();
     return nullptr;
   }
-  if (!has_nearest) {
+  if (!has_nearest && e.from_nearest) {
     const double d = edge_length(e.nearest, x);
     w.candidates.push_back({e.nearest, d, e.nearest->cost() + d, known});
   }
@@ -408,7 +414,7 @@ bool prrt_star::linkable(worker& w, candidate& c, const node* from, const node* 
     bool ok = c.edge == edge_state::sampled ||
               checker_.interior_valid_cleared(w.ctx, from->state, to->state, from->clearance,
                                               to->clearance);
-    if (ok && options_.certify_edges)
+    if (ok && certify_edges_)
       ok = checker_.motion_certified(w.ctx, from->state, to->state, from->clearance, to->clearance);
     c.edge = ok ? edge_state::valid : edge_state::invalid;
   }
@@ -417,9 +423,9 @@ bool prrt_star::linkable(worker& w, candidate& c, const node* from, const node* 
 
 node* prrt_star::choose_parent(worker& w, const node* x) {
   // The candidates form a min-heap on the cost through them (linear to build) and are popped
-  // cheapest first until one is linkable -- without certification the nearest node ends the
-  // search at the latest -- so only the few candidates tried pay the logarithmic pop, not all of
-  // them a sort.
+  // cheapest first until one is linkable -- without certification a nearest node whose motion
+  // passed ends the search at the latest -- so only the few candidates tried pay the logarithmic
+  // pop, not all of them a sort.
   const auto costlier = [](const candidate& a, const candidate& b) { return a.cost > b.cost; };
   std::make_heap(w.candidates.begin(), w.candidates.end(), costlier);
   for (auto end = w.candidates.end(); end != w.candidates.begin(); --end) {
@@ -427,7 +433,7 @@ node* prrt_star::choose_parent(worker& w, const node* x) {
     candidate& c = *(end - 1);
     if (linkable(w, c, c.n, x)) return c.n;
   }
-  return nullptr;  // only when certification rejected every candidate, the nearest included
+  return nullptr;  // certification or the blocked motions rejected every candidate
 }
 
 bool prrt_star::link_node(worker& w, node* parent, node* x) {
@@ -479,6 +485,105 @@ void prrt_star::rewire_neighbours(worker& w, node* x, const node* parent) {
     candidate& c = w.candidates[i];
     if (!(x->cost() + c.d < c.n->cost())) continue;
     if (linkable(w, c, x, c.n) && try_rewire(w, c.n, x, edge_length(x, c.n))) ++w.rewires;
+  }
+}
+
+void prrt_star::certify_best_path(prrt_result& result) {
+  worker& w = *workers_.front();  // the threads have joined: the tree is this thread's alone
+  const std::uint64_t queries_before = w.ctx.distance_queries();
+  // The floor each motion certified at (0: it failed), by (parent, child).
+  std::map<std::pair<const node*, const node*>, double> floors;
+  const auto floor_of = [&](const node* p, const node* c) {
+    const auto [it, fresh] = floors.try_emplace({p, c}, 0.0);
+    if (fresh) it->second = checker_.certified_floor(w.ctx, p->state, c->state);
+    return it->second;
+  };
+  result.path_certified = false;
+  // Each round either certifies the path or refutes one more motion (recorded in floors, never
+  // tried again), so the rounds end; the bound only caps the work on a pathological tree.
+  for (std::size_t round = 0; round < 1000; ++round) {
+    result.path = best_path();
+    if (result.path.empty()) break;
+    const node* goal = nullptr;
+    for (const child_entry* e = goals_.load(std::memory_order_acquire); e; e = e->next)
+      if (!goal || e->child->cost() < goal->cost()) goal = e->child;  // best_path's node
+    constexpr std::size_t none = std::numeric_limits<std::size_t>::max();
+    std::size_t refuted = none;  // chain[refuted]'s motion from its parent failed
+    double lowest = checker_.min_clearance();
+    std::vector<node*> chain;  // goal .. root
+    for (const node* n = goal; n; n = n->parent()) chain.push_back(const_cast<node*>(n));
+    for (std::size_t i = chain.size() - 1; i > 0 && refuted == none; --i) {
+      const double f = floor_of(chain[i], chain[i - 1]);
+      if (f > 0)
+        lowest = std::min(lowest, f);
+      else
+        refuted = i - 1;
+    }
+    if (refuted == none) {
+      result.path_certified = true;
+      result.path_floor = lowest;
+      break;
+    }
+    ++result.path_repairs;
+    // The refuted node, or else the first node after it on the way to the goal that can, gets a
+    // parent outside the refuted node's subtree.
+    bool repaired = false;
+    for (std::size_t i = refuted + 1; i-- > 0 && !repaired;)
+      repaired = reattach(w, chain[i], chain[refuted], floors);
+    if (!repaired) break;
+  }
+  result.best_cost =
+      result.path_certified ? best_goal_cost() : std::numeric_limits<double>::infinity();
+  result.solved = result.path_certified;
+  if (!result.solved) {  // no certified solution: none was found
+    result.path.clear();
+    result.first_solution_time = -1;
+    result.first_solution_samples = 0;
+  }
+  result.distance_queries += w.ctx.distance_queries() - queries_before;
+}
+
+bool prrt_star::reattach(worker& w, node* v, const node* refuted,
+                         std::map<std::pair<const node*, const node*>, double>& floors) {
+  neighbours(w, v->state);
+  w.candidates.clear();
+  for (const nn_neighbor& nb : w.near) {
+    // Not in the refuted node's subtree (v is there): the path would still pass the refuted
+    // motion, and a node below v would close a cycle.
+    bool below = false;
+    for (const node* a = nb.value; a && !below; a = a->parent()) below = a == refuted;
+    if (!below) {
+      const double d = edge_length(nb.value, v);
+      w.candidates.push_back({nb.value, d, nb.value->cost() + d, edge_state::unchecked});
+    }
+  }
+  std::sort(w.candidates.begin(), w.candidates.end(),
+            [](const candidate& a, const candidate& b) { return a.cost < b.cost; });
+  for (const candidate& c : w.candidates) {
+    const auto [it, fresh] = floors.try_emplace({c.n, v}, 0.0);
+    if (fresh && checker_.interior_valid(w.ctx, c.n->state, v->state))
+      it->second = checker_.certified_floor(w.ctx, c.n->state, v->state);
+    if (!(it->second > 0)) continue;
+    v->current.store(new_link(w, c.n, c.cost), std::memory_order_seq_cst);  // [link.sc]
+    push_child(w, c.n, v);
+    restate_subtree(w, v);
+    return true;
+  }
+  return false;
+}
+
+void prrt_star::restate_subtree(worker& w, node* from) {
+  w.stack.clear();
+  w.stack.push_back(from);
+  while (!w.stack.empty()) {
+    node* y = w.stack.back();
+    w.stack.pop_back();
+    for (child_entry* e = y->children.load(std::memory_order_seq_cst); e; e = e->next) {
+      node* c = e->child;
+      if (c->parent() != y) continue;  // a stale entry
+      c->current.store(new_link(w, y, y->cost() + edge_length(y, c)), std::memory_order_seq_cst);
+      w.stack.push_back(c);
+    }
   }
 }
 
@@ -577,6 +682,14 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
   result.first_solution_samples =
       first_solution_samples_.load(std::memory_order_relaxed);  // [first.samples]
   if (result.solved) result.path = best_path();
+  if (result.solved && options_.certify == certify_mode::edges) {
+    result.path_certified = true;  // every linked edge was
+    result.path_floor = checker_.min_clearance();
+  }
+  if (result.solved && options_.certify == certify_mode::path) {
+    certify_best_path(result);
+    result.convergence.back().best_cost = result.best_cost;  // the end's row: the certified cost
+  }
   return result;
 }
 

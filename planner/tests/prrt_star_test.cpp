@@ -5,8 +5,11 @@
 
 #include <cknn/planner/prrt_star.hpp>
 #include <cknn/planner/scene.hpp>
+#include <deque>
 #include <filesystem>
+#include <random>
 #include <string>
+#include <vector>
 
 namespace fs = std::filesystem;
 using namespace cknn::planner;
@@ -54,6 +57,12 @@ TEST(prrt_star, solves_the_builtin_office_with_a_path_that_reverifies) {
   ASSERT_TRUE(r.solved) << "seed 1, " << r.samples << " samples";
   EXPECT_LT(r.elapsed, r.first_solution_time + 0.5);  // stopped soon after the first solution
   verify_path(planner, s, r);
+  // By default the returned path is certified continuous, motion by motion.
+  EXPECT_TRUE(r.path_certified);
+  EXPECT_GT(r.path_floor, 0.0);
+  auto ctx = planner.checker().make_context();
+  for (std::size_t i = 1; i < r.path.size(); ++i)
+    EXPECT_GT(planner.checker().certified_floor(ctx, r.path[i - 1], r.path[i]), 0.0);
   EXPECT_EQ(planner.check_tree(), "");
   // The convergence record: times and samples never fall, the best cost never rises.
   for (std::size_t i = 1; i < r.convergence.size(); ++i) {
@@ -84,6 +93,38 @@ TEST_P(prrt_star_with, leaves_an_acyclic_tree_with_consistent_costs) {
   if (r.solved) verify_path(planner, s, r);
 }
 
+TEST_P(prrt_star_with, ranged_k_nearest_answers_as_the_ball_cut_to_k) {
+  // The neighbourhood query: the k nearest within a radius, from the structure's ranged query
+  // (or the default), must be the ball's nodes, nearest first, cut to k.
+  const metric_weights w{1.0, 100.0};
+  const auto index = make_nn_index(GetParam(), w);
+  std::deque<node> nodes;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-50, 50);
+  std::int64_t wait = 0;
+  for (int i = 0; i < 2000; ++i) {
+    pose p;
+    p.position = {u(rng), u(rng), u(rng)};
+    p.orientation = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
+    index->insert(&nodes.emplace_back(p, false), wait);
+  }
+  std::vector<nn_neighbor> ball, ranged;
+  std::size_t cut = 0;
+  for (int q = 0; q < 50; ++q) {
+    const se3_key key{Eigen::Vector3d(u(rng), u(rng), u(rng)),
+                      Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized()};
+    for (const std::size_t k : {std::size_t{1}, std::size_t{10}, std::size_t{100}}) {
+      index->nearest_r(key, 120.0, ball, wait);
+      index->nearest_k_within(key, k, 120.0, ranged, wait);
+      cut += ball.size() > k;
+      if (ball.size() > k) ball.resize(k);
+      ASSERT_EQ(ranged.size(), ball.size()) << "query " << q << ", k " << k;
+      for (std::size_t i = 0; i < ball.size(); ++i) EXPECT_EQ(ranged[i].value, ball[i].value);
+    }
+  }
+  EXPECT_GT(cut, 20u);  // the radius holds more than k often enough to test the cut
+}
+
 INSTANTIATE_TEST_SUITE_P(all_structures, prrt_star_with, ::testing::ValuesIn(nn_index_names()),
                          [](const auto& param_info) {
                            std::string n = param_info.param;
@@ -108,9 +149,12 @@ TEST(prrt_star, quick_first_keeps_the_nodes_and_searches_fewer_neighbours) {
   // nearest nodes, so the smaller neighbourhood before the first solution changes parents and
   // costs, not the nodes nor the sample that first reaches the goal. Per sample, the k_rrg
   // nearest are a subset of the full neighbourhood (OMPL's k within the range, with the k_rrg
-  // nearest besides), so quick_first searches fewer neighbours in all.
+  // nearest besides), so quick_first searches fewer neighbours in all. That holds with
+  // nearest_only: otherwise whether a state blocked from its nearest node is kept depends on
+  // the neighbours it may try.
   const scene s = builtin_scene();
   prrt_options o = quick("cknn", 1, 90, 5);
+  o.nearest_only = true;
   o.stop_on_solution = true;
   const prrt_result first = prrt_star{s, o}.solve();
   ASSERT_TRUE(first.solved) << "seed 5";
@@ -194,9 +238,57 @@ TEST(prrt_star, certified_planning_leaves_a_start_closer_than_the_clearance_floo
   s.goal.position = {-20, 20, 10};
   prrt_options o = quick("cknn", 1, 60, 3);
   o.max_samples = 3000;
+  o.certify = certify_mode::edges;
   prrt_star planner{s, o};
   const prrt_result r = planner.solve();
   EXPECT_GT(r.nodes, 100u);
+  EXPECT_TRUE(r.path_certified);
   verify_path(planner, s, r);
   EXPECT_EQ(planner.check_tree(), "");
+}
+
+TEST(prrt_star, path_certification_repairs_a_path_the_coarse_step_lets_through_a_wall) {
+  // A 0.5-thick wall between start and goal, and a motion step of about 33 (a tenth of the
+  // extent): the sampled check jumps through the wall, so the uncertified planner's path crosses
+  // it. Certifying the path refutes those motions and repairs them round the wall's edges.
+  scene s;
+  s.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(-50, -50, -50), Eigen::Vector3d(50, 50, 50));
+  add_box(s.environment, {-0.25, -40, -40}, {0.25, 40, 40});
+  add_box(s.robot, {-0.1, -0.1, -0.1}, {0.1, 0.1, 0.1});
+  s.start.position = {-10, 0, 0};
+  s.goal.position = {10, 0, 0};
+  prrt_options o = quick("cknn", 1, 60, 2);
+  o.max_samples = 4000;
+  o.resolution_fraction = 0.1;
+  o.certify = certify_mode::none;
+  prrt_star sampled{s, o};
+  const prrt_result a = sampled.solve();
+  ASSERT_TRUE(a.solved);
+  auto ctx = sampled.checker().make_context();
+  bool crosses = false;
+  for (std::size_t i = 1; i < a.path.size(); ++i)
+    crosses = crosses || sampled.checker().certified_floor(ctx, a.path[i - 1], a.path[i]) == 0;
+  EXPECT_TRUE(crosses) << "the uncertified path should pass through the wall";
+
+  o.certify = certify_mode::path;
+  prrt_star certified{s, o};
+  const prrt_result b = certified.solve();
+  ASSERT_TRUE(b.solved);
+  EXPECT_TRUE(b.path_certified);
+  EXPECT_GT(b.path_repairs, 0u);
+  EXPECT_EQ(a.nodes, b.nodes);  // the same tree until the repair
+  for (std::size_t i = 1; i < b.path.size(); ++i) {
+    EXPECT_GT(certified.checker().certified_floor(ctx, b.path[i - 1], b.path[i]), 0.0) << i;
+    EXPECT_TRUE(certified.checker().motion_valid(ctx, b.path[i - 1], b.path[i], 0.1)) << i;
+  }
+  EXPECT_NEAR(
+      b.best_cost,
+      [&] {
+        double length = 0;
+        for (std::size_t i = 1; i < b.path.size(); ++i)
+          length += distance(certified.checker().weights(), b.path[i - 1], b.path[i]);
+        return length;
+      }(),
+      1e-6 * b.best_cost);
+  EXPECT_EQ(certified.check_tree(), "");
 }
