@@ -172,7 +172,8 @@ int parse(int argc, char** argv, arguments& a) {
                "drop a sample whose motion from the nearest node is blocked, as OMPL's RRT* "
                "does, instead of trying its other neighbours as parents");
   app.add_flag("--stop-on-solution", a.options.stop_on_solution,
-               "stop at the first solution instead of optimising until --time");
+               "stop at the first solution (with --certify path, the first whose path "
+               "certifies) instead of optimising until --time");
   app.add_flag("--simplify", a.simplify,
                "also shortcut and smooth the path (every new motion checked, and certified "
                "unless --certify none)");

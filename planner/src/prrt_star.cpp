@@ -607,6 +607,24 @@ std::vector<pose> prrt_star::best_path() const {
   return path;
 }
 
+bool prrt_star::best_path_certifies(collision_checker::context& ctx) const {
+  const node* best = nullptr;
+  for (const child_entry* e = goals_.load(std::memory_order_acquire); e;
+       e = e->next)  // [goals.push]
+    if (!best || e->child->cost() < best->cost()) best = e->child;
+  // Workers may rewire meanwhile: each motion checked is an edge of the tree when it is read, and
+  // the walk is bounded in case a rewire makes it revisit nodes.
+  std::size_t steps = 0;
+  for (const node* n = best; n;) {
+    const node* p = n->parent();
+    if (!p) break;
+    if (++steps > (std::size_t{1} << 20) || checker_.certified_floor(ctx, p->state, n->state) <= 0)
+      return false;
+    n = p;
+  }
+  return best != nullptr;
+}
+
 prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_progress) {
   if (!workers_.empty()) throw std::logic_error("cknn::planner::prrt_star::solve: called twice");
   for (std::size_t i = 0; i < options_.threads; ++i)
@@ -634,6 +652,18 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
   result.convergence.push_back(row(0));
 
   double next_row = options_.report_period, next_progress = 1.0;
+  // stop_on_solution with certify_mode::path: the best cost whose path was last found not to
+  // certify, so that each new best path is checked once.
+  auto monitor_ctx = checker_.make_context();
+  double refuted_cost = -1;
+  const auto may_stop = [&] {
+    if (options_.certify != certify_mode::path) return true;
+    const double cost = best_goal_cost();
+    if (cost == refuted_cost) return false;
+    if (best_path_certifies(monitor_ctx)) return true;
+    refuted_cost = cost;
+    return false;
+  };
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     const double elapsed = double(ns_since(start_time_)) * 1e-9;
@@ -642,7 +672,9 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
       all_done = all_done && w->done.load(std::memory_order_relaxed);  // [worker.done]
     const bool solved =
         first_solution_ns_.load(std::memory_order_relaxed) >= 0;  // [first.solution]
-    if (elapsed >= options_.time_limit || all_done || (options_.stop_on_solution && solved)) break;
+    if (elapsed >= options_.time_limit || all_done ||
+        (options_.stop_on_solution && solved && may_stop()))
+      break;
     if (elapsed >= next_row) {
       result.convergence.push_back(row(elapsed));
       next_row += options_.report_period;
@@ -674,6 +706,7 @@ prrt_result prrt_star::solve(const std::function<void(const progress&)>& on_prog
     result.cleared_poses += w->ctx.cleared_poses();
   }
   result.nodes += 1;  // the root
+  result.distance_queries += monitor_ctx.distance_queries();
   result.best_cost = best_goal_cost();
   result.solved = std::isfinite(result.best_cost);
   const std::int64_t first =

@@ -219,6 +219,9 @@ class prrt_star {
                 std::map<std::pair<const node*, const node*>, double>& floors);
   void restate_subtree(worker& w, node* from);  // exact costs below from, after a reattachment
   double best_goal_cost() const;
+  // While the workers run: whether every motion of the current best path certifies (a
+  // certify_mode::path run that stops on its first solution stops at the first that does).
+  bool best_path_certifies(collision_checker::context& ctx) const;
   std::vector<pose> best_path() const;
 
   prrt_options options_;
