@@ -157,9 +157,9 @@ class cell<T, no_atomics> {
 };
 
 /// Test-and-test-and-set spin lock: `try_lock` is one exchange (acquire on success); waiters
-/// spin on a relaxed load with `cpu_relax` so that they do not bounce the line while it is held.
-/// Used for the per-leaf insert lock of the concurrent policy, where the critical section is a
-/// handful of stores (append) or one leaf split, and contention is rare (paper Lemma 4).
+/// spin on a relaxed load with `Atomics::relax` so that they do not bounce the line while it is
+/// held. Used for the per-leaf insert lock of the concurrent policy, where the critical section is
+/// a handful of stores (append) or one leaf split, and contention is rare (paper Lemma 4).
 template <class Atomics = std_atomics>
 class spin_lock {
  public:
